@@ -1,0 +1,277 @@
+//! `Lanes<N>`: N independent f32 values that move through the scattering
+//! code together, so that one copy of the arithmetic serves a single vertex
+//! (`N = 1`) and a SIMD batch (`N = 8`, one AVX2 register). Every operation
+//! is a plain per-lane loop without calls, which LLVM turns into vector
+//! instructions; `exp` and `ln` are polynomial so that they vectorise too.
+
+use std::array::from_fn;
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// N f32 lanes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes<const N: usize>(pub [f32; N]);
+
+/// A per-lane condition.
+pub type Mask<const N: usize> = [bool; N];
+
+impl<const N: usize> Lanes<N> {
+    #[inline(always)]
+    pub fn splat(x: f32) -> Self {
+        Self([x; N])
+    }
+
+    #[inline(always)]
+    pub fn map(self, f: impl Fn(f32) -> f32) -> Self {
+        Self(from_fn(|i| f(self.0[i])))
+    }
+
+    #[inline(always)]
+    pub fn zip(self, other: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+        Self(from_fn(|i| f(self.0[i], other.0[i])))
+    }
+
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        self.map(f32::sqrt)
+    }
+
+    #[inline(always)]
+    pub fn min(self, other: Self) -> Self {
+        self.zip(other, |a, b| if a < b { a } else { b })
+    }
+
+    #[inline(always)]
+    pub fn max(self, other: Self) -> Self {
+        self.zip(other, |a, b| if a > b { a } else { b })
+    }
+
+    #[inline(always)]
+    pub fn clamp(self, lo: f32, hi: f32) -> Self {
+        self.max(Self::splat(lo)).min(Self::splat(hi))
+    }
+
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        self.map(f32::abs)
+    }
+
+    #[inline(always)]
+    pub fn exp(self) -> Self {
+        self.map(exp)
+    }
+
+    #[inline(always)]
+    pub fn ln(self) -> Self {
+        self.map(ln)
+    }
+
+    #[inline(always)]
+    pub fn lt(self, other: Self) -> Mask<N> {
+        from_fn(|i| self.0[i] < other.0[i])
+    }
+
+    #[inline(always)]
+    pub fn le(self, other: Self) -> Mask<N> {
+        from_fn(|i| self.0[i] <= other.0[i])
+    }
+
+    /// `a` where the mask is set, else `b`.
+    #[inline(always)]
+    pub fn select(mask: Mask<N>, a: Self, b: Self) -> Self {
+        Self(from_fn(|i| if mask[i] { a.0[i] } else { b.0[i] }))
+    }
+}
+
+macro_rules! lane_op {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl<const N: usize> $trait for Lanes<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, rhs: Self) -> Self {
+                self.zip(rhs, |a, b| a $op b)
+            }
+        }
+        impl<const N: usize> $trait<f32> for Lanes<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, rhs: f32) -> Self {
+                self.map(|a| a $op rhs)
+            }
+        }
+    };
+}
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl<const N: usize> Neg for Lanes<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        self.map(|a| -a)
+    }
+}
+
+/// Three lanes-wide vectors: positions, directions or RGB.
+#[derive(Clone, Copy, Debug)]
+pub struct Lanes3<const N: usize> {
+    pub x: Lanes<N>,
+    pub y: Lanes<N>,
+    pub z: Lanes<N>,
+}
+
+impl<const N: usize> Lanes3<N> {
+    #[inline(always)]
+    pub fn splat(v: glam::Vec3) -> Self {
+        Self {
+            x: Lanes::splat(v.x),
+            y: Lanes::splat(v.y),
+            z: Lanes::splat(v.z),
+        }
+    }
+
+    #[inline(always)]
+    pub fn from_vec3s(v: &[glam::Vec3; N]) -> Self {
+        Self {
+            x: Lanes(from_fn(|i| v[i].x)),
+            y: Lanes(from_fn(|i| v[i].y)),
+            z: Lanes(from_fn(|i| v[i].z)),
+        }
+    }
+
+    #[inline(always)]
+    pub fn lane(&self, i: usize) -> glam::Vec3 {
+        glam::Vec3::new(self.x.0[i], self.y.0[i], self.z.0[i])
+    }
+
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> Lanes<N> {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    #[inline(always)]
+    pub fn scale(self, s: Lanes<N>) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+
+    #[inline(always)]
+    pub fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+
+    #[inline(always)]
+    pub fn sub(self, o: Self) -> Self {
+        Self {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+
+    #[inline(always)]
+    pub fn map(self, f: impl Fn(Lanes<N>) -> Lanes<N>) -> Self {
+        Self {
+            x: f(self.x),
+            y: f(self.y),
+            z: f(self.z),
+        }
+    }
+}
+
+/// e^x for f32, within 2 ulp over the whole range; 0 below -87.3, where
+/// f32 would go denormal.
+#[inline(always)]
+pub fn exp(x: f32) -> f32 {
+    const LOG2_E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 split so that n * LN2_HI is exact for the n that occur.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let xc = x.clamp(-87.3, 88.0);
+    let n = (xc * LOG2_E + 0.5).floor();
+    let r = xc - n * LN2_HI - n * LN2_LO;
+    // Minimax polynomial for e^r on [-ln2/2, ln2/2] (Cephes expf).
+    let p = ((((1.987_569_1e-4 * r + 1.398_2e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r
+        + 1.666_666_5e-1)
+        * r
+        + 5.000_000_1e-1;
+    let e = p * r * r + r + 1.0;
+    let scale = f32::from_bits(((n as i32 + 127) << 23) as u32);
+    if x < -87.3 { 0.0 } else { e * scale }
+}
+
+/// ln x for positive normal f32, within 2 ulp; -inf for 0 and below, and
+/// for denormals, which never carry meaning here.
+#[inline(always)]
+pub fn ln(x: f32) -> f32 {
+    const SQRT_HALF: f32 = std::f32::consts::FRAC_1_SQRT_2;
+    let bits = x.max(f32::MIN_POSITIVE).to_bits();
+    let exponent = ((bits >> 23) as i32 - 127) as f32;
+    // Mantissa in [1, 2), folded into [sqrt(1/2), sqrt(2)).
+    let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    let fold = m > 2.0 * SQRT_HALF;
+    let m = if fold { m * 0.5 } else { m };
+    let e = if fold { exponent + 1.0 } else { exponent };
+    let f = m - 1.0;
+    // Cephes logf polynomial.
+    let z = f * f;
+    let p = ((((((((7.037_683_6e-2 * f - 1.151_461e-1) * f + 1.167_699_9e-1) * f
+        - 1.242_014_1e-1)
+        * f
+        + 1.424_932_3e-1)
+        * f
+        - 1.666_805_8e-1)
+        * f
+        + 2.000_071_4e-1)
+        * f
+        - 2.499_999_4e-1)
+        * f
+        + 3.333_333e-1)
+        * f
+        * z;
+    let y = p - 0.5 * z + f + e * std::f32::consts::LN_2;
+    if x < f32::MIN_POSITIVE {
+        f32::NEG_INFINITY
+    } else {
+        y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_matches_std_across_range() {
+        let mut worst = 0.0f32;
+        for i in 0..200_000 {
+            let x = -87.0 + 175.0 * i as f32 / 200_000.0;
+            let rel = (exp(x) - x.exp()).abs() / x.exp();
+            worst = worst.max(rel);
+        }
+        assert!(worst < 3e-7, "worst relative error {worst}");
+        assert_eq!(exp(-100.0), 0.0);
+        assert_eq!(exp(0.0), 1.0);
+    }
+
+    #[test]
+    fn ln_matches_std_across_range() {
+        let mut worst = 0.0f32;
+        for i in 1..200_000 {
+            let x = 10f32.powf(-30.0 + 60.0 * i as f32 / 200_000.0);
+            let err = (ln(x) - x.ln()).abs() / x.ln().abs().max(1.0);
+            worst = worst.max(err);
+        }
+        assert!(worst < 3e-7, "worst error {worst}");
+        assert_eq!(ln(0.0), f32::NEG_INFINITY);
+        assert_eq!(ln(1.0), 0.0);
+    }
+}

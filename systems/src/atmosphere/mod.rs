@@ -1,0 +1,17 @@
+//! Single-scattering atmospheres (Nishita 1993) rendered per vertex with
+//! O'Neil's (2004) optical-depth lookup table, beside a brute-force reference.
+
+pub mod accuracy;
+mod lanes;
+mod parameters;
+mod phase;
+mod quadrature;
+mod reference;
+mod scatter;
+mod table;
+
+pub use parameters::{Atmosphere, AtmosphereError};
+pub use phase::{mie_phase, rayleigh_phase};
+pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};
+pub use scatter::{DEFAULT_SAMPLES, Scattering, scatter, scatter_many};
+pub use table::{OpticalDepthTable, TableLayout};

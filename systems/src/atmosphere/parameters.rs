@@ -1,0 +1,185 @@
+//! The physical description of one body's atmosphere and its validation.
+
+use std::fmt;
+
+use glam::Vec3;
+
+/// A single-scattering atmosphere (Nishita 1993) around a spherical body.
+///
+/// All quantities are SI. Densities fall off exponentially with height
+/// `h = |P| - planet_radius` (metres); heights below the ground are treated
+/// as the ground, so the density never exceeds its ground value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Atmosphere {
+    /// Radius of the solid surface, metres.
+    pub planet_radius: f32,
+    /// Radius of the top of the atmosphere, metres; above it the density is zero.
+    pub top_radius: f32,
+    /// Rayleigh scattering coefficient `beta_R` at the ground, 1/m, per RGB channel.
+    pub rayleigh_scattering: Vec3,
+    /// Height over which the Rayleigh density falls by a factor e, metres.
+    pub rayleigh_scale_height: f32,
+    /// Mie scattering coefficient `beta_M` at the ground, 1/m, per RGB channel.
+    pub mie_scattering: Vec3,
+    /// Mie extinction coefficient at the ground, 1/m; scattering plus absorption,
+    /// so never below `mie_scattering`.
+    pub mie_extinction: Vec3,
+    /// Height over which the Mie density falls by a factor e, metres.
+    pub mie_scale_height: f32,
+    /// Cornette-Shanks asymmetry, dimensionless in (-1, 1); g > 0 scatters forward.
+    pub mie_g: f32,
+}
+
+/// Why a set of atmosphere parameters was rejected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AtmosphereError {
+    /// The offending field, as named in [`Atmosphere`].
+    pub field: &'static str,
+    /// What the field must satisfy, in words.
+    pub allowed: String,
+    /// The value that was given, formatted.
+    pub value: String,
+}
+
+impl fmt::Display for AtmosphereError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "atmosphere field `{}` is {}, but must be {}",
+            self.field, self.value, self.allowed
+        )
+    }
+}
+
+impl std::error::Error for AtmosphereError {}
+
+impl Atmosphere {
+    /// Earth's clear sky as used by Bruneton's reference implementation
+    /// ("Precomputed Atmospheric Scattering", 2008, and its 2017 demo):
+    /// a 60 km shell, Rayleigh coefficients for 680/550/440 nm, and the
+    /// Shettle-Fenn rural aerosol at 80 % humidity for Mie.
+    pub fn earth() -> Self {
+        Self {
+            planet_radius: 6_360_000.0,
+            top_radius: 6_420_000.0,
+            rayleigh_scattering: Vec3::new(5.802e-6, 13.558e-6, 33.1e-6),
+            rayleigh_scale_height: 8_000.0,
+            mie_scattering: Vec3::splat(3.996e-6),
+            mie_extinction: Vec3::splat(4.40e-6),
+            mie_scale_height: 1_200.0,
+            mie_g: 0.8,
+        }
+    }
+
+    /// The demo atmosphere of O'Neil's 2004 article, in its own units:
+    /// radii 10 and 10.25, scale depths 0.25 (Rayleigh) and 0.1 (Mie) of the
+    /// thickness, Kr = 0.0025 and Km = 0.0010 at 650/570/475 nm.
+    ///
+    /// O'Neil's optical depth is `4 pi K / lambda^4 * integral(density ds)`
+    /// with lambda in micrometres and `ds` measured in atmosphere thicknesses,
+    /// so the coefficients per unit length divide by the thickness. His Mie
+    /// term is grey, and his g = -0.99 is our 0.99 (his sign is reversed).
+    pub fn oneil_2004() -> Self {
+        const KR: f32 = 0.0025;
+        const KM: f32 = 0.0010;
+        let planet_radius = 10.0;
+        let top_radius = 10.25;
+        let thickness = top_radius - planet_radius;
+        let wavelength_um = Vec3::new(0.650, 0.570, 0.475);
+        let rayleigh = 4.0 * std::f32::consts::PI * KR / (wavelength_um.powf(4.0) * thickness);
+        let mie = Vec3::splat(4.0 * std::f32::consts::PI * KM / thickness);
+        Self {
+            planet_radius,
+            top_radius,
+            rayleigh_scattering: rayleigh,
+            rayleigh_scale_height: 0.25 * thickness,
+            mie_scattering: mie,
+            mie_extinction: mie,
+            mie_scale_height: 0.1 * thickness,
+            mie_g: 0.99,
+        }
+    }
+
+    /// Thickness of the shell, metres.
+    pub fn thickness(&self) -> f32 {
+        self.top_radius - self.planet_radius
+    }
+
+    /// Checks every field, returning the first violation with its field name
+    /// and allowed range.
+    pub fn validate(&self) -> Result<(), AtmosphereError> {
+        let scalar = |field, value: f32, ok: bool, allowed: &str| {
+            if value.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(AtmosphereError {
+                    field,
+                    allowed: allowed.to_owned(),
+                    value: value.to_string(),
+                })
+            }
+        };
+        let vector = |field, value: Vec3, ok: bool, allowed: &str| {
+            if value.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(AtmosphereError {
+                    field,
+                    allowed: allowed.to_owned(),
+                    value: format!("{value}"),
+                })
+            }
+        };
+        scalar(
+            "planet_radius",
+            self.planet_radius,
+            self.planet_radius > 0.0,
+            "finite and > 0 m",
+        )?;
+        scalar(
+            "top_radius",
+            self.top_radius,
+            self.top_radius > self.planet_radius,
+            &format!("finite and > planet_radius ({} m)", self.planet_radius),
+        )?;
+        scalar(
+            "rayleigh_scale_height",
+            self.rayleigh_scale_height,
+            self.rayleigh_scale_height > 0.0,
+            "finite and > 0 m",
+        )?;
+        scalar(
+            "mie_scale_height",
+            self.mie_scale_height,
+            self.mie_scale_height > 0.0,
+            "finite and > 0 m",
+        )?;
+        vector(
+            "rayleigh_scattering",
+            self.rayleigh_scattering,
+            self.rayleigh_scattering.cmpge(Vec3::ZERO).all(),
+            "finite and >= 0 1/m in every channel",
+        )?;
+        vector(
+            "mie_scattering",
+            self.mie_scattering,
+            self.mie_scattering.cmpge(Vec3::ZERO).all(),
+            "finite and >= 0 1/m in every channel",
+        )?;
+        vector(
+            "mie_extinction",
+            self.mie_extinction,
+            self.mie_extinction.cmpge(self.mie_scattering).all(),
+            &format!(
+                "finite and >= mie_scattering ({}) 1/m in every channel",
+                self.mie_scattering
+            ),
+        )?;
+        scalar(
+            "mie_g",
+            self.mie_g,
+            self.mie_g.abs() < 1.0,
+            "finite and strictly between -1 and 1",
+        )
+    }
+}

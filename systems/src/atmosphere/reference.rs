@@ -1,0 +1,249 @@
+//! The brute-force single-scattering integral, with no lookup table: the
+//! yardstick for the table path. Everything runs in f64, and the nodes of
+//! both the outer (view) and inner (light) integrals crowd toward the lowest
+//! point of each stretch of ray, where the density peaks.
+
+use glam::{DVec3, Vec3};
+
+use super::parameters::Atmosphere;
+use super::scatter::Scattering;
+
+/// Outer intervals per monotonic, evenly lit stretch of the view segment; it
+/// and the inner resolution derived from it converge the result to 1e-4.
+pub const REFERENCE_RESOLUTION: usize = 256;
+
+/// Single scattering at `vertex` seen from `camera` (metres, body frame),
+/// for a unit light toward `to_light`, by direct numerical integration.
+pub fn scatter_reference(
+    atmosphere: &Atmosphere,
+    camera: Vec3,
+    vertex: Vec3,
+    to_light: Vec3,
+) -> Scattering {
+    scatter_reference_at(atmosphere, camera, vertex, to_light, REFERENCE_RESOLUTION)
+}
+
+/// [`scatter_reference`] with `resolution` outer intervals per stretch
+/// (rounded up to even, at least 8), for convergence studies.
+pub fn scatter_reference_at(
+    atmosphere: &Atmosphere,
+    camera: Vec3,
+    vertex: Vec3,
+    to_light: Vec3,
+    resolution: usize,
+) -> Scattering {
+    let model = Model::new(atmosphere);
+    let ground = model.planet_radius;
+    let camera = camera.as_dvec3();
+    let camera = if camera.length() < ground {
+        camera.normalize_or(DVec3::Z) * ground
+    } else {
+        camera
+    };
+    let vertex = vertex.as_dvec3();
+    let light = to_light.as_dvec3().normalize_or_zero();
+    if !camera.is_finite() || !vertex.is_finite() {
+        return Scattering::NONE;
+    }
+
+    let distance = (camera - vertex).length();
+    if distance == 0.0 {
+        return Scattering::NONE;
+    }
+    let w = (camera - vertex) / distance;
+    let Some((t_vertex, t_camera)) = model.inside_top(vertex, w, distance) else {
+        return Scattering::NONE;
+    };
+
+    // Stretches: split where the height turns (the perigee) and where the
+    // light is cut off (the shadow's boundary).
+    let mut cuts = vec![t_vertex, t_camera, -vertex.dot(w)];
+    if light != DVec3::ZERO {
+        cuts.extend(shadow_boundaries(vertex, w, light, ground));
+    }
+    cuts.retain(|t| (t_vertex..=t_camera).contains(t));
+    cuts.sort_by(f64::total_cmp);
+    cuts.dedup();
+
+    let n = resolution.max(8).next_multiple_of(2);
+    // From the camera end toward the vertex, so the optical depth to the
+    // camera accumulates along the way.
+    let mut depth_r = 0.0;
+    let mut depth_m = 0.0;
+    let mut rayleigh = DVec3::ZERO;
+    let mut mie = DVec3::ZERO;
+    for stretch in cuts.windows(2).rev() {
+        let (near, far) = (stretch[0], stretch[1]);
+        let low_at_far = (vertex + w * far).length() < (vertex + w * near).length();
+        // t(u) for u in [0, 1], crowded toward the low end.
+        let (low, high) = if low_at_far { (far, near) } else { (near, far) };
+        let t_of = |u: f64| low + (high - low) * u * u * u;
+        // Walk u so that t goes from `far` to `near`.
+        let u_at = |i: usize| {
+            if low_at_far {
+                i as f64 / n as f64
+            } else {
+                1.0 - i as f64 / n as f64
+            }
+        };
+        let mut previous_t = far;
+        let (mut stretch_r, mut stretch_m) = (DVec3::ZERO, DVec3::ZERO);
+        for i in 0..=n {
+            let u = u_at(i);
+            let t = t_of(u);
+            if i > 0 {
+                let (r, m) = model.lengths_between(vertex, w, t, previous_t);
+                depth_r += r;
+                depth_m += m;
+            }
+            previous_t = t;
+            let point = vertex + w * t;
+            let (density_r, density_m) = model.densities(point.length());
+            let attenuation = if light == DVec3::ZERO || in_shadow(point, light, ground) {
+                DVec3::ZERO
+            } else {
+                let (light_r, light_m) = model.lengths_to_top(point, light, n / 4);
+                (-model.depth(depth_r + light_r, depth_m + light_m)).exp()
+            };
+            // Simpson weights in u, times dt/du.
+            let simpson = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            let jacobian = (high - low).abs() * 3.0 * u * u;
+            let weight = simpson * jacobian / (3.0 * n as f64);
+            stretch_r += attenuation * density_r * weight;
+            stretch_m += attenuation * density_m * weight;
+        }
+        rayleigh += stretch_r;
+        mie += stretch_m;
+    }
+    // Out to the part of the segment outside the atmosphere, nothing changes.
+    Scattering {
+        rayleigh: (model.rayleigh * rayleigh).as_vec3(),
+        mie: (model.mie * mie).as_vec3(),
+        transmittance: (-model.depth(depth_r, depth_m)).exp().as_vec3(),
+    }
+}
+
+/// The two ends of the stretch of the line `vertex + t w` in the planet's
+/// shadow cylinder on the night side, if it has one.
+fn shadow_boundaries(vertex: DVec3, w: DVec3, light: DVec3, ground: f64) -> Vec<f64> {
+    let (p, q) = (vertex.dot(light), w.dot(light));
+    let a = 1.0 - q * q;
+    let b = vertex.dot(w) - p * q;
+    let c = vertex.length_squared() - p * p - ground * ground;
+    let disc = b * b - a * c;
+    let mut cuts = Vec::new();
+    if a > 1e-12 && disc > 0.0 {
+        cuts.push((-b - disc.sqrt()) / a);
+        cuts.push((-b + disc.sqrt()) / a);
+    }
+    if q != 0.0 {
+        cuts.push(-p / q);
+    }
+    cuts
+}
+
+fn in_shadow(point: DVec3, light: DVec3, ground: f64) -> bool {
+    let along = point.dot(light);
+    along < 0.0 && point.length_squared() - along * along < ground * ground
+}
+
+/// The atmosphere in f64.
+struct Model {
+    /// metres
+    planet_radius: f64,
+    /// metres
+    top_radius: f64,
+    /// metres
+    rayleigh_height: f64,
+    /// metres
+    mie_height: f64,
+    /// 1/m
+    rayleigh: DVec3,
+    /// 1/m
+    mie: DVec3,
+    /// 1/m
+    mie_extinction: DVec3,
+}
+
+impl Model {
+    fn new(atmosphere: &Atmosphere) -> Self {
+        Self {
+            planet_radius: atmosphere.planet_radius as f64,
+            top_radius: atmosphere.top_radius as f64,
+            rayleigh_height: atmosphere.rayleigh_scale_height as f64,
+            mie_height: atmosphere.mie_scale_height as f64,
+            rayleigh: atmosphere.rayleigh_scattering.as_dvec3(),
+            mie: atmosphere.mie_scattering.as_dvec3(),
+            mie_extinction: atmosphere.mie_extinction.as_dvec3(),
+        }
+    }
+
+    /// Rayleigh and Mie densities at `radius` metres, the ground's below it.
+    fn densities(&self, radius: f64) -> (f64, f64) {
+        let h = (radius - self.planet_radius).max(0.0);
+        (
+            (-h / self.rayleigh_height).exp(),
+            (-h / self.mie_height).exp(),
+        )
+    }
+
+    fn depth(&self, rayleigh_length: f64, mie_length: f64) -> DVec3 {
+        self.rayleigh * rayleigh_length + self.mie_extinction * mie_length
+    }
+
+    /// The stretch `[t_vertex, t_camera]` of `vertex + t w`, t in
+    /// `[0, distance]`, inside the top sphere.
+    fn inside_top(&self, vertex: DVec3, w: DVec3, distance: f64) -> Option<(f64, f64)> {
+        let along = vertex.dot(w);
+        let disc = along * along - vertex.length_squared() + self.top_radius * self.top_radius;
+        if disc <= 0.0 {
+            return None;
+        }
+        let t_vertex = (-along - disc.sqrt()).max(0.0);
+        let t_camera = (-along + disc.sqrt()).min(distance);
+        (t_camera > t_vertex).then_some((t_vertex, t_camera))
+    }
+
+    /// Rayleigh and Mie optical lengths (metres) between `t0` and `t1` on
+    /// `origin + t dir`, a stretch short enough for 3-point Gauss-Legendre.
+    fn lengths_between(&self, origin: DVec3, dir: DVec3, t0: f64, t1: f64) -> (f64, f64) {
+        const NODES: [(f64, f64); 3] = [
+            (0.112_701_665_379_258_3, 5.0 / 18.0),
+            (0.5, 8.0 / 18.0),
+            (0.887_298_334_620_741_7, 5.0 / 18.0),
+        ];
+        let span = t1 - t0;
+        NODES.iter().fold((0.0, 0.0), |(r, m), (x, weight)| {
+            let (dr, dm) = self.densities((origin + dir * (t0 + span * x)).length());
+            (r + dr * weight * span.abs(), m + dm * weight * span.abs())
+        })
+    }
+
+    /// Rayleigh and Mie optical lengths (metres) from `point` along `dir` to
+    /// the top of the atmosphere, in `panels` stretches per monotonic part.
+    fn lengths_to_top(&self, point: DVec3, dir: DVec3, panels: usize) -> (f64, f64) {
+        let along = point.dot(dir);
+        let disc = along * along - point.length_squared() + self.top_radius * self.top_radius;
+        let exit = (-along + disc.max(0.0).sqrt()).max(0.0);
+        let perigee = (-along).clamp(0.0, exit);
+        let mut total = (0.0, 0.0);
+        for (low, high) in [(perigee, 0.0), (perigee, exit)] {
+            let t_of = |u: f64| low + (high - low) * u * u * u;
+            for i in 0..panels {
+                let (t0, t1) = (
+                    t_of(i as f64 / panels as f64),
+                    t_of((i + 1) as f64 / panels as f64),
+                );
+                let (r, m) = self.lengths_between(point, dir, t0, t1);
+                total = (total.0 + r, total.1 + m);
+            }
+        }
+        total
+    }
+}

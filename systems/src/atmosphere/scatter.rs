@@ -1,0 +1,521 @@
+//! Per-vertex colours from the lookup table, after O'Neil (2004).
+//!
+//! For every vertex the view segment (camera, or where the view ray enters
+//! the atmosphere, to the vertex) is sampled at a few nodes. At each node one
+//! table lookup toward the light gives the density (0 in the planet's
+//! shadow: the seed's shadow skip) and the optical length to the light; the
+//! optical length to the camera is the difference of two lookups along the
+//! view line, taken toward whichever end is higher so that the line runs on
+//! to the top without meeting the planet.
+//!
+//! Two things make 4 nodes accurate on thin shells where the seed's evenly
+//! spaced midpoints are not:
+//! - the integrand `density * e^(-tau)` is integrated exactly between nodes
+//!   as an exponential through the two node values (it is close to one,
+//!   since density falls exponentially with height), instead of as a
+//!   constant;
+//! - the nodes are placed only on the lit part of the segment, which is
+//!   found exactly by intersecting the segment with the planet's shadow
+//!   cylinder, so no node is wasted in the dark and the terminator is sharp.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::lanes::{Lanes, Lanes3};
+use super::parameters::Atmosphere;
+use super::phase::{mie_phase, rayleigh_phase};
+use super::quadrature;
+use super::table::OpticalDepthTable;
+
+/// The seed's sample count along the view ray.
+pub const DEFAULT_SAMPLES: u32 = 4;
+
+/// Sample counts outside this range are clamped into it.
+pub const SAMPLE_RANGE: std::ops::RangeInclusive<u32> = 1..=quadrature::MAX_RULE as u32;
+
+/// Single scattering toward the camera at one vertex, for a light of unit
+/// intensity and before the phase functions, which the renderer applies per
+/// pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scattering {
+    /// `rayleigh_scattering * integral(rho_R T ds)`, dimensionless, RGB.
+    pub rayleigh: Vec3,
+    /// `mie_scattering * integral(rho_M T ds)`, dimensionless, RGB.
+    pub mie: Vec3,
+    /// Transmittance from the vertex to the camera, RGB in [0, 1].
+    pub transmittance: Vec3,
+}
+
+impl Scattering {
+    /// No atmosphere between the camera and the vertex.
+    pub const NONE: Self = Self {
+        rayleigh: Vec3::ZERO,
+        mie: Vec3::ZERO,
+        transmittance: Vec3::ONE,
+    };
+
+    /// In-scattered radiance toward the camera, in the light's units, for a
+    /// light of `intensity` (RGB). `view_dir` points from the camera toward
+    /// the vertex and `to_light` toward the light, both unit vectors.
+    pub fn radiance(&self, view_dir: Vec3, to_light: Vec3, mie_g: f32, intensity: Vec3) -> Vec3 {
+        let mu = view_dir.dot(to_light);
+        intensity * (self.rayleigh * rayleigh_phase(mu) + self.mie * mie_phase(mu, mie_g))
+    }
+}
+
+/// Scattering at `vertex` seen from `camera`, both in metres relative to the
+/// body's centre, with `to_light` a unit vector toward the light and
+/// `samples` nodes along the view segment (clamped to [`SAMPLE_RANGE`]).
+pub fn scatter(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    camera: Vec3,
+    vertex: Vec3,
+    to_light: Vec3,
+    samples: u32,
+) -> Scattering {
+    let view = View::new(atmosphere, camera, to_light, samples);
+    view.scatter_lanes::<1>(table, &[vertex])[0]
+}
+
+/// [`scatter`] for every vertex, on all cores and eight vertices per SIMD
+/// batch; `out[i]` receives the result for `vertices[i]`.
+///
+/// # Panics
+/// If `out` and `vertices` differ in length.
+pub fn scatter_many(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    camera: Vec3,
+    to_light: Vec3,
+    samples: u32,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
+    assert_eq!(
+        vertices.len(),
+        out.len(),
+        "scatter_many needs one output per vertex"
+    );
+    // Large enough to amortise rayon's scheduling, small enough to balance.
+    const CHUNK: usize = 1024;
+    let view = View::new(atmosphere, camera, to_light, samples);
+    out.par_chunks_mut(CHUNK)
+        .zip(vertices.par_chunks(CHUNK))
+        .for_each(|(out, vertices)| scatter_chunk(&view, table, vertices, out));
+}
+
+/// SIMD width of a batch: one AVX2 register of f32.
+const BATCH: usize = 8;
+
+fn scatter_chunk(
+    view: &View,
+    table: &OpticalDepthTable,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has just been found to support AVX2.
+        return unsafe { scatter_chunk_avx2(view, table, vertices, out) };
+    }
+    scatter_chunk_batches(view, table, vertices, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scatter_chunk_avx2(
+    view: &View,
+    table: &OpticalDepthTable,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
+    scatter_chunk_batches(view, table, vertices, out);
+}
+
+#[inline(always)]
+fn scatter_chunk_batches(
+    view: &View,
+    table: &OpticalDepthTable,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
+    for (out, vertices) in out.chunks_mut(BATCH).zip(vertices.chunks(BATCH)) {
+        // A short last batch repeats its final vertex; the copies are dropped.
+        let batch: [Vec3; BATCH] = std::array::from_fn(|i| vertices[i.min(vertices.len() - 1)]);
+        let result = view.scatter_lanes::<BATCH>(table, &batch);
+        out.copy_from_slice(&result[..out.len()]);
+    }
+}
+
+/// Everything about one call that is the same for every vertex.
+struct View {
+    /// metres, body frame, clamped to the ground
+    camera: Vec3,
+    camera_in_space: bool,
+    /// unit vector, body frame
+    to_light: Vec3,
+    /// false when `to_light` could not be normalised: no in-scatter
+    lit: bool,
+    nodes: usize,
+    /// metres
+    planet_radius: f32,
+    /// metres
+    top_radius: f32,
+    /// metres
+    rayleigh_height: f32,
+    /// 1/m
+    rayleigh_scattering: Vec3,
+    /// 1/m
+    mie_scattering: Vec3,
+    /// 1/m
+    mie_extinction: Vec3,
+    /// false for a non-finite camera: every vertex gets [`Scattering::NONE`]
+    valid: bool,
+}
+
+impl View {
+    fn new(atmosphere: &Atmosphere, camera: Vec3, to_light: Vec3, samples: u32) -> Self {
+        let ground = atmosphere.planet_radius;
+        let camera = if camera.length() < ground {
+            camera.normalize_or(Vec3::Z) * ground
+        } else {
+            camera
+        };
+        let light = to_light.normalize_or_zero();
+        Self {
+            camera,
+            camera_in_space: camera.length() > atmosphere.top_radius,
+            to_light: light,
+            lit: light != Vec3::ZERO,
+            nodes: samples.clamp(*SAMPLE_RANGE.start(), *SAMPLE_RANGE.end()) as usize,
+            planet_radius: ground,
+            top_radius: atmosphere.top_radius,
+            rayleigh_height: atmosphere.rayleigh_scale_height,
+            rayleigh_scattering: atmosphere.rayleigh_scattering,
+            mie_scattering: atmosphere.mie_scattering,
+            mie_extinction: atmosphere.mie_extinction,
+            valid: camera.is_finite(),
+        }
+    }
+
+    /// Optical depth (dimensionless, RGB) of the given Rayleigh and Mie
+    /// optical lengths (metres).
+    #[inline(always)]
+    fn optical_depth<const N: usize>(&self, rayleigh: Lanes<N>, mie: Lanes<N>) -> Lanes3<N> {
+        let [br, bm] = [self.rayleigh_scattering, self.mie_extinction];
+        Lanes3 {
+            x: rayleigh * br.x + mie * bm.x,
+            y: rayleigh * br.y + mie * bm.y,
+            z: rayleigh * br.z + mie * bm.z,
+        }
+    }
+
+    #[inline(always)]
+    fn scatter_lanes<const N: usize>(
+        &self,
+        table: &OpticalDepthTable,
+        vertices: &[Vec3; N],
+    ) -> [Scattering; N] {
+        let vertex = Lanes3::from_vec3s(vertices);
+        let camera = Lanes3::splat(self.camera);
+        let light = Lanes3::splat(self.to_light);
+
+        // The view line, parametrised by t metres from the vertex toward the camera.
+        let to_camera = camera.sub(vertex);
+        let distance = to_camera.dot(to_camera).sqrt();
+        let w = to_camera.scale(Lanes::splat(1.0) / distance.max(Lanes::splat(f32::MIN_POSITIVE)));
+        let vertex2 = vertex.dot(vertex);
+        let along = vertex.dot(w);
+
+        // Part of the segment inside the top sphere.
+        let top = self.top_radius;
+        let disc = along * along - vertex2 + top * top;
+        let root = disc.max(Lanes::splat(0.0)).sqrt();
+        let t_vertex = (-along - root).max(Lanes::splat(0.0));
+        let t_camera = (-along + root).min(distance);
+        let inside: [bool; N] = std::array::from_fn(|i| {
+            self.valid && distance.0[i] > 0.0 && disc.0[i] > 0.0 && t_camera.0[i] > t_vertex.0[i]
+        });
+
+        // Look up toward the higher end, so the line runs on to the top
+        // without meeting the planet; a camera in space counts as higher.
+        let radius_at = |t: Lanes<N>| {
+            (vertex2 + t * (along * 2.0 + t))
+                .max(Lanes::splat(0.0))
+                .sqrt()
+        };
+        let r_camera_end = radius_at(t_camera);
+        let r_vertex_end = radius_at(t_vertex);
+        let toward_camera: [bool; N] =
+            std::array::from_fn(|i| self.camera_in_space || r_camera_end.0[i] > r_vertex_end.0[i]);
+        let sign = Lanes::select(toward_camera, Lanes::splat(1.0), Lanes::splat(-1.0));
+        // Optical lengths along the line, in the lookup direction, to the top.
+        let line_lookup = |t: Lanes<N>, r: Lanes<N>| {
+            let mu = sign * (along + t) / r.max(Lanes::splat(f32::MIN_POSITIVE));
+            table.lookup_lanes(r, mu, [1, 3])
+        };
+        let [camera_r, camera_m] = line_lookup(t_camera, r_camera_end);
+        let [vertex_r, vertex_m] = line_lookup(t_vertex, r_vertex_end);
+        // Optical depth from the camera end to a point: a difference of
+        // lookups, never negative.
+        let depth_between = |r: Lanes<N>, m: Lanes<N>| {
+            let zero = Lanes::splat(0.0);
+            self.optical_depth(
+                ((r - camera_r) * sign).max(zero),
+                ((m - camera_m) * sign).max(zero),
+            )
+        };
+        let transmittance = depth_between(vertex_r, vertex_m).map(|tau| (-tau).exp());
+
+        // The shadow: points of the line inside the planet's shadow cylinder
+        // on the side away from the light.
+        let p = vertex.dot(light);
+        let q = w.dot(light);
+        let a = -(q * q) + 1.0;
+        let b = along - p * q;
+        let c = vertex2 - p * p - self.planet_radius * self.planet_radius;
+        let shadow_disc = b * b - a * c;
+        let parallel = a.lt(Lanes::splat(1e-6));
+        let shadow_root = shadow_disc.max(Lanes::splat(0.0)).sqrt();
+        let inv_a = Lanes::splat(1.0) / a.max(Lanes::splat(1e-6));
+        let infinity = Lanes::splat(f32::INFINITY);
+        let none_lo = infinity;
+        let none_hi = -infinity;
+        let in_cylinder_always = c.lt(Lanes::splat(0.0));
+        let cyl_lo = Lanes::select(
+            parallel,
+            Lanes::select(in_cylinder_always, -infinity, none_lo),
+            Lanes::select(
+                shadow_disc.le(Lanes::splat(0.0)),
+                none_lo,
+                (-b - shadow_root) * inv_a,
+            ),
+        );
+        let cyl_hi = Lanes::select(
+            parallel,
+            Lanes::select(in_cylinder_always, infinity, none_hi),
+            Lanes::select(
+                shadow_disc.le(Lanes::splat(0.0)),
+                none_hi,
+                (-b + shadow_root) * inv_a,
+            ),
+        );
+        // Half-space p + t q < 0.
+        let crossing = -p / Lanes::select(q.abs().lt(Lanes::splat(1e-30)), Lanes::splat(1.0), q);
+        let q_pos = Lanes::splat(0.0).lt(q);
+        let q_neg = q.lt(Lanes::splat(0.0));
+        let behind = p.lt(Lanes::splat(0.0));
+        let half_lo = Lanes::select(
+            q_neg,
+            crossing,
+            Lanes::select(q_pos, -infinity, Lanes::select(behind, -infinity, none_lo)),
+        );
+        let half_hi = Lanes::select(
+            q_pos,
+            crossing,
+            Lanes::select(q_neg, infinity, Lanes::select(behind, infinity, none_hi)),
+        );
+        let shadow_lo = cyl_lo.max(half_lo).max(t_vertex);
+        let shadow_hi = cyl_hi.min(half_hi).min(t_camera);
+        let has_shadow = shadow_lo.lt(shadow_hi);
+        // Lit stretches: [t_vertex, gap_lo] and [gap_hi, t_camera], each cut
+        // at the perigee, so that the height is monotonic along every piece.
+        let gap_lo = Lanes::select(has_shadow, shadow_lo, t_camera);
+        let gap_hi = Lanes::select(has_shadow, shadow_hi, t_camera);
+        let perigee = (-along).max(t_vertex).min(t_camera);
+        let pieces: [Piece<N>; 4] = [
+            // Toward the perigee from the vertex side: the low end is the far end.
+            (t_vertex, gap_lo.min(perigee), true),
+            (gap_hi.max(t_vertex), perigee, true),
+            (perigee, gap_lo, false),
+            (gap_hi.max(perigee), t_camera, false),
+        ]
+        .map(|(from, to, low_at_to)| {
+            Piece::new(
+                from,
+                to,
+                low_at_to,
+                -along,
+                vertex2,
+                along,
+                self.planet_radius,
+                self.rayleigh_height,
+            )
+        });
+        let counts = allocate_nodes(&pieces, self.nodes);
+        let rules = quadrature::rules();
+
+        let zero = Lanes::splat(0.0);
+        let mut column_r = Lanes3::splat(Vec3::ZERO);
+        let mut column_m = column_r;
+        for node in 0..self.nodes {
+            // Which piece this node falls in, and its place in that piece's rule.
+            let node = node as f32;
+            let mut piece = pieces[0];
+            let mut count = counts[0];
+            let mut start = zero;
+            let mut next = counts[0];
+            for p in 1..4 {
+                let later = next.le(Lanes::splat(node));
+                piece = piece.select(later, &pieces[p]);
+                start = Lanes::select(later, next, start);
+                count = Lanes::select(later, counts[p], count);
+                next = next + counts[p];
+            }
+            let index: [usize; N] = std::array::from_fn(|l| {
+                rule_index(count.0[l] as usize, (node - start.0[l]) as usize)
+            });
+            let u = Lanes(std::array::from_fn(|l| rules[index[l]].0));
+            let weight = Lanes(std::array::from_fn(|l| rules[index[l]].1));
+            let (t, jacobian) = piece.at(u);
+            let weight = weight * jacobian;
+
+            let r = radius_at(t);
+            let point = vertex.add(w.scale(t));
+            let mu_light = point.dot(light) / r.max(Lanes::splat(f32::MIN_POSITIVE));
+            let [density_r, light_r, density_m, light_m] =
+                table.lookup_lanes(r, mu_light, [0, 1, 2, 3]);
+            let [line_r, line_m] = line_lookup(t, r);
+            let tau = self
+                .optical_depth(light_r, light_m)
+                .add(depth_between(line_r, line_m));
+            let attenuation = tau.map(|tau| (-tau).exp());
+            // The seed's shadow skip is implicit: channels 0 and 2 are zero there.
+            column_r = column_r.add(attenuation.scale(density_r * weight));
+            column_m = column_m.add(attenuation.scale(density_m * weight));
+        }
+
+        std::array::from_fn(|l| {
+            if !inside[l] {
+                return Scattering::NONE;
+            }
+            let lit = if self.lit { 1.0 } else { 0.0 };
+            Scattering {
+                rayleigh: self.rayleigh_scattering * column_r.lane(l) * lit,
+                mie: self.mie_scattering * column_m.lane(l) * lit,
+                transmittance: transmittance.lane(l),
+            }
+        })
+    }
+}
+
+/// A stretch of the view segment along which the height is monotonic and
+/// the light is not cut off, with the node spacing that follows its density.
+#[derive(Clone, Copy)]
+struct Piece<const N: usize> {
+    /// metres from the vertex, at the low end
+    low: Lanes<N>,
+    /// +1 or -1: the direction of t from the low end to the high end
+    sign: Lanes<N>,
+    /// metres: the distance over which the Rayleigh density falls by e at the low end
+    scale: Lanes<N>,
+    /// `1 - e^(-length / scale)`, zero for an empty piece
+    span: Lanes<N>,
+    /// an estimate of the piece's Rayleigh optical length, metres
+    weight: Lanes<N>,
+}
+
+impl<const N: usize> Piece<N> {
+    /// The piece `[from, to]` (t metres from the vertex); the low end is `to`
+    /// if `low_at_to`. `perigee_t` is where the line comes closest to the
+    /// centre, `vertex2` the squared radius at t = 0 and `along` the rate of
+    /// change of the squared radius over 2t there.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn new(
+        from: Lanes<N>,
+        to: Lanes<N>,
+        low_at_to: bool,
+        perigee_t: Lanes<N>,
+        vertex2: Lanes<N>,
+        along: Lanes<N>,
+        planet_radius: f32,
+        scale_height: f32,
+    ) -> Self {
+        let length = (to - from).max(Lanes::splat(0.0));
+        let (low, sign) = if low_at_to {
+            (to, Lanes::splat(-1.0))
+        } else {
+            (from, Lanes::splat(1.0))
+        };
+        let r_low = (vertex2 + low * (along * 2.0 + low))
+            .max(Lanes::splat(0.0))
+            .sqrt();
+        let x0 = (low - perigee_t).abs();
+        // Solves (x0 / r) k / H + k^2 / (2 r H) = 1: the e-folding distance
+        // from both the slope and the curvature of the height.
+        let two_rh = r_low * (2.0 * scale_height);
+        let scale = two_rh / ((x0 * x0 + two_rh).sqrt() + x0);
+        let span = -(-length / scale).exp() + 1.0;
+        let density = (-(r_low - planet_radius).max(Lanes::splat(0.0)) / scale_height).exp();
+        Self {
+            low,
+            sign,
+            scale,
+            span,
+            weight: density * scale * span,
+        }
+    }
+
+    /// The point at u in (0, 1), as t, and dt/du. Nodes spread so that each
+    /// holds about the same Rayleigh optical length.
+    #[inline(always)]
+    fn at(&self, u: Lanes<N>) -> (Lanes<N>, Lanes<N>) {
+        let q = -(u * self.span) + 1.0;
+        let t = self.low - self.sign * self.scale * q.ln();
+        (t, self.scale * self.span / q)
+    }
+
+    #[inline(always)]
+    fn select(self, mask: [bool; N], other: &Self) -> Self {
+        Self {
+            low: Lanes::select(mask, other.low, self.low),
+            sign: Lanes::select(mask, other.sign, self.sign),
+            scale: Lanes::select(mask, other.scale, self.scale),
+            span: Lanes::select(mask, other.span, self.span),
+            weight: Lanes::select(mask, other.weight, self.weight),
+        }
+    }
+}
+
+/// Nodes per piece (as f32, summing to `nodes`): one for each non-empty
+/// piece, the rest in proportion to the pieces' estimated optical lengths.
+/// With fewer nodes than pieces, the heaviest pieces get them.
+#[inline(always)]
+fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lanes<N>; 4] {
+    let mut counts = [Lanes::splat(0.0); 4];
+    for l in 0..N {
+        let weights = pieces.map(|p| {
+            if p.span.0[l] > 0.0 {
+                p.weight.0[l].max(f32::MIN_POSITIVE)
+            } else {
+                0.0
+            }
+        });
+        let mut order = [0, 1, 2, 3];
+        order.sort_by(|&a, &b| weights[b].total_cmp(&weights[a]));
+        let occupied = weights.iter().filter(|w| **w > 0.0).count();
+        let mut left = nodes;
+        if occupied == 0 {
+            counts[0].0[l] = nodes as f32;
+            continue;
+        }
+        let total: f32 = weights.iter().sum();
+        let spare = nodes.saturating_sub(occupied);
+        for &p in order.iter().take(occupied) {
+            let n = (1 + (spare as f32 * weights[p] / total) as usize).min(left);
+            counts[p].0[l] = n as f32;
+            left -= n;
+        }
+        counts[order[0]].0[l] += left as f32;
+    }
+    counts
+}
+
+/// Index in [`quadrature::rules`] of node `j` of the `n`-point rule.
+#[inline(always)]
+fn rule_index(n: usize, j: usize) -> usize {
+    let n = n.clamp(1, quadrature::MAX_RULE);
+    n * (n - 1) / 2 + j.min(n - 1)
+}
