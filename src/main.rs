@@ -1,1 +1,84 @@
-fn main() {}
+mod accuracy;
+mod cli;
+mod table_image;
+
+use std::io::{self, Write};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use orrery_systems::atmosphere::OpticalDepthTable;
+
+use cli::{Command, ParseError, TableOptions};
+
+/// How a run can fail; the two kinds exit differently so that scripts can
+/// tell a mistyped command from a full disk.
+enum Failure {
+    /// The command line asked for something impossible (exit status 2).
+    Usage(String),
+    /// A sound request that could not be carried out (exit status 1).
+    Run(String),
+}
+
+fn main() -> ExitCode {
+    let result = match cli::parse(std::env::args_os().skip(1)) {
+        Ok(command) => run(command),
+        Err(ParseError::NoCommand) => {
+            eprint!("{}", cli::usage());
+            return ExitCode::from(2);
+        }
+        Err(ParseError::Invalid(message)) => Err(Failure::Usage(message)),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Usage(message)) => {
+            eprintln!("orrery: {message}; see `orrery --help`");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(message)) => {
+            eprintln!("orrery: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(command: Command) -> Result<(), Failure> {
+    match command {
+        Command::Help => print(&cli::usage()),
+        Command::Table(options) => table(&options),
+        Command::Accuracy { directions } => accuracy::report(directions, &mut io::stdout().lock())
+            .map_err(|e| Failure::Run(format!("accuracy: {e}"))),
+    }
+}
+
+fn table(options: &TableOptions) -> Result<(), Failure> {
+    let atmosphere = options.preset.atmosphere();
+    let start = Instant::now();
+    let table =
+        OpticalDepthTable::with_size(&atmosphere, options.width, options.height, options.layout)
+            .map_err(|e| {
+                let size = format!("{}x{}", options.width, options.height);
+                Failure::Usage(format!("cannot use `--size {size}`: {e}"))
+            })?;
+    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let image = table_image::channel_strip(&table, &atmosphere);
+    let path = options.out.display();
+    table_image::write_png(&image, &options.out)
+        .map_err(|e| Failure::Run(format!("cannot write `{path}`: {e}")))?;
+    print(&format!(
+        "wrote {path}: {}x{} px, channels 0-3 of the {} {}x{} {} table, built in {build_ms:.1} ms\n",
+        image.width,
+        image.height,
+        options.preset.name(),
+        table.width(),
+        table.height(),
+        cli::layout_name(table.layout()),
+    ))
+}
+
+/// `print!` without its panic when stdout is closed (e.g. piped to `head`).
+fn print(text: &str) -> Result<(), Failure> {
+    io::stdout()
+        .lock()
+        .write_all(text.as_bytes())
+        .map_err(|e| Failure::Run(format!("cannot write to standard output: {e}")))
+}

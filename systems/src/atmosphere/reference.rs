@@ -86,6 +86,11 @@ pub fn scatter_reference_at(
                 1.0 - i as f64 / n as f64
             }
         };
+        // The stretches end where the shadow does, so one test at the middle
+        // holds for the whole stretch; testing at the end nodes would flip
+        // with rounding and cost a first-order error.
+        let dark =
+            light == DVec3::ZERO || in_shadow(vertex + w * (0.5 * (near + far)), light, ground);
         let mut previous_t = far;
         let (mut stretch_r, mut stretch_m) = (DVec3::ZERO, DVec3::ZERO);
         for i in 0..=n {
@@ -99,7 +104,7 @@ pub fn scatter_reference_at(
             previous_t = t;
             let point = vertex + w * t;
             let (density_r, density_m) = model.densities(point.length());
-            let attenuation = if light == DVec3::ZERO || in_shadow(point, light, ground) {
+            let attenuation = if dark {
                 DVec3::ZERO
             } else {
                 let (light_r, light_m) = model.lengths_to_top(point, light, n / 4);

@@ -1,0 +1,417 @@
+//! Command line parsing, by hand: two subcommands whose flags all take one
+//! value do not justify an argument-parsing dependency.
+
+use std::ffi::{OsStr, OsString};
+use std::path::PathBuf;
+
+use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, TableLayout};
+
+/// Ray directions per view that `orrery accuracy` uses unless told otherwise.
+pub const DEFAULT_DIRECTIONS: usize = 60;
+
+/// What the command line asks for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    Help,
+    Table(TableOptions),
+    Accuracy { directions: usize },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct TableOptions {
+    pub preset: Preset,
+    pub layout: TableLayout,
+    /// Texels along the height axis.
+    pub width: usize,
+    /// Texels along the angle axis.
+    pub height: usize,
+    pub out: PathBuf,
+}
+
+/// Why the command line could not be understood.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParseError {
+    /// Nothing was given; the caller decides what that means.
+    NoCommand,
+    /// One line naming what is wrong.
+    Invalid(String),
+}
+
+/// The atmospheres that can be named on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    Earth,
+    Oneil2004,
+}
+
+impl Preset {
+    pub const ALL: [Self; 2] = [Self::Earth, Self::Oneil2004];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Earth => "earth",
+            Self::Oneil2004 => "oneil-2004",
+        }
+    }
+
+    pub fn atmosphere(self) -> Atmosphere {
+        match self {
+            Self::Earth => Atmosphere::earth(),
+            Self::Oneil2004 => Atmosphere::oneil_2004(),
+        }
+    }
+}
+
+/// Both layouts, in the order `orrery accuracy` reports them.
+pub const LAYOUTS: [TableLayout; 2] = [TableLayout::Horizon, TableLayout::Uniform];
+
+pub fn layout_name(layout: TableLayout) -> &'static str {
+    match layout {
+        TableLayout::Horizon => "horizon",
+        TableLayout::Uniform => "uniform",
+    }
+}
+
+pub fn usage() -> String {
+    format!(
+        "\
+Orrery: a small solar system whose bodies have physically based atmospheres.
+
+Usage:
+  orrery table --preset earth|oneil-2004 [--layout horizon|uniform] [--size WxH] --out FILE.png
+      Build an optical-depth lookup table and write its four channels side by
+      side as a greyscale PNG: Rayleigh density, Rayleigh optical length, Mie
+      density, Mie optical length (lengths on a log scale). Columns are
+      heights, ground at left; rows are angles from vertical, 0 deg at top.
+      Defaults: --layout horizon, --size {width}x{height}.
+
+  orrery accuracy [--directions N]
+      Print a Markdown table of the error of per-vertex scattering against
+      the brute-force reference, for both presets and both layouts, with
+      N ray directions per view (default {directions}).
+
+  orrery help | --help | -h
+      Print this help.
+",
+        width = OpticalDepthTable::DEFAULT_WIDTH,
+        height = OpticalDepthTable::DEFAULT_HEIGHT,
+        directions = DEFAULT_DIRECTIONS,
+    )
+}
+
+/// Parses the arguments that follow the program name.
+pub fn parse<I>(args: I) -> Result<Command, ParseError>
+where
+    I: IntoIterator<Item = OsString>,
+{
+    let mut args = Args(args.into_iter());
+    let Some(command) = args.0.next() else {
+        return Err(ParseError::NoCommand);
+    };
+    match text(&command)? {
+        "help" | "--help" | "-h" => Ok(Command::Help),
+        "table" => parse_table(args),
+        "accuracy" => parse_accuracy(args),
+        other if other.starts_with('-') => Err(invalid(format!("unknown option `{other}`"))),
+        other => Err(invalid(format!("unknown command `{other}`"))),
+    }
+}
+
+fn parse_table(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Command, ParseError> {
+    let (mut preset, mut layout, mut size, mut out) = (None, None, None, None);
+    while let Some(flag) = args.next_flag("table")? {
+        match flag.as_str() {
+            "--preset" => set(&mut preset, &flag, preset_named(&args.value(&flag)?)?)?,
+            "--layout" => set(&mut layout, &flag, layout_named(&args.value(&flag)?)?)?,
+            "--size" => set(&mut size, &flag, parse_size(&args.value(&flag)?)?)?,
+            "--out" => set(&mut out, &flag, PathBuf::from(args.value_os(&flag)?))?,
+            "--help" | "-h" => return Ok(Command::Help),
+            other => return Err(invalid(format!("unknown option `{other}` for `table`"))),
+        }
+    }
+    let preset = preset.ok_or_else(|| {
+        invalid("`table` needs `--preset earth` or `--preset oneil-2004`".to_owned())
+    })?;
+    let out = out.ok_or_else(|| invalid("`table` needs `--out FILE.png`".to_owned()))?;
+    let (width, height) = size.unwrap_or((
+        OpticalDepthTable::DEFAULT_WIDTH,
+        OpticalDepthTable::DEFAULT_HEIGHT,
+    ));
+    Ok(Command::Table(TableOptions {
+        preset,
+        layout: layout.unwrap_or_default(),
+        width,
+        height,
+        out,
+    }))
+}
+
+fn parse_accuracy(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Command, ParseError> {
+    let mut directions = None;
+    while let Some(flag) = args.next_flag("accuracy")? {
+        match flag.as_str() {
+            "--directions" => {
+                let value = args.value(&flag)?;
+                let count = value
+                    .parse::<usize>()
+                    .ok()
+                    .filter(|&n| n >= 1)
+                    .ok_or_else(|| {
+                        invalid(format!(
+                            "`--directions` expects a whole number of at least 1, got `{value}`"
+                        ))
+                    })?;
+                set(&mut directions, &flag, count)?;
+            }
+            "--help" | "-h" => return Ok(Command::Help),
+            other => return Err(invalid(format!("unknown option `{other}` for `accuracy`"))),
+        }
+    }
+    Ok(Command::Accuracy {
+        directions: directions.unwrap_or(DEFAULT_DIRECTIONS),
+    })
+}
+
+/// The arguments after the subcommand, read as flags each followed by its value.
+struct Args<I>(I);
+
+impl<I: Iterator<Item = OsString>> Args<I> {
+    fn next_flag(&mut self, command: &str) -> Result<Option<String>, ParseError> {
+        let Some(arg) = self.0.next() else {
+            return Ok(None);
+        };
+        let arg = text(&arg)?;
+        if arg.starts_with('-') {
+            Ok(Some(arg.to_owned()))
+        } else {
+            Err(invalid(format!(
+                "unexpected argument `{arg}` for `{command}`"
+            )))
+        }
+    }
+
+    /// The value after `flag`, kept as the OS gave it so that any file name works.
+    fn value_os(&mut self, flag: &str) -> Result<OsString, ParseError> {
+        let missing = || invalid(format!("missing value for `{flag}`"));
+        let value = self.0.next().ok_or_else(missing)?;
+        // A following flag means the value was left out; a lone `-` or a
+        // negative number is still a value, and gets its own error later.
+        let bytes = value.as_encoded_bytes();
+        if bytes.is_empty() || bytes.starts_with(b"--") || bytes == b"-h" {
+            return Err(missing());
+        }
+        Ok(value)
+    }
+
+    fn value(&mut self, flag: &str) -> Result<String, ParseError> {
+        let value = self.value_os(flag)?;
+        Ok(text(&value)?.to_owned())
+    }
+}
+
+fn set<T>(slot: &mut Option<T>, flag: &str, value: T) -> Result<(), ParseError> {
+    if slot.replace(value).is_some() {
+        return Err(invalid(format!("`{flag}` given more than once")));
+    }
+    Ok(())
+}
+
+fn preset_named(name: &str) -> Result<Preset, ParseError> {
+    Preset::ALL
+        .into_iter()
+        .find(|p| p.name() == name)
+        .ok_or_else(|| {
+            invalid(format!(
+                "unknown preset `{name}` (expected `earth` or `oneil-2004`)"
+            ))
+        })
+}
+
+fn layout_named(name: &str) -> Result<TableLayout, ParseError> {
+    LAYOUTS
+        .into_iter()
+        .find(|&l| layout_name(l) == name)
+        .ok_or_else(|| {
+            invalid(format!(
+                "unknown layout `{name}` (expected `horizon` or `uniform`)"
+            ))
+        })
+}
+
+/// `WxH` in texels. Only the shape is checked here; the table builder owns
+/// the limits and says what they are.
+fn parse_size(value: &str) -> Result<(usize, usize), ParseError> {
+    value
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+        .ok_or_else(|| {
+            invalid(format!(
+                "`--size` expects WIDTHxHEIGHT in texels, e.g. 256x256, got `{value}`"
+            ))
+        })
+}
+
+fn text(arg: &OsStr) -> Result<&str, ParseError> {
+    arg.to_str()
+        .ok_or_else(|| invalid(format!("argument {arg:?} is not valid UTF-8")))
+}
+
+fn invalid(message: String) -> ParseError {
+    ParseError::Invalid(message)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse_strs(args: &[&str]) -> Result<Command, ParseError> {
+        parse(args.iter().map(OsString::from))
+    }
+
+    fn error_of(args: &[&str]) -> String {
+        match parse_strs(args) {
+            Err(ParseError::Invalid(message)) => message,
+            other => panic!("{args:?} parsed as {other:?}"),
+        }
+    }
+
+    #[test]
+    fn no_arguments_is_its_own_error() {
+        assert_eq!(parse_strs(&[]), Err(ParseError::NoCommand));
+    }
+
+    #[test]
+    fn help_in_every_spelling() {
+        for args in [
+            &["help"][..],
+            &["--help"],
+            &["-h"],
+            &["table", "--help"],
+            &["accuracy", "-h"],
+        ] {
+            assert_eq!(parse_strs(args), Ok(Command::Help), "{args:?}");
+        }
+    }
+
+    #[test]
+    fn table_defaults() {
+        let command = parse_strs(&["table", "--preset", "earth", "--out", "t.png"]);
+        assert_eq!(
+            command,
+            Ok(Command::Table(TableOptions {
+                preset: Preset::Earth,
+                layout: TableLayout::Horizon,
+                width: 256,
+                height: 256,
+                out: PathBuf::from("t.png"),
+            }))
+        );
+    }
+
+    #[test]
+    fn table_every_flag_in_any_order() {
+        let command = parse_strs(&[
+            "table",
+            "--out",
+            "dir/t.png",
+            "--size",
+            "32x16",
+            "--layout",
+            "uniform",
+            "--preset",
+            "oneil-2004",
+        ]);
+        assert_eq!(
+            command,
+            Ok(Command::Table(TableOptions {
+                preset: Preset::Oneil2004,
+                layout: TableLayout::Uniform,
+                width: 32,
+                height: 16,
+                out: PathBuf::from("dir/t.png"),
+            }))
+        );
+    }
+
+    #[test]
+    fn accuracy_directions() {
+        assert_eq!(
+            parse_strs(&["accuracy"]),
+            Ok(Command::Accuracy {
+                directions: DEFAULT_DIRECTIONS
+            })
+        );
+        assert_eq!(
+            parse_strs(&["accuracy", "--directions", "8"]),
+            Ok(Command::Accuracy { directions: 8 })
+        );
+    }
+
+    #[test]
+    fn errors_name_the_problem() {
+        let cases: &[(&[&str], &str)] = &[
+            (&["orbit"], "unknown command `orbit`"),
+            (&["--verbose"], "unknown option `--verbose`"),
+            (&["table", "--preset", "mars", "--out", "t.png"], "`mars`"),
+            (&["table", "--preset", "earth", "--layout", "log"], "`log`"),
+            (&["table", "--preset", "earth", "--size", "3x"], "`3x`"),
+            (&["table", "--preset", "earth", "--size", "32"], "`32`"),
+            (&["table", "--preset", "earth", "--size", "-3x4"], "`-3x4`"),
+            (&["table", "--preset", "earth"], "`--out FILE.png`"),
+            (&["table", "--out", "t.png"], "`--preset earth`"),
+            (&["table", "--preset"], "missing value for `--preset`"),
+            (
+                &["table", "--out", "--preset", "earth"],
+                "missing value for `--out`",
+            ),
+            (&["table", "--out", ""], "missing value for `--out`"),
+            (
+                &["table", "--preset", "earth", "--preset", "earth"],
+                "`--preset` given more than once",
+            ),
+            (&["table", "earth"], "unexpected argument `earth`"),
+            (&["table", "--depth", "3"], "unknown option `--depth`"),
+            (&["accuracy", "--directions", "0"], "got `0`"),
+            (&["accuracy", "--directions", "many"], "got `many`"),
+            (&["accuracy", "--directions", "-4"], "got `-4`"),
+            (&["accuracy", "--size", "8x8"], "unknown option `--size`"),
+        ];
+        for (args, expected) in cases {
+            let message = error_of(args);
+            assert!(
+                message.contains(expected),
+                "{args:?}: {message:?} lacks {expected:?}"
+            );
+        }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn output_path_need_not_be_utf8() {
+        use std::os::unix::ffi::OsStringExt;
+        let path = OsString::from_vec(b"t\xff.png".to_vec());
+        let args = ["table", "--preset", "earth", "--out"]
+            .map(OsString::from)
+            .into_iter()
+            .chain([path.clone()]);
+        match parse(args) {
+            Ok(Command::Table(options)) => assert_eq!(options.out, PathBuf::from(path)),
+            other => panic!("{other:?}"),
+        }
+        let bad_flag = [
+            OsString::from("table"),
+            OsString::from_vec(b"--\xff".to_vec()),
+        ];
+        assert!(matches!(parse(bad_flag), Err(ParseError::Invalid(m)) if m.contains("UTF-8")));
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for layout in LAYOUTS {
+            assert_eq!(layout_named(layout_name(layout)), Ok(layout));
+        }
+        for preset in Preset::ALL {
+            assert_eq!(preset_named(preset.name()), Ok(preset));
+        }
+    }
+}

@@ -1,0 +1,348 @@
+//! Per-vertex scattering against the reference and against closed forms,
+//! and its behaviour on every kind of camera and vertex.
+
+use glam::Vec3;
+use orrery_systems::atmosphere::accuracy::{ErrorStats, scatter_errors, standard_views};
+use orrery_systems::atmosphere::{
+    Atmosphere, OpticalDepthTable, Scattering, TableLayout, mie_phase, rayleigh_phase, scatter,
+    scatter_many, scatter_reference, scatter_reference_at,
+};
+use proptest::prelude::*;
+
+/// A Rayleigh-only Earth, for closed forms.
+fn rayleigh_only() -> Atmosphere {
+    Atmosphere {
+        mie_scattering: Vec3::ZERO,
+        mie_extinction: Vec3::ZERO,
+        ..Atmosphere::earth()
+    }
+}
+
+fn assert_close(got: Vec3, want: Vec3, tolerance: f32, what: &str) {
+    let error = ((got - want).abs() / want.abs().max(Vec3::splat(1e-12))).max_element();
+    assert!(
+        error <= tolerance,
+        "{what}: {got} vs {want} ({:.3} %)",
+        error * 100.0
+    );
+}
+
+/// Looking straight up from the ground with the sun overhead, every point's
+/// light path plus camera path is one full vertical column, so T is constant
+/// and the integrals have closed forms.
+#[test]
+fn zenith_view_under_a_zenith_sun_matches_the_closed_form() {
+    let atmosphere = rayleigh_only();
+    let (ground, top, h) = (
+        atmosphere.planet_radius as f64,
+        atmosphere.top_radius as f64,
+        atmosphere.rayleigh_scale_height as f64,
+    );
+    let column = h * (1.0 - (-(top - ground) / h).exp());
+    let beta = atmosphere.rayleigh_scattering.as_dvec3();
+    let transmittance = (-beta * column).exp();
+    let expected_rayleigh = (beta * transmittance * column).as_vec3();
+
+    let camera = Vec3::Z * atmosphere.planet_radius;
+    let vertex = Vec3::Z * atmosphere.top_radius;
+    let reference = scatter_reference(&atmosphere, camera, vertex, Vec3::Z);
+    assert_close(
+        reference.rayleigh,
+        expected_rayleigh,
+        1e-4,
+        "reference in-scatter",
+    );
+    assert_close(
+        reference.transmittance,
+        transmittance.as_vec3(),
+        1e-5,
+        "reference transmittance",
+    );
+
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let fast = scatter(&atmosphere, &table, camera, vertex, Vec3::Z, 4);
+    assert_close(fast.rayleigh, expected_rayleigh, 1e-3, "scatter in-scatter");
+    assert_close(
+        fast.transmittance,
+        transmittance.as_vec3(),
+        1e-4,
+        "scatter transmittance",
+    );
+}
+
+#[test]
+fn reference_is_converged_to_a_tenth_of_a_percent() {
+    for atmosphere in [Atmosphere::earth(), Atmosphere::oneil_2004()] {
+        let views = standard_views(&atmosphere, 6);
+        let mut compared = 0;
+        for view in &views {
+            for (&vertex, reference) in view.vertices.iter().zip(&view.reference) {
+                let finer =
+                    scatter_reference_at(&atmosphere, view.camera, vertex, view.to_light, 2048);
+                for (a, b) in [
+                    (reference.rayleigh, finer.rayleigh),
+                    (reference.mie, finer.mie),
+                    (reference.transmittance, finer.transmittance),
+                ] {
+                    for c in 0..3 {
+                        // Values under 1e-9 are far below anything visible.
+                        if b[c] > 1e-9 {
+                            assert!(
+                                (a[c] - b[c]).abs() <= 1e-3 * b[c],
+                                "{:?}: {a} vs {b}",
+                                view.place
+                            );
+                            compared += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(compared > 200, "only {compared} values compared");
+    }
+}
+
+/// The targets: median and 99th-percentile relative error over the
+/// standard views, for both presets, with the horizon-aware table.
+#[test]
+fn table_path_meets_the_accuracy_targets() {
+    let targets = [(64, 0.003, 0.01), (16, 0.01, 0.05), (4, 0.03, 0.15)];
+    for atmosphere in [Atmosphere::earth(), Atmosphere::oneil_2004()] {
+        let views = standard_views(&atmosphere, 60);
+        let table = OpticalDepthTable::new(&atmosphere).unwrap();
+        for (samples, median, p99) in targets {
+            let stats = ErrorStats::of(scatter_errors(&atmosphere, &table, samples, &views));
+            assert!(stats.vertices > 500, "{stats:?}");
+            assert!(
+                stats.median <= median && stats.p99 <= p99,
+                "{samples} samples: {stats:?}"
+            );
+        }
+    }
+}
+
+/// Why the horizon layout exists: with the seed's uniform rows, a thin
+/// atmosphere's near-horizon rays are far off even with many samples.
+#[test]
+fn uniform_layout_is_worse_near_the_horizon_of_a_thin_atmosphere() {
+    let atmosphere = Atmosphere::earth();
+    let views = standard_views(&atmosphere, 60);
+    let stats = |layout| {
+        let table = OpticalDepthTable::with_size(&atmosphere, 256, 256, layout).unwrap();
+        ErrorStats::of(scatter_errors(&atmosphere, &table, 64, &views))
+    };
+    let (horizon, uniform) = (stats(TableLayout::Horizon), stats(TableLayout::Uniform));
+    assert!(
+        uniform.p99 > 5.0 * horizon.p99,
+        "horizon {horizon:?}, uniform {uniform:?}"
+    );
+}
+
+#[test]
+fn scatter_many_equals_scatter_vertex_by_vertex() {
+    let atmosphere = Atmosphere::earth();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let camera = Vec3::new(1.0e6, -2.0e6, 7.5e6);
+    let to_light = Vec3::new(0.3, 0.5, 0.8).normalize();
+    // 1,037 vertices: not a multiple of the batch or chunk size.
+    let vertices: Vec<Vec3> = (0..1037)
+        .map(|i| {
+            let (theta, phi) = (
+                i as f32 * 2.399_963,
+                (1.0 - 2.0 * (i as f32 + 0.5) / 1037.0).acos(),
+            );
+            let radius = if i % 2 == 0 {
+                atmosphere.planet_radius
+            } else {
+                atmosphere.top_radius
+            };
+            Vec3::new(phi.sin() * theta.cos(), phi.sin() * theta.sin(), phi.cos()) * radius
+        })
+        .collect();
+    for samples in [1, 3, 4, 16] {
+        let mut out = vec![Scattering::NONE; vertices.len()];
+        scatter_many(
+            &atmosphere,
+            &table,
+            camera,
+            to_light,
+            samples,
+            &vertices,
+            &mut out,
+        );
+        for (vertex, many) in vertices.iter().zip(&out) {
+            let one = scatter(&atmosphere, &table, camera, *vertex, to_light, samples);
+            assert_eq!(*many, one, "vertex {vertex}, {samples} samples");
+        }
+    }
+}
+
+fn assert_valid(s: &Scattering, what: &str) {
+    for v in [s.rayleigh, s.mie, s.transmittance] {
+        assert!(v.is_finite() && v.cmpge(Vec3::ZERO).all(), "{what}: {s:?}");
+    }
+    assert!(s.transmittance.cmple(Vec3::ONE).all(), "{what}: {s:?}");
+}
+
+#[test]
+fn every_camera_and_vertex_gives_finite_colours() {
+    let atmosphere = Atmosphere::earth();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let (ground, top) = (atmosphere.planet_radius, atmosphere.top_radius);
+    let to_light = Vec3::new(0.6, 0.0, 0.8);
+    let cameras = [
+        ("far away", Vec3::new(1e11, 0.0, 0.0)),
+        ("just outside", Vec3::new(0.0, 0.0, top + 10.0)),
+        ("on the top sphere", Vec3::new(0.0, 0.0, top)),
+        ("inside", Vec3::new(0.0, 0.0, ground + 20_000.0)),
+        ("2 m up", Vec3::new(0.0, 0.0, ground + 2.0)),
+        ("on the ground", Vec3::new(0.0, 0.0, ground)),
+        ("below the ground", Vec3::new(0.0, 0.0, ground - 5_000.0)),
+        ("at the centre", Vec3::ZERO),
+    ];
+    let vertices = [
+        ("sky overhead", Vec3::new(0.0, 0.0, top)),
+        ("ground below", Vec3::new(0.0, 0.0, ground)),
+        (
+            "sky at the horizon",
+            Vec3::new(top * 0.2, 0.0, (top * top * 0.96).sqrt()),
+        ),
+        ("hidden sky", Vec3::new(0.0, 0.0, -top)),
+        ("hidden ground", Vec3::new(0.0, ground, 0.0)),
+    ];
+    for (camera_name, camera) in cameras {
+        for (vertex_name, vertex) in vertices {
+            for samples in [0, 1, 4, 64, 1000] {
+                let s = scatter(&atmosphere, &table, camera, vertex, to_light, samples);
+                assert_valid(
+                    &s,
+                    &format!("{camera_name} looking at {vertex_name}, {samples} samples"),
+                );
+            }
+        }
+        // A camera at the vertex sees no atmosphere in between (cameras
+        // under the ground are first lifted onto it, away from the vertex).
+        if camera.length() >= ground {
+            let s = scatter(&atmosphere, &table, camera, camera, to_light, 4);
+            assert_eq!(s, Scattering::NONE, "{camera_name} at its own vertex");
+        }
+    }
+}
+
+#[test]
+fn a_camera_below_the_ground_is_clamped_to_it() {
+    let atmosphere = Atmosphere::earth();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let vertex = Vec3::new(3.0e5, 0.0, atmosphere.top_radius * 0.99);
+    let light = Vec3::new(0.0, 0.6, 0.8);
+    let below = scatter(
+        &atmosphere,
+        &table,
+        Vec3::Z * (atmosphere.planet_radius - 100.0),
+        vertex,
+        light,
+        4,
+    );
+    let on = scatter(
+        &atmosphere,
+        &table,
+        Vec3::Z * atmosphere.planet_radius,
+        vertex,
+        light,
+        4,
+    );
+    assert_eq!(below, on);
+    assert!(on.rayleigh.z > 0.0);
+}
+
+#[test]
+fn a_view_that_misses_the_atmosphere_sees_nothing() {
+    let atmosphere = Atmosphere::earth();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let camera = Vec3::new(2.0 * atmosphere.top_radius, 0.0, 0.0);
+    let vertex = Vec3::new(2.0 * atmosphere.top_radius, atmosphere.top_radius, 0.0);
+    assert_eq!(
+        scatter(&atmosphere, &table, camera, vertex, Vec3::X, 4),
+        Scattering::NONE
+    );
+    assert_eq!(
+        scatter_reference(&atmosphere, camera, vertex, Vec3::X),
+        Scattering::NONE
+    );
+}
+
+#[test]
+fn radiance_applies_both_phase_functions() {
+    let s = Scattering {
+        rayleigh: Vec3::new(1.0, 2.0, 3.0),
+        mie: Vec3::splat(0.5),
+        transmittance: Vec3::ONE,
+    };
+    let view = Vec3::X;
+    let light = Vec3::new(0.6, 0.8, 0.0);
+    let got = s.radiance(view, light, 0.8, Vec3::splat(2.0));
+    let want = 2.0 * (s.rayleigh * rayleigh_phase(0.6) + s.mie * mie_phase(0.6, 0.8));
+    assert!((got - want).abs().max_element() < 1e-6, "{got} vs {want}");
+}
+
+fn any_atmosphere() -> impl Strategy<Value = Atmosphere> {
+    (
+        1.0f32..1e7,
+        0.001f32..0.5,
+        0.01f32..1.0,
+        0.01f32..1.0,
+        0.0f32..1.0,
+        0.0f32..1.0,
+        1.0f32..3.0,
+        -0.95f32..0.95,
+    )
+        .prop_map(
+            |(radius, shell, rayleigh_h, mie_h, rayleigh, mie, absorption, g)| {
+                let thickness = radius * shell;
+                // Coefficients up to an optical depth of ~30 across the shell.
+                let per_metre = 30.0 / thickness;
+                Atmosphere {
+                    planet_radius: radius,
+                    top_radius: radius + thickness,
+                    rayleigh_scattering: Vec3::new(0.2, 0.5, 1.0) * rayleigh * per_metre,
+                    rayleigh_scale_height: rayleigh_h * thickness,
+                    mie_scattering: Vec3::splat(mie * per_metre),
+                    mie_extinction: Vec3::splat(mie * per_metre * absorption),
+                    mie_scale_height: mie_h * thickness,
+                    mie_g: g,
+                }
+            },
+        )
+}
+
+fn any_direction() -> impl Strategy<Value = Vec3> {
+    (-1.0f32..1.0, 0.0f32..std::f32::consts::TAU).prop_map(|(z, phi)| {
+        let s = (1.0 - z * z).sqrt();
+        Vec3::new(s * phi.cos(), s * phi.sin(), z)
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    #[test]
+    fn scatter_is_never_nan_or_infinite(
+        atmosphere in any_atmosphere(),
+        camera_dir in any_direction(),
+        vertex_dir in any_direction(),
+        light in any_direction(),
+        camera_height in -0.5f32..20.0,
+        vertex_height in 0.0f32..1.0,
+        samples in 0u32..80,
+    ) {
+        prop_assert!(atmosphere.validate().is_ok());
+        let table = OpticalDepthTable::with_size(&atmosphere, 32, 32, TableLayout::Horizon).unwrap();
+        let thickness = atmosphere.thickness();
+        let camera = camera_dir * (atmosphere.planet_radius + camera_height * thickness);
+        let vertex = vertex_dir * (atmosphere.planet_radius + vertex_height * thickness);
+        let s = scatter(&atmosphere, &table, camera, vertex, light, samples);
+        for v in [s.rayleigh, s.mie, s.transmittance] {
+            prop_assert!(v.is_finite() && v.cmpge(Vec3::ZERO).all(), "{:?}", s);
+        }
+        prop_assert!(s.transmittance.cmple(Vec3::ONE).all(), "{:?}", s);
+    }
+}

@@ -1,0 +1,249 @@
+//! The `orrery` binary as a user meets it: exit statuses, messages and the
+//! files it writes.
+
+use std::fs;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn orrery(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_orrery"))
+        .args(args)
+        .output()
+        .expect("the orrery binary runs")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// A path of its own for each test, so that tests run in parallel.
+fn scratch(name: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = fs::remove_file(&path);
+    path
+}
+
+struct Decoded {
+    width: u32,
+    height: u32,
+    /// One byte a pixel.
+    grey: Vec<u8>,
+}
+
+fn decode(path: &Path) -> Decoded {
+    let file = BufReader::new(fs::File::open(path).expect("the PNG exists"));
+    let mut reader = png::Decoder::new(file).read_info().expect("a PNG header");
+    let mut buffer = vec![0; reader.output_buffer_size().expect("a sane size")];
+    let info = reader.next_frame(&mut buffer).expect("PNG pixels");
+    assert_eq!(info.bit_depth, png::BitDepth::Eight);
+    let channels = info.color_type.samples();
+    assert!(
+        matches!(
+            info.color_type,
+            png::ColorType::Grayscale | png::ColorType::Rgb
+        ),
+        "{:?}",
+        info.color_type
+    );
+    buffer.truncate(info.buffer_size());
+    Decoded {
+        width: info.width,
+        height: info.height,
+        // Red stands for grey in an RGB image.
+        grey: buffer.iter().step_by(channels).copied().collect(),
+    }
+}
+
+#[test]
+fn table_writes_the_four_channels_side_by_side() {
+    let path = scratch("earth-32x16.png");
+    let output = orrery(&[
+        "table",
+        "--preset",
+        "earth",
+        "--size",
+        "32x16",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let said = stdout(&output);
+    assert_eq!(said.lines().count(), 1, "{said}");
+    assert!(said.contains(path.to_str().unwrap()), "{said}");
+    assert!(said.contains(" ms"), "{said}");
+
+    let image = decode(&path);
+    let (w, h) = (32, 16);
+    assert_eq!((image.width, image.height), (4 * w + 3 * 4, h));
+    let at = |column: u32, row: u32| image.grey[(row * image.width + column) as usize];
+    // Straight down from the ground hits the planet: no density there.
+    assert_eq!(at(0, h - 1), 0);
+    // Straight up from the ground: full density.
+    assert_eq!(at(0, 0), 255);
+    assert!((0..w).any(|column| at(column, 0) > 0));
+    for row in 0..h {
+        for gap in 0..3 {
+            for column in 0..4 {
+                assert_eq!(
+                    at(w + gap * (w + 4) + column, row),
+                    0,
+                    "gap {gap}, row {row}"
+                );
+            }
+        }
+    }
+    // Optical lengths are normalised per channel: each panel reaches white.
+    for panel in [1, 3] {
+        let left = panel * (w + 4);
+        let max = (0..h)
+            .flat_map(|row| (left..left + w).map(move |column| (column, row)))
+            .map(|(column, row)| at(column, row))
+            .max();
+        assert_eq!(max, Some(255), "panel {panel}");
+    }
+}
+
+#[test]
+fn uniform_layout_accepts_an_odd_height() {
+    let path = scratch("oneil-uniform-8x5.png");
+    let out = path.to_str().unwrap();
+    let args = |layout| {
+        [
+            "table",
+            "--preset",
+            "oneil-2004",
+            "--layout",
+            layout,
+            "--size",
+            "8x5",
+            "--out",
+            out,
+        ]
+    };
+    let output = orrery(&args("uniform"));
+    assert!(output.status.success(), "{}", stderr(&output));
+    let image = decode(&path);
+    assert_eq!((image.width, image.height), (4 * 8 + 3 * 4, 5));
+
+    // The horizon layout needs an even number of rows.
+    let output = orrery(&args("horizon"));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("table height"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn bad_input_exits_2_and_names_the_problem() {
+    let path = scratch("never-written.png");
+    let out = path.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["table", "--preset", "mars", "--out", out], "mars"),
+        (
+            &["table", "--preset", "earth", "--size", "3x", "--out", out],
+            "3x",
+        ),
+        (
+            &["table", "--preset", "earth", "--size", "1x8", "--out", out],
+            "table width",
+        ),
+        (&["table", "--preset", "earth", "--size", "32x16"], "--out"),
+        (&["table", "--preset", "earth", "--out"], "--out"),
+        (&["table", "--preset", "earth", "--bogus", "1"], "--bogus"),
+        (&["accuracy", "--directions", "eight"], "eight"),
+        (&["orbit"], "orbit"),
+    ];
+    for (args, problem) in cases {
+        let output = orrery(args);
+        let message = stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {message}");
+        assert!(message.contains(problem), "{args:?}: {message}");
+        assert!(message.contains("orrery --help"), "{args:?}: {message}");
+        assert_eq!(message.lines().count(), 1, "{args:?}: {message}");
+        assert!(output.stdout.is_empty(), "{args:?}");
+    }
+    assert!(!path.exists());
+}
+
+#[test]
+fn unwritable_output_exits_1_naming_the_path() {
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("no-such-dir/table.png");
+    let output = orrery(&[
+        "table",
+        "--preset",
+        "earth",
+        "--size",
+        "4x4",
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        stderr(&output).contains(path.to_str().unwrap()),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn help_goes_to_stdout_and_no_arguments_to_stderr() {
+    for spelling in ["--help", "help", "-h"] {
+        let output = orrery(&[spelling]);
+        assert!(output.status.success(), "{spelling}");
+        assert!(
+            stdout(&output).contains("orrery table --preset"),
+            "{spelling}"
+        );
+    }
+    let output = orrery(&[]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(output.stdout.is_empty());
+    assert!(stderr(&output).contains("orrery table --preset"));
+}
+
+#[test]
+fn accuracy_prints_a_markdown_table() {
+    let output = orrery(&["accuracy", "--directions", "8"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("| atmosphere | layout | samples | median | 99th percentile | worst | vertices |")
+    );
+    assert!(lines.next().unwrap().starts_with("| --- |"));
+    let rows: Vec<Vec<&str>> = lines
+        .map(|line| {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            assert_eq!(cells.len(), 9, "{line}");
+            cells[1..8].to_vec()
+        })
+        .collect();
+    assert_eq!(rows.len(), 20, "{text}");
+    for preset in ["earth", "oneil-2004"] {
+        for layout in ["horizon", "uniform"] {
+            let samples: Vec<&str> = rows
+                .iter()
+                .filter(|row| row[0] == preset && row[1] == layout)
+                .map(|row| row[2])
+                .collect();
+            assert_eq!(samples, ["3", "4", "8", "16", "64"], "{preset} {layout}");
+        }
+    }
+    for row in &rows {
+        for percent in &row[3..6] {
+            let number = percent.strip_suffix('%').expect("a percentage");
+            let (_, decimals) = number.split_once('.').expect("decimals");
+            assert_eq!(decimals.len(), 2, "{percent}");
+            assert!(number.parse::<f32>().unwrap() >= 0.0, "{percent}");
+        }
+        assert!(row[6].parse::<usize>().unwrap() > 0, "{row:?}");
+    }
+}
