@@ -1,1 +1,188 @@
-fn main() {}
+//! Table build time, vertex colours per second on one core and on all, the
+//! reference's cost per vertex, and the error against the reference; after
+//! criterion's own report it prints the whole as one Markdown table.
+//!
+//! `cargo bench -p orrery-systems --bench atmosphere`
+
+use std::time::{Duration, Instant};
+
+use criterion::{BenchmarkId, Criterion, Throughput};
+use glam::Vec3;
+use orrery_systems::atmosphere::accuracy::{ErrorStats, scatter_errors, standard_views};
+use orrery_systems::atmosphere::{
+    Atmosphere, OpticalDepthTable, Scattering, TableLayout, scatter_many, scatter_reference,
+};
+
+const LAYOUTS: [TableLayout; 2] = [TableLayout::Horizon, TableLayout::Uniform];
+const SIZES: [usize; 2] = [128, 256];
+const SAMPLES: [u32; 4] = [3, 4, 8, 16];
+
+/// Vertices of a sky shell and a ground sphere, 20,481 each (about the
+/// default mesh of one body), spread evenly on a Fibonacci spiral.
+fn body_vertices(atmosphere: &Atmosphere) -> Vec<Vec3> {
+    let n = 20_481;
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    [atmosphere.top_radius, atmosphere.planet_radius]
+        .into_iter()
+        .flat_map(|radius| {
+            (0..n).map(move |i| {
+                let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+                let s = (1.0 - z * z).sqrt();
+                let phi = golden * i as f32;
+                Vec3::new(s * phi.cos(), s * phi.sin(), z) * radius
+            })
+        })
+        .collect()
+}
+
+/// A camera in orbit, three planet radii out, with the sun 45 degrees off.
+fn orbit(atmosphere: &Atmosphere) -> (Vec3, Vec3) {
+    (
+        Vec3::new(0.0, 0.0, 3.0 * atmosphere.planet_radius),
+        Vec3::new(0.7071, 0.0, 0.7071),
+    )
+}
+
+fn single_thread() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool")
+}
+
+fn colour_all(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    samples: u32,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
+    let (camera, to_light) = orbit(atmosphere);
+    scatter_many(atmosphere, table, camera, to_light, samples, vertices, out);
+}
+
+fn bench(c: &mut Criterion) {
+    let earth = Atmosphere::earth();
+    let mut group = c.benchmark_group("table_build");
+    for layout in LAYOUTS {
+        for size in SIZES {
+            group.bench_with_input(
+                BenchmarkId::new(format!("{layout:?}"), size),
+                &size,
+                |b, &size| {
+                    b.iter(|| OpticalDepthTable::with_size(&earth, size, size, layout).unwrap())
+                },
+            );
+        }
+    }
+    group.finish();
+
+    let table = OpticalDepthTable::new(&earth).unwrap();
+    let vertices = body_vertices(&earth);
+    let mut out = vec![Scattering::NONE; vertices.len()];
+    let one = single_thread();
+    let mut group = c.benchmark_group("scatter_many");
+    group.throughput(Throughput::Elements(vertices.len() as u64));
+    for samples in SAMPLES {
+        group.bench_function(BenchmarkId::new("all_cores", samples), |b| {
+            b.iter(|| colour_all(&earth, &table, samples, &vertices, &mut out))
+        });
+        group.bench_function(BenchmarkId::new("one_core", samples), |b| {
+            b.iter(|| one.install(|| colour_all(&earth, &table, samples, &vertices, &mut out)))
+        });
+    }
+    group.finish();
+
+    let (camera, to_light) = orbit(&earth);
+    c.bench_function("reference_per_vertex", |b| {
+        b.iter(|| scatter_reference(&earth, camera, vertices[20_481], to_light))
+    });
+}
+
+/// Seconds per call of `f`, the best of several runs of at least 0.2 s.
+fn seconds_per_call(mut f: impl FnMut()) -> f64 {
+    f();
+    (0..5)
+        .map(|_| {
+            let start = Instant::now();
+            let mut calls = 0;
+            while start.elapsed() < Duration::from_millis(200) {
+                f();
+                calls += 1;
+            }
+            start.elapsed().as_secs_f64() / calls as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn print_summary() {
+    let earth = Atmosphere::earth();
+    println!("\n| table build (Earth) | 128² | 256² |\n| --- | --- | --- |");
+    for layout in LAYOUTS {
+        let ms = SIZES.map(|size| {
+            1e3 * seconds_per_call(|| {
+                drop(OpticalDepthTable::with_size(&earth, size, size, layout).unwrap())
+            })
+        });
+        println!("| {layout:?} | {:.2} ms | {:.2} ms |", ms[0], ms[1]);
+    }
+
+    let table = OpticalDepthTable::new(&earth).unwrap();
+    let vertices = body_vertices(&earth);
+    let mut out = vec![Scattering::NONE; vertices.len()];
+    let one = single_thread();
+    println!(
+        "\n| samples | vertex colours/s, 1 core | all {} cores |\n| --- | --- | --- |",
+        rayon::current_num_threads()
+    );
+    for samples in SAMPLES {
+        let rate = |seconds: f64| vertices.len() as f64 / seconds / 1e6;
+        let single = rate(seconds_per_call(|| {
+            one.install(|| colour_all(&earth, &table, samples, &vertices, &mut out))
+        }));
+        let all = rate(seconds_per_call(|| {
+            colour_all(&earth, &table, samples, &vertices, &mut out)
+        }));
+        println!("| {samples} | {single:.1} M | {all:.1} M |");
+    }
+
+    let (camera, to_light) = orbit(&earth);
+    let reference = seconds_per_call(|| {
+        drop(scatter_reference(
+            &earth,
+            camera,
+            vertices[20_481],
+            to_light,
+        ))
+    });
+    println!("\nreference: {:.2} ms per vertex", reference * 1e3);
+
+    println!(
+        "\n| atmosphere | layout | samples | median error | 99th percentile |\n| --- | --- | --- | --- | --- |"
+    );
+    for (name, atmosphere) in [("Earth", earth), ("O'Neil 2004", Atmosphere::oneil_2004())] {
+        let views = standard_views(&atmosphere, 60);
+        for layout in LAYOUTS {
+            let table = OpticalDepthTable::with_size(&atmosphere, 256, 256, layout).unwrap();
+            for samples in [3, 4, 8, 16, 64] {
+                let stats = ErrorStats::of(scatter_errors(&atmosphere, &table, samples, &views));
+                println!(
+                    "| {name} | {layout:?} | {samples} | {:.2} % | {:.2} % |",
+                    stats.median * 100.0,
+                    stats.p99 * 100.0
+                );
+            }
+        }
+    }
+}
+
+fn main() {
+    let mut criterion = Criterion::default()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(10)
+        .configure_from_args();
+    bench(&mut criterion);
+    criterion.final_summary();
+    print_summary();
+}

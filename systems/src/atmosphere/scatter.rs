@@ -445,7 +445,9 @@ impl<const N: usize> Piece<N> {
         let x0 = (low - perigee_t).abs();
         // Solves (x0 / r) k / H + k^2 / (2 r H) = 1: the e-folding distance
         // from both the slope and the curvature of the height.
-        let two_rh = r_low * (2.0 * scale_height);
+        // Inside the planet (hidden vertices) the shape of the ground's
+        // density is as good as any, and keeps the scale finite.
+        let two_rh = r_low.max(Lanes::splat(planet_radius)) * (2.0 * scale_height);
         let scale = two_rh / ((x0 * x0 + two_rh).sqrt() + x0);
         let span = -(-length / scale).exp() + 1.0;
         let density = (-(r_low - planet_radius).max(Lanes::splat(0.0)) / scale_height).exp();
@@ -480,35 +482,48 @@ impl<const N: usize> Piece<N> {
 }
 
 /// Nodes per piece (as f32, summing to `nodes`): one for each non-empty
-/// piece, the rest in proportion to the pieces' estimated optical lengths.
-/// With fewer nodes than pieces, the heaviest pieces get them.
+/// piece, the rest in proportion to the pieces' estimated optical lengths,
+/// and what rounding leaves to the heaviest. With fewer nodes than pieces,
+/// the heaviest piece gets them all.
 #[inline(always)]
 fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lanes<N>; 4] {
-    let mut counts = [Lanes::splat(0.0); 4];
-    for l in 0..N {
-        let weights = pieces.map(|p| {
-            if p.span.0[l] > 0.0 {
-                p.weight.0[l].max(f32::MIN_POSITIVE)
-            } else {
-                0.0
-            }
-        });
-        let mut order = [0, 1, 2, 3];
-        order.sort_by(|&a, &b| weights[b].total_cmp(&weights[a]));
-        let occupied = weights.iter().filter(|w| **w > 0.0).count();
-        let mut left = nodes;
-        if occupied == 0 {
-            counts[0].0[l] = nodes as f32;
-            continue;
-        }
-        let total: f32 = weights.iter().sum();
-        let spare = nodes.saturating_sub(occupied);
-        for &p in order.iter().take(occupied) {
-            let n = (1 + (spare as f32 * weights[p] / total) as usize).min(left);
-            counts[p].0[l] = n as f32;
-            left -= n;
-        }
-        counts[order[0]].0[l] += left as f32;
+    let k = nodes as f32;
+    let weights = pieces.map(|p| {
+        Lanes::select(
+            p.span.le(Lanes::splat(0.0)),
+            Lanes::splat(0.0),
+            p.weight.clamp(f32::MIN_POSITIVE, f32::MAX),
+        )
+    });
+    let occupied = weights.iter().fold(Lanes::splat(0.0), |n, w| {
+        n + Lanes::select(
+            Lanes::splat(0.0).lt(*w),
+            Lanes::splat(1.0),
+            Lanes::splat(0.0),
+        )
+    });
+    let total = weights
+        .iter()
+        .fold(Lanes::splat(0.0), |sum, w| sum + *w)
+        .max(Lanes::splat(f32::MIN_POSITIVE));
+    let spare = (-occupied + k).max(Lanes::splat(0.0));
+    let enough = occupied.le(Lanes::splat(k));
+    let mut heaviest = Lanes::splat(0.0);
+    let mut heaviest_weight = weights[0];
+    for (p, w) in weights.iter().enumerate().skip(1) {
+        let heavier = heaviest_weight.lt(*w);
+        heaviest = Lanes::select(heavier, Lanes::splat(p as f32), heaviest);
+        heaviest_weight = heaviest_weight.max(*w);
+    }
+    let mut counts = weights.map(|w| {
+        let share = (spare * w / total).map(f32::floor) + 1.0;
+        Lanes::select(Lanes::splat(0.0).lt(w), share, Lanes::splat(0.0))
+    });
+    let given = counts.iter().fold(Lanes::splat(0.0), |sum, c| sum + *c);
+    for (p, count) in counts.iter_mut().enumerate() {
+        let is_heaviest = heaviest.map(|h| if h == p as f32 { 1.0 } else { 0.0 });
+        let fair = *count + is_heaviest * (-given + k);
+        *count = Lanes::select(enough, fair, is_heaviest * k);
     }
     counts
 }

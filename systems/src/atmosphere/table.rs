@@ -62,7 +62,7 @@ pub struct OpticalDepthTable {
 
 /// Gauss-Legendre order used per monotonic stretch of ray when building.
 /// After the exponential substitution in [`climb_length`] the integrand is
-/// nearly flat, so 12 nodes reach ~1e-6 relative error.
+/// nearly flat; 12 nodes keep every texel within 1e-4 of a 10,000-step integral (8 do not).
 const BUILD_NODES: usize = 12;
 
 impl OpticalDepthTable {
