@@ -39,7 +39,11 @@ fn body_vertices(atmosphere: &Atmosphere) -> Vec<Vec3> {
 fn orbit(atmosphere: &Atmosphere) -> (Vec3, Vec3) {
     (
         Vec3::new(0.0, 0.0, 3.0 * atmosphere.planet_radius),
-        Vec3::new(0.7071, 0.0, 0.7071),
+        Vec3::new(
+            std::f32::consts::FRAC_1_SQRT_2,
+            0.0,
+            std::f32::consts::FRAC_1_SQRT_2,
+        ),
     )
 }
 
@@ -148,12 +152,12 @@ fn print_summary() {
 
     let (camera, to_light) = orbit(&earth);
     let reference = seconds_per_call(|| {
-        drop(scatter_reference(
+        std::hint::black_box(scatter_reference(
             &earth,
             camera,
             vertices[20_481],
             to_light,
-        ))
+        ));
     });
     println!("\nreference: {:.2} ms per vertex", reference * 1e3);
 
