@@ -10,13 +10,12 @@
 //!
 //! Two things make 4 nodes accurate on thin shells where the seed's evenly
 //! spaced midpoints are not:
-//! - the integrand `density * e^(-tau)` is integrated exactly between nodes
-//!   as an exponential through the two node values (it is close to one,
-//!   since density falls exponentially with height), instead of as a
-//!   constant;
-//! - the nodes are placed only on the lit part of the segment, which is
-//!   found exactly by intersecting the segment with the planet's shadow
-//!   cylinder, so no node is wasted in the dark and the terminator is sharp.
+//! - the nodes go only on the lit part of the segment, found exactly by
+//!   intersecting it with the planet's shadow cylinder, cut at the perigee
+//!   so that the height is monotonic on every piece;
+//! - on each piece they are Gauss-Legendre points of an exponential
+//!   substitution that gives every node about the same Rayleigh optical
+//!   length, so the integrand they sample is nearly flat.
 
 use glam::Vec3;
 use rayon::prelude::*;
