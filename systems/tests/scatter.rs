@@ -4,8 +4,8 @@
 use glam::Vec3;
 use orrery_systems::atmosphere::accuracy::{ErrorStats, presets, scatter_errors, standard_views};
 use orrery_systems::atmosphere::{
-    Atmosphere, OpticalDepthTable, Scattering, TableLayout, mie_phase, rayleigh_phase, scatter,
-    scatter_many, scatter_reference, scatter_reference_at,
+    Atmosphere, InstructionSet, OpticalDepthTable, Scattering, TableLayout, mie_phase,
+    rayleigh_phase, scatter, scatter_many, scatter_reference, scatter_reference_at,
 };
 use proptest::prelude::*;
 
@@ -164,8 +164,10 @@ fn uniform_layout_is_worse_near_the_horizon_of_a_thin_atmosphere() {
     );
 }
 
+/// Every instruction set does the same arithmetic in the same order, so
+/// each agrees with the one-vertex path to the bit.
 #[test]
-fn scatter_many_equals_scatter_vertex_by_vertex() {
+fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
     let atmosphere = Atmosphere::earth();
     let table = OpticalDepthTable::new(&atmosphere).unwrap();
     let camera = Vec3::new(1.0e6, -2.0e6, 7.5e6);
@@ -185,20 +187,28 @@ fn scatter_many_equals_scatter_vertex_by_vertex() {
             Vec3::new(phi.sin() * theta.cos(), phi.sin() * theta.sin(), phi.cos()) * radius
         })
         .collect();
+    let supported: Vec<_> = InstructionSet::ALL
+        .into_iter()
+        .filter(|&set| set <= InstructionSet::detected())
+        .collect();
     for samples in [1, 3, 4, 16] {
-        let mut out = vec![Scattering::NONE; vertices.len()];
-        scatter_many(
-            &atmosphere,
-            &table,
-            camera,
-            to_light,
-            samples,
-            &vertices,
-            &mut out,
-        );
-        for (vertex, many) in vertices.iter().zip(&out) {
-            let one = scatter(&atmosphere, &table, camera, *vertex, to_light, samples);
-            assert_eq!(*many, one, "vertex {vertex}, {samples} samples");
+        for &set in &supported {
+            let mut out = vec![Scattering::NONE; vertices.len()];
+            set.limit(|| {
+                scatter_many(
+                    &atmosphere,
+                    &table,
+                    camera,
+                    to_light,
+                    samples,
+                    &vertices,
+                    &mut out,
+                )
+            });
+            for (vertex, many) in vertices.iter().zip(&out) {
+                let one = scatter(&atmosphere, &table, camera, *vertex, to_light, samples);
+                assert_eq!(*many, one, "{set:?}, vertex {vertex}, {samples} samples");
+            }
         }
     }
 }

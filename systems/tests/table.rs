@@ -1,6 +1,6 @@
 //! The optical-depth table against an independent 10,000-step integral.
 
-use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, TableLayout};
+use orrery_systems::atmosphere::{Atmosphere, InstructionSet, OpticalDepthTable, TableLayout};
 
 /// Optical lengths (metres) of the ray from `radius` with direction cosine
 /// `mu` to the top, by the midpoint rule with 10,000 steps on each stretch
@@ -146,6 +146,23 @@ fn optical_lengths_of_hit_rays_are_finite_and_continuous_in_angle() {
                 "{layout:?} at mu {mu}: {previous} -> {now}"
             );
             previous = now;
+        }
+    }
+}
+
+#[test]
+fn every_instruction_set_builds_the_same_table() {
+    let atmosphere = Atmosphere::earth();
+    let build = |set: InstructionSet| {
+        set.limit(|| {
+            // 100 columns: not a multiple of either batch width.
+            OpticalDepthTable::with_size(&atmosphere, 100, 64, TableLayout::Horizon).unwrap()
+        })
+    };
+    let portable = build(InstructionSet::Portable);
+    for set in InstructionSet::ALL {
+        if set <= InstructionSet::detected() {
+            assert_eq!(build(set), portable, "{set:?}");
         }
     }
 }

@@ -2,6 +2,7 @@
 //! O'Neil's (2004) optical-depth lookup table, beside a brute-force reference.
 
 pub mod accuracy;
+mod instructions;
 mod lanes;
 mod parameters;
 mod phase;
@@ -10,6 +11,7 @@ mod reference;
 mod scatter;
 mod table;
 
+pub use instructions::InstructionSet;
 pub use parameters::{Atmosphere, AtmosphereError};
 pub use phase::{mie_phase, rayleigh_phase};
 pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};

@@ -22,6 +22,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use super::instructions::{Batches, InstructionSet};
 use super::lanes::{Lanes, Lanes3, each};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
@@ -83,8 +84,8 @@ pub fn scatter(
     view.scatter_lanes::<1>(table, &[vertex])[0]
 }
 
-/// [`scatter`] for every vertex, on all cores and eight vertices per SIMD
-/// batch; `out[i]` receives the result for `vertices[i]`.
+/// [`scatter`] for every vertex, on all cores and in SIMD batches of 8 or 16
+/// vertices (see [`InstructionSet`]); `out[i]` receives the result for `vertices[i]`.
 ///
 /// # Panics
 /// If `out` and `vertices` differ in length.
@@ -105,51 +106,37 @@ pub fn scatter_many(
     // Large enough to amortise rayon's scheduling, small enough to balance.
     const CHUNK: usize = 1024;
     let view = View::new(atmosphere, camera, to_light, samples);
+    // Read here: rayon's threads do not share this thread's limit.
+    let instructions = InstructionSet::current();
     out.par_chunks_mut(CHUNK)
         .zip(vertices.par_chunks(CHUNK))
-        .for_each(|(out, vertices)| scatter_chunk(&view, table, vertices, out));
+        .for_each(|(out, vertices)| {
+            instructions.run(ScatterChunk {
+                view: &view,
+                table,
+                vertices,
+                out,
+            })
+        });
 }
 
-/// SIMD width of a batch: one AVX2 register of f32.
-const BATCH: usize = 8;
-
-fn scatter_chunk(
-    view: &View,
-    table: &OpticalDepthTable,
-    vertices: &[Vec3],
-    out: &mut [Scattering],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has just been found to support AVX2.
-        return unsafe { scatter_chunk_avx2(view, table, vertices, out) };
-    }
-    scatter_chunk_batches(view, table, vertices, out);
+/// Consecutive vertices, coloured a batch at a time.
+struct ScatterChunk<'a> {
+    view: &'a View,
+    table: &'a OpticalDepthTable,
+    vertices: &'a [Vec3],
+    out: &'a mut [Scattering],
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn scatter_chunk_avx2(
-    view: &View,
-    table: &OpticalDepthTable,
-    vertices: &[Vec3],
-    out: &mut [Scattering],
-) {
-    scatter_chunk_batches(view, table, vertices, out);
-}
-
-#[inline(always)]
-fn scatter_chunk_batches(
-    view: &View,
-    table: &OpticalDepthTable,
-    vertices: &[Vec3],
-    out: &mut [Scattering],
-) {
-    for (out, vertices) in out.chunks_mut(BATCH).zip(vertices.chunks(BATCH)) {
-        // A short last batch repeats its final vertex; the copies are dropped.
-        let batch: [Vec3; BATCH] = each(|i| vertices[i.min(vertices.len() - 1)]);
-        let result = view.scatter_lanes::<BATCH>(table, &batch);
-        out.copy_from_slice(&result[..out.len()]);
+impl Batches for ScatterChunk<'_> {
+    #[inline(always)]
+    fn run<const N: usize>(self) {
+        for (out, vertices) in self.out.chunks_mut(N).zip(self.vertices.chunks(N)) {
+            // A short last batch repeats its final vertex; the copies are dropped.
+            let batch: [Vec3; N] = each(|i| vertices[i.min(vertices.len() - 1)]);
+            let result = self.view.scatter_lanes::<N>(self.table, &batch);
+            out.copy_from_slice(&result[..out.len()]);
+        }
     }
 }
 

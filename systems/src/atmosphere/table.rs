@@ -25,6 +25,7 @@ use std::f64::consts::PI;
 
 use rayon::prelude::*;
 
+use super::instructions::{Batches, InstructionSet};
 use super::lanes::{Lanes, each};
 use super::parameters::{Atmosphere, AtmosphereError};
 use super::quadrature::gauss_legendre;
@@ -65,9 +66,6 @@ pub struct OpticalDepthTable {
 /// integrand is nearly flat; 12 nodes keep every texel within 1e-4 of a
 /// 10,000-step integral (8 do not).
 const BUILD_NODES: usize = 12;
-
-/// Texels of a row built together: one AVX2 register of f32.
-const BUILD_LANES: usize = 8;
 
 impl OpticalDepthTable {
     /// Default size: 256 heights by 256 angles.
@@ -126,13 +124,14 @@ impl OpticalDepthTable {
         let shell = Shell::new(atmosphere);
         let (columns, rows) = (table.width, table.height);
         let geometry = table.clone_geometry();
+        let instructions = InstructionSet::current();
         table
             .texels
             .par_chunks_mut(columns * 4)
             .enumerate()
             .for_each(|(row, texels)| {
                 let v = row as f64 / (rows - 1) as f64;
-                shell.build_row(&geometry, v, texels);
+                shell.build_row(instructions, &geometry, v, texels);
             });
         Ok(table)
     }
@@ -210,42 +209,68 @@ impl OpticalDepthTable {
                 unsafe { (column.0[i].to_int_unchecked(), row.0[i].to_int_unchecked()) };
             (row * self.width as i32 + column) * 4
         });
-        let stride = self.width * 4;
         assert!(channels.iter().all(|&c| c < 4), "a texel has four channels");
-        // Loops rather than closures: LLVM leaves a closure called from
-        // several places out of line, where the caller's AVX2 is lost.
+        // SAFETY: column <= width - 2 and row <= height - 2 (above).
+        let filtered = unsafe { self.filter(&base, fx, fy) };
         let mut out = [Lanes::splat(0.0); C];
         for (out, &c) in out.iter_mut().zip(&channels) {
-            // SAFETY: column <= width - 2 and row <= height - 2 (above), so
-            // base is a texel neither in the last row nor the last column,
-            // and c < 4 (asserted above).
-            let [a, b, d, e] = unsafe {
-                [
-                    self.gather(&base, c),
-                    self.gather(&base, c + 4),
-                    self.gather(&base, c + stride),
-                    self.gather(&base, c + stride + 4),
-                ]
-            };
-            let top = a + (b - a) * fx;
-            let bottom = d + (e - d) * fx;
-            *out = top + (bottom - top) * fy;
+            *out = filtered[c];
         }
         out
     }
 
-    /// The value `offset` places past each lane's `base` texel index.
+    /// All four channels, bilinearly filtered between the texel at each
+    /// lane's `base` index, the one right of it and the two below them, at
+    /// fractions `fx` across and `fy` down.
+    ///
+    /// A texel's four channels are adjacent, so they are read a texel at a
+    /// time and filtered together, then turned into lanes; gathering channel
+    /// by channel would cost a scalar load per corner, channel and lane.
     ///
     /// # Safety
-    /// Every `base[i]` is the index of a texel that is neither in the last
-    /// row nor in the last column, and `offset` reaches at most one texel
-    /// down and one right, channel 3 included.
+    /// Every `base[i]` is the first channel of a texel that is neither in
+    /// the last row nor in the last column.
     #[inline(always)]
-    unsafe fn gather<const N: usize>(&self, base: &[i32; N], offset: usize) -> Lanes<N> {
-        // SAFETY: the caller's promise keeps every index inside the table.
-        Lanes(each(|i| unsafe {
-            *self.texels.get_unchecked(base[i] as usize + offset)
-        }))
+    unsafe fn filter<const N: usize>(
+        &self,
+        base: &[i32; N],
+        fx: Lanes<N>,
+        fy: Lanes<N>,
+    ) -> [Lanes<N>; 4] {
+        let stride = self.width * 4;
+        let mut out = [Lanes::splat(0.0); 4];
+        #[cfg(target_arch = "x86_64")]
+        if N.is_multiple_of(8) && std::is_x86_feature_detected!("avx2") {
+            let groups = base
+                .as_chunks::<8>()
+                .0
+                .iter()
+                .zip(fx.0.as_chunks::<8>().0)
+                .zip(fy.0.as_chunks::<8>().0);
+            for (group, ((base, fx), fy)) in groups.enumerate() {
+                // SAFETY: AVX2 is present (above), and the caller's promise
+                // keeps every texel read inside the table.
+                let eight = unsafe { filter8_avx2(&self.texels, stride, base, fx, fy) };
+                for (out, eight) in out.iter_mut().zip(&eight) {
+                    out.0[group * 8..group * 8 + 8].copy_from_slice(eight);
+                }
+            }
+            return out;
+        }
+        let texel = |index: usize| {
+            // SAFETY: the caller's promise keeps the four channels inside the table.
+            unsafe { self.texels.as_ptr().add(index).cast::<[f32; 4]>().read() }
+        };
+        for (lane, &at) in base.iter().enumerate() {
+            let at = at as usize;
+            let [a, b, d, e] = [at, at + 4, at + stride, at + stride + 4].map(texel);
+            for c in 0..4 {
+                let left = a[c] + (d[c] - a[c]) * fy.0[lane];
+                let right = b[c] + (e[c] - b[c]) * fy.0[lane];
+                out[c].0[lane] = left + (right - left) * fx.0[lane];
+            }
+        }
+        out
     }
 
     /// Texture coordinates in [0, 1] (0 and 1 at the first and last texel
@@ -288,6 +313,66 @@ impl OpticalDepthTable {
     }
 }
 
+/// [`OpticalDepthTable::filter`] for eight lanes in AVX2 registers, with
+/// the same arithmetic in the same order as its portable loop: per lane, one
+/// 32-byte load holds a texel and its right neighbour, and rows then
+/// columns are interpolated four channels at a time; a transpose then makes
+/// the lanes channels.
+///
+/// # Safety
+/// The CPU has AVX2, and every `base[i] + 8` and `base[i] + stride + 8`
+/// is at most `texels.len()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn filter8_avx2(
+    texels: &[f32],
+    stride: usize,
+    base: &[i32; 8],
+    fx: &[f32; 8],
+    fy: &[f32; 8],
+) -> [[f32; 8]; 4] {
+    use std::arch::x86_64::*;
+    let mut texel = [_mm_setzero_ps(); 8];
+    for (lane, texel) in texel.iter_mut().enumerate() {
+        // SAFETY: the caller keeps both eight-value rows inside the table.
+        let (top, bottom) = unsafe {
+            let at = texels.as_ptr().add(base[lane] as usize);
+            (_mm256_loadu_ps(at), _mm256_loadu_ps(at.add(stride)))
+        };
+        // [left | right]: a + (d - a) fy and b + (e - b) fy.
+        let sides = _mm256_add_ps(
+            top,
+            _mm256_mul_ps(_mm256_sub_ps(bottom, top), _mm256_set1_ps(fy[lane])),
+        );
+        let left = _mm256_castps256_ps128(sides);
+        let right = _mm256_extractf128_ps::<1>(sides);
+        *texel = _mm_add_ps(
+            left,
+            _mm_mul_ps(_mm_sub_ps(right, left), _mm_set1_ps(fx[lane])),
+        );
+    }
+    // Lanes i and i + 4 share a register, then a 4x4 transpose in each half.
+    let pair = |i: usize| _mm256_set_m128(texel[i + 4], texel[i]);
+    let (r0, r1, r2, r3) = (pair(0), pair(1), pair(2), pair(3));
+    let low01 = _mm256_castps_pd(_mm256_unpacklo_ps(r0, r1));
+    let high01 = _mm256_castps_pd(_mm256_unpackhi_ps(r0, r1));
+    let low23 = _mm256_castps_pd(_mm256_unpacklo_ps(r2, r3));
+    let high23 = _mm256_castps_pd(_mm256_unpackhi_ps(r2, r3));
+    let channels = [
+        _mm256_unpacklo_pd(low01, low23),
+        _mm256_unpackhi_pd(low01, low23),
+        _mm256_unpacklo_pd(high01, high23),
+        _mm256_unpackhi_pd(high01, high23),
+    ];
+    let mut out = [[0.0f32; 8]; 4];
+    for (out, channel) in out.iter_mut().zip(channels) {
+        // SAFETY: `out` holds exactly eight f32.
+        unsafe { _mm256_storeu_ps(out.as_mut_ptr(), _mm256_castpd_ps(channel)) };
+    }
+    out
+}
+
 /// The inverse of `unit_coords`, in f64, for building.
 #[derive(Clone, Copy)]
 struct Geometry {
@@ -316,6 +401,42 @@ impl Geometry {
                     mu_horizon - (1.0 + mu_horizon) * t * t
                 };
                 (radius, mu)
+            }
+        }
+    }
+}
+
+/// One row of the table, built a batch of texels at a time.
+struct BuildRow<'a> {
+    shell: &'a Shell,
+    geometry: &'a Geometry,
+    /// the row's texture coordinate in [0, 1]
+    v: f64,
+    texels: &'a mut [f32],
+}
+
+impl Batches for BuildRow<'_> {
+    #[inline(always)]
+    fn run<const N: usize>(self) {
+        let Self {
+            shell,
+            geometry,
+            v,
+            texels,
+        } = self;
+        let columns = texels.len() / 4;
+        for (batch, texels) in texels.chunks_mut(N * 4).enumerate() {
+            // A short last batch repeats its final texel; the copies are dropped.
+            let rays: [Ray; N] = each(|i| {
+                let column = (batch * N + i).min(columns - 1);
+                let (radius, cos_angle) =
+                    geometry.texel_ray(column as f64 / (columns - 1) as f64, v);
+                shell.ray(radius, cos_angle)
+            });
+            let lengths = shell.build_texels(&rays);
+            for (i, texel) in texels.chunks_exact_mut(4).enumerate() {
+                let [rayleigh, mie] = rays[i].densities;
+                texel.copy_from_slice(&[rayleigh, lengths[0].0[i], mie, lengths[1].0[i]]);
             }
         }
     }
@@ -375,39 +496,20 @@ impl Shell {
     }
 
     /// The four channels of every texel in the row at texture coordinate
-    /// `v`, `BUILD_LANES` texels at a time.
-    fn build_row(&self, geometry: &Geometry, v: f64, texels: &mut [f32]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has just been found to support AVX2.
-            return unsafe { self.build_row_avx2(geometry, v, texels) };
-        }
-        self.build_row_batches(geometry, v, texels);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn build_row_avx2(&self, geometry: &Geometry, v: f64, texels: &mut [f32]) {
-        self.build_row_batches(geometry, v, texels);
-    }
-
-    #[inline(always)]
-    fn build_row_batches(&self, geometry: &Geometry, v: f64, texels: &mut [f32]) {
-        let columns = texels.len() / 4;
-        for (batch, texels) in texels.chunks_mut(BUILD_LANES * 4).enumerate() {
-            // A short last batch repeats its final texel; the copies are dropped.
-            let rays: [Ray; BUILD_LANES] = each(|i| {
-                let column = (batch * BUILD_LANES + i).min(columns - 1);
-                let (radius, cos_angle) =
-                    geometry.texel_ray(column as f64 / (columns - 1) as f64, v);
-                self.ray(radius, cos_angle)
-            });
-            let lengths = self.build_texels(&rays);
-            for (i, texel) in texels.chunks_exact_mut(4).enumerate() {
-                let [rayleigh, mie] = rays[i].densities;
-                texel.copy_from_slice(&[rayleigh, lengths[0].0[i], mie, lengths[1].0[i]]);
-            }
-        }
+    /// `v`, a batch of texels at a time.
+    fn build_row(
+        &self,
+        instructions: InstructionSet,
+        geometry: &Geometry,
+        v: f64,
+        texels: &mut [f32],
+    ) {
+        instructions.run(BuildRow {
+            shell: self,
+            geometry,
+            v,
+            texels,
+        });
     }
 
     /// The stretches of the ray from radius `r` (metres) whose direction has

@@ -1,0 +1,133 @@
+//! Which vector instructions run the batched loops of the table build and
+//! of the vertex colours.
+//!
+//! The loops are written once, generic over their batch width N (see
+//! [`super::lanes`]), and compiled three times: plainly, inside an AVX2
+//! function and inside an AVX-512 function, where LLVM turns each per-lane
+//! loop into one instruction. The widest set the CPU has is used, unless a
+//! caller limits it with [`InstructionSet::limit`] to measure or test a
+//! narrower one. Every set does the same arithmetic in the same order (no
+//! fused multiply-adds), so the results agree to the bit.
+
+use std::cell::Cell;
+
+/// The instruction sets the batches are compiled for, narrowest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum InstructionSet {
+    /// No target features: 8 lanes a batch, as the baseline CPU allows.
+    Portable,
+    /// AVX2: 8 lanes a batch, one 256-bit register.
+    Avx2,
+    /// AVX-512F: 16 lanes a batch, one 512-bit register.
+    Avx512,
+}
+
+thread_local! {
+    /// The widest set this thread's callers allow.
+    static LIMIT: Cell<InstructionSet> = const { Cell::new(InstructionSet::Avx512) };
+}
+
+impl InstructionSet {
+    /// Every set, narrowest first.
+    pub const ALL: [Self; 3] = [Self::Portable, Self::Avx2, Self::Avx512];
+
+    /// The widest set this CPU supports.
+    pub fn detected() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Self::Avx2;
+            }
+        }
+        Self::Portable
+    }
+
+    /// The set that work started on this thread now runs with: the widest
+    /// detected, within any [`limit`](Self::limit) in force.
+    pub fn current() -> Self {
+        Self::detected().min(LIMIT.with(Cell::get))
+    }
+
+    /// Runs `work` with the batched loops it starts on this thread limited
+    /// to this set (or to the widest detected, if that is narrower).
+    pub fn limit<T>(self, work: impl FnOnce() -> T) -> T {
+        let previous = LIMIT.with(|limit| limit.replace(self));
+        // Restored even if `work` unwinds, so a failed test cannot leak its
+        // limit into the next one on the same thread.
+        struct Restore(InstructionSet);
+        impl Drop for Restore {
+            fn drop(&mut self) {
+                LIMIT.with(|limit| limit.set(self.0));
+            }
+        }
+        let _restore = Restore(previous);
+        work()
+    }
+
+    /// Values per batch.
+    pub fn lanes(self) -> usize {
+        match self {
+            Self::Portable | Self::Avx2 => 8,
+            Self::Avx512 => 16,
+        }
+    }
+
+    /// Runs `work` compiled for this set. The caller has checked that the
+    /// CPU supports it, which [`current`](Self::current) guarantees.
+    pub(crate) fn run(self, work: impl Batches) {
+        debug_assert!(self <= Self::detected(), "{self:?} is not supported here");
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the set came from `current`, so the CPU has AVX-512F.
+            Self::Avx512 => unsafe { run_avx512(work) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            Self::Avx2 => unsafe { run_avx2(work) },
+            _ => work.run::<8>(),
+        }
+    }
+}
+
+/// Work done in batches of N lanes. `run` must be `#[inline(always)]`, so
+/// that it is compiled inside the target-feature function that calls it.
+pub(crate) trait Batches {
+    fn run<const N: usize>(self);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2(work: impl Batches) {
+    work.run::<8>();
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn run_avx512(work: impl Batches) {
+    work.run::<16>();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_limit_narrows_and_is_restored() {
+        let widest = InstructionSet::current();
+        assert_eq!(widest, InstructionSet::detected());
+        InstructionSet::Portable.limit(|| {
+            assert_eq!(InstructionSet::current(), InstructionSet::Portable);
+            // A wider limit inside cannot exceed what the CPU has.
+            InstructionSet::Avx512.limit(|| assert_eq!(InstructionSet::current(), widest));
+            assert_eq!(InstructionSet::current(), InstructionSet::Portable);
+        });
+        assert_eq!(InstructionSet::current(), widest);
+        let unwound = std::panic::catch_unwind(|| {
+            InstructionSet::Portable.limit(|| panic!("work failed"));
+        });
+        assert!(unwound.is_err());
+        assert_eq!(InstructionSet::current(), widest);
+    }
+}
