@@ -27,7 +27,7 @@ use super::lanes::{Lanes, Lanes3, each};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
-use super::table::OpticalDepthTable;
+use super::table::{Height, OpticalDepthTable};
 
 /// The seed's sample count along the view ray.
 pub const DEFAULT_SAMPLES: u32 = 4;
@@ -261,9 +261,9 @@ impl View {
         let toward_camera: [bool; N] =
             each(|i| self.camera_in_space || r_camera_end.0[i] > r_vertex_end.0[i]);
         line.sign = Lanes::select(toward_camera, Lanes::splat(1.0), Lanes::splat(-1.0));
-        line.camera_lengths = line.lengths(table, t_camera, r_camera_end);
+        line.camera_lengths = line.lengths_at(table, t_camera, r_camera_end);
         let vertex_depth =
-            self.depth_from_camera(&line, line.lengths(table, t_vertex, r_vertex_end));
+            self.depth_from_camera(&line, line.lengths_at(table, t_vertex, r_vertex_end));
         let transmittance = vertex_depth.exp_neg();
 
         // The shadow: points of the line inside the planet's shadow cylinder
@@ -341,7 +341,7 @@ impl View {
         let mut at = [Lanes::splat(0.0); 3];
         for (depth, &t) in at.iter_mut().zip(&[perigee, gap_lo, gap_hi]) {
             let r = line.radius_at(t);
-            *depth = mean(self.depth_from_camera(&line, line.lengths(table, t, r)));
+            *depth = mean(self.depth_from_camera(&line, line.lengths_at(table, t, r)));
         }
         let [at_perigee, at_gap_lo, at_gap_hi] = at;
         let depths = [
@@ -422,12 +422,14 @@ impl View {
 
             let r = line.radius_at(t);
             let point = vertex.add(w.scale(t));
-            let mu_light = point.dot(light) / r.max(Lanes::splat(f32::MIN_POSITIVE));
+            // Both lookups from the point share its column.
+            let height = table.height_lanes(r);
+            let mu_light = point.dot(light) * height.inverse_radius;
             let [density_r, light_r, density_m, light_m] =
-                table.lookup_lanes(r, mu_light, [0, 1, 2, 3]);
+                table.lookup_lanes(&height, mu_light, [0, 1, 2, 3]);
             let tau = self
                 .optical_depth(light_r, light_m)
-                .add(self.depth_from_camera(&line, line.lengths(table, t, r)));
+                .add(self.depth_from_camera(&line, line.lengths(table, t, &height)));
             let attenuation = tau.exp_neg();
             // The seed's shadow skip is implicit: channels 0 and 2 are zero there.
             column_r = column_r.add(attenuation.scale(density_r * weight));
@@ -470,12 +472,18 @@ impl<const N: usize> Line<N> {
             .sqrt()
     }
 
-    /// Rayleigh and Mie optical lengths (metres) from t, at radius `r`, to
-    /// the top in the lookup direction.
+    /// Rayleigh and Mie optical lengths (metres) from t, at `height`, to the
+    /// top in the lookup direction.
     #[inline(always)]
-    fn lengths(&self, table: &OpticalDepthTable, t: Lanes<N>, r: Lanes<N>) -> [Lanes<N>; 2] {
-        let mu = self.sign * (self.along + t) / r.max(Lanes::splat(f32::MIN_POSITIVE));
-        table.lookup_lanes(r, mu, [1, 3])
+    fn lengths(&self, table: &OpticalDepthTable, t: Lanes<N>, height: &Height<N>) -> [Lanes<N>; 2] {
+        let mu = self.sign * (self.along + t) * height.inverse_radius;
+        table.lookup_lanes(height, mu, [1, 3])
+    }
+
+    /// [`Self::lengths`] from t, at radius `r` metres.
+    #[inline(always)]
+    fn lengths_at(&self, table: &OpticalDepthTable, t: Lanes<N>, r: Lanes<N>) -> [Lanes<N>; 2] {
+        self.lengths(table, t, &table.height_lanes(r))
     }
 }
 

@@ -180,26 +180,50 @@ impl OpticalDepthTable {
     /// the centre and a ray whose direction has cosine `cos_angle` with the
     /// local vertical. Radii outside the shell are clamped to it.
     pub fn lookup(&self, radius: f32, cos_angle: f32) -> [f32; 4] {
-        let [a, b, c, d] =
-            self.lookup_lanes::<1, 4>(Lanes([radius]), Lanes([cos_angle]), [0, 1, 2, 3]);
+        let height = self.height_lanes(Lanes([radius]));
+        let [a, b, c, d] = self.lookup_lanes::<1, 4>(&height, Lanes([cos_angle]), [0, 1, 2, 3]);
         [a.0[0], b.0[0], c.0[0], d.0[0]]
     }
 
-    /// The chosen channels, bilinearly interpolated, for N rays at once.
+    /// Where N points at `radius` metres from the centre fall on the
+    /// table's columns, for any number of lookups from those points.
+    #[inline(always)]
+    pub(crate) fn height_lanes<const N: usize>(&self, radius: Lanes<N>) -> Height<N> {
+        let height = (radius - self.planet_radius).clamp(0.0, self.thickness);
+        let (u, mu_horizon) = match self.layout {
+            TableLayout::Uniform => (height / self.thickness, Lanes::splat(0.0)),
+            TableLayout::Horizon => {
+                let radius = height + self.planet_radius;
+                // cos of the horizon's angle, computed without 1 - (R/r)^2's cancellation.
+                let mu_horizon = -(height * (height + 2.0 * self.planet_radius)).sqrt() / radius;
+                ((height / self.thickness).sqrt(), mu_horizon)
+            }
+        };
+        let x = u * (self.width - 1) as f32;
+        // Clamped on both sides, which also maps NaN to 0 (`Lanes::max`).
+        let column = x.floor().clamp(0.0, (self.width - 2) as f32);
+        Height {
+            inverse_radius: Lanes::splat(1.0) / radius.max(Lanes::splat(f32::MIN_POSITIVE)),
+            column,
+            fx: x - column,
+            mu_horizon,
+            inverse_span_above: Lanes::splat(1.0) / (-mu_horizon + 1.0),
+            inverse_span_below: Lanes::splat(1.0) / (mu_horizon + 1.0),
+        }
+    }
+
+    /// The chosen channels, bilinearly interpolated, for rays from N points
+    /// whose directions have cosines `cos_angle` with the local vertical.
     #[inline(always)]
     pub(crate) fn lookup_lanes<const N: usize, const C: usize>(
         &self,
-        radius: Lanes<N>,
+        height: &Height<N>,
         cos_angle: Lanes<N>,
         channels: [usize; C],
     ) -> [Lanes<N>; C] {
-        let (u, v) = self.unit_coords(radius, cos_angle);
-        let x = u * (self.width - 1) as f32;
-        let y = v * (self.height - 1) as f32;
-        // Clamped on both sides, which also maps NaN to 0 (`Lanes::max`).
-        let column = x.floor().clamp(0.0, (self.width - 2) as f32);
+        let y = self.angle_coord(height, cos_angle) * (self.height - 1) as f32;
+        let column = height.column;
         let row = y.floor().clamp(0.0, (self.height - 2) as f32);
-        let fx = x - column;
         let fy = y - row;
         let base: [i32; N] = each(|i| {
             // SAFETY: column and row are whole numbers in [0, 4094] (above),
@@ -211,7 +235,7 @@ impl OpticalDepthTable {
         });
         assert!(channels.iter().all(|&c| c < 4), "a texel has four channels");
         // SAFETY: column <= width - 2 and row <= height - 2 (above).
-        let filtered = unsafe { self.filter(&base, fx, fy) };
+        let filtered = unsafe { self.filter(&base, height.fx, fy) };
         let mut out = [Lanes::splat(0.0); C];
         for (out, &c) in out.iter_mut().zip(&channels) {
             *out = filtered[c];
@@ -273,33 +297,23 @@ impl OpticalDepthTable {
         out
     }
 
-    /// Texture coordinates in [0, 1] (0 and 1 at the first and last texel
-    /// centres) of a point's height and ray angle.
+    /// The texture coordinate in [0, 1] (0 and 1 at the first and last
+    /// row's centres) of a ray's angle from a point.
     #[inline(always)]
-    fn unit_coords<const N: usize>(
-        &self,
-        radius: Lanes<N>,
-        cos_angle: Lanes<N>,
-    ) -> (Lanes<N>, Lanes<N>) {
-        let height = (radius - self.planet_radius).clamp(0.0, self.thickness);
+    fn angle_coord<const N: usize>(&self, height: &Height<N>, cos_angle: Lanes<N>) -> Lanes<N> {
         let mu = cos_angle.clamp(-1.0, 1.0);
         match self.layout {
-            TableLayout::Uniform => (
-                height / self.thickness,
-                mu.map(|mu| mu.acos() * std::f32::consts::FRAC_1_PI),
-            ),
+            TableLayout::Uniform => mu.map(|mu| mu.acos() * std::f32::consts::FRAC_1_PI),
             TableLayout::Horizon => {
-                let u = (height / self.thickness).sqrt();
-                let radius = height + self.planet_radius;
-                // cos of the horizon's angle, computed without 1 - (R/r)^2's cancellation.
-                let mu_horizon = -(height * (height + 2.0 * self.planet_radius)).sqrt() / radius;
+                let mu_horizon = height.mu_horizon;
                 let above = mu_horizon.le(mu);
-                let span = Lanes::select(above, -mu_horizon + 1.0, mu_horizon + 1.0);
-                let t = ((mu - mu_horizon).abs() / span)
+                let inverse_span =
+                    Lanes::select(above, height.inverse_span_above, height.inverse_span_below);
+                let t = ((mu - mu_horizon).abs() * inverse_span)
                     .sqrt()
                     .min(Lanes::splat(1.0))
                     * 0.5;
-                (u, Lanes::select(above, -t + 0.5, t + 0.5))
+                Lanes::select(above, -t + 0.5, t + 0.5)
             }
         }
     }
@@ -311,6 +325,23 @@ impl OpticalDepthTable {
             thickness: self.thickness as f64,
         }
     }
+}
+
+/// N points as the table sees them: what every lookup from a point needs
+/// of its radius, worked out once (see [`OpticalDepthTable::height_lanes`]).
+#[derive(Clone, Copy)]
+pub(crate) struct Height<const N: usize> {
+    /// 1 / the radius, 1/m: cosines from dot products divide by the radius
+    pub inverse_radius: Lanes<N>,
+    /// the column left of the point, a whole number of texels
+    column: Lanes<N>,
+    /// the point's fraction of the way to the next column
+    fx: Lanes<N>,
+    /// cos of the angle from vertical to the horizon (horizon layout)
+    mu_horizon: Lanes<N>,
+    /// 1 / the cosine range of the rays that miss the planet, and of those that hit it
+    inverse_span_above: Lanes<N>,
+    inverse_span_below: Lanes<N>,
 }
 
 /// [`OpticalDepthTable::filter`] for eight lanes in AVX2 registers, with
