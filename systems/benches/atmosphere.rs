@@ -1,6 +1,7 @@
 //! Table build time, vertex colours per second on one core and on all, the
 //! reference's cost per vertex, and the error against the reference; after
-//! criterion's own report it prints the whole as one Markdown table.
+//! criterion's own report it prints the whole as Markdown tables, with the
+//! speeds for every instruction set the CPU has.
 //!
 //! `cargo bench -p orrery-systems --bench atmosphere`
 
@@ -10,7 +11,8 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
 use orrery_systems::atmosphere::accuracy::{ErrorStats, presets, scatter_errors, standard_views};
 use orrery_systems::atmosphere::{
-    Atmosphere, OpticalDepthTable, Scattering, TableLayout, scatter_many, scatter_reference,
+    Atmosphere, InstructionSet, OpticalDepthTable, Scattering, TableLayout, scatter_many,
+    scatter_reference,
 };
 
 const LAYOUTS: [TableLayout; 2] = [TableLayout::Horizon, TableLayout::Uniform];
@@ -119,16 +121,30 @@ fn seconds_per_call(mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The instruction sets this CPU can run, narrowest first.
+fn supported_sets() -> impl Iterator<Item = InstructionSet> {
+    InstructionSet::ALL
+        .into_iter()
+        .filter(|&set| set <= InstructionSet::detected())
+}
+
 fn print_summary() {
     let earth = Atmosphere::earth();
-    println!("\n| table build (Earth) | 128² | 256² |\n| --- | --- | --- |");
+    println!("\n| table build (Earth) | instructions | 128² | 256² |\n| --- | --- | --- | --- |");
     for layout in LAYOUTS {
-        let ms = SIZES.map(|size| {
-            1e3 * seconds_per_call(|| {
-                drop(OpticalDepthTable::with_size(&earth, size, size, layout).unwrap())
-            })
-        });
-        println!("| {layout:?} | {:.2} ms | {:.2} ms |", ms[0], ms[1]);
+        for set in supported_sets() {
+            let ms = SIZES.map(|size| {
+                1e3 * set.limit(|| {
+                    seconds_per_call(|| {
+                        drop(OpticalDepthTable::with_size(&earth, size, size, layout).unwrap())
+                    })
+                })
+            });
+            println!(
+                "| {layout:?} | {set:?} | {:.2} ms | {:.2} ms |",
+                ms[0], ms[1]
+            );
+        }
     }
 
     let table = OpticalDepthTable::new(&earth).unwrap();
@@ -136,18 +152,22 @@ fn print_summary() {
     let mut out = vec![Scattering::NONE; vertices.len()];
     let one = single_thread();
     println!(
-        "\n| samples | vertex colours/s, 1 core | all {} cores |\n| --- | --- | --- |",
+        "\n| samples | instructions | vertex colours/s, 1 core | all {} cores |\n| --- | --- | --- | --- |",
         rayon::current_num_threads()
     );
     for samples in SAMPLES {
-        let rate = |seconds: f64| vertices.len() as f64 / seconds / 1e6;
-        let single = rate(seconds_per_call(|| {
-            one.install(|| colour_all(&earth, &table, samples, &vertices, &mut out))
-        }));
-        let all = rate(seconds_per_call(|| {
-            colour_all(&earth, &table, samples, &vertices, &mut out)
-        }));
-        println!("| {samples} | {single:.1} M | {all:.1} M |");
+        for set in supported_sets() {
+            let rate = |seconds: f64| vertices.len() as f64 / seconds / 1e6;
+            let single = rate(seconds_per_call(|| {
+                one.install(|| {
+                    set.limit(|| colour_all(&earth, &table, samples, &vertices, &mut out))
+                })
+            }));
+            let all = rate(set.limit(|| {
+                seconds_per_call(|| colour_all(&earth, &table, samples, &vertices, &mut out))
+            }));
+            println!("| {samples} | {set:?} | {single:.1} M | {all:.1} M |");
+        }
     }
 
     let (camera, to_light) = orbit(&earth);
