@@ -121,28 +121,31 @@ fn table_path_meets_the_accuracy_targets() {
     }
 }
 
-/// Thick and dusty atmospheres at the default 4 samples, where nodes placed
-/// by density alone fall where the camera sees nothing (Venus's median error
-/// was 17 %, Titan's 19 %). Measured after the tilt: medians 0.08 % (Mars),
-/// 0.53 % (Venus), 4.4 % (Titan); 99th percentiles 21 % (Mars) and 100 %
-/// (Venus, Titan, also at 64 samples: faint vertices behind a large optical
-/// depth, where a difference of two table lookups is no longer precise
-/// enough), so only the medians are asserted beside Mars's tail.
+/// Thick and dusty atmospheres, where nodes placed by density alone fall
+/// where the camera sees nothing (Venus's median error at 4 samples was
+/// 17 %, Titan's 19 %). Measured after the tilt and the fitted exponential:
+/// at 4 samples, medians 0.08 % (Mars), 0.33 % (Venus) and 3.9 % (Titan)
+/// and 99th percentiles 21 % (Mars) and 34 % (Venus); Venus's falls to 4.9 %
+/// at 16 samples. Titan's stays 100 % at every sample count: views through
+/// hundreds of optical depths of haze, where the table's interpolation
+/// error on the long ray's optical length is several optical depths, so
+/// its tail is not asserted.
 #[test]
-fn table_path_at_4_samples_holds_on_thick_atmospheres() {
+fn table_path_holds_on_thick_atmospheres() {
     let targets = [
-        (Atmosphere::mars_like(), 0.005, Some(0.3)),
-        (Atmosphere::venus_like(), 0.01, None),
-        (Atmosphere::titan_like(), 0.06, None),
+        (Atmosphere::mars_like(), 4, 0.005, Some(0.3)),
+        (Atmosphere::venus_like(), 4, 0.01, Some(0.45)),
+        (Atmosphere::venus_like(), 16, 0.002, Some(0.07)),
+        (Atmosphere::titan_like(), 4, 0.05, None),
     ];
-    for (atmosphere, median, p99) in targets {
+    for (atmosphere, samples, median, p99) in targets {
         let views = standard_views(&atmosphere, 60);
         let table = OpticalDepthTable::new(&atmosphere).unwrap();
-        let stats = ErrorStats::of(scatter_errors(&atmosphere, &table, 4, &views));
+        let stats = ErrorStats::of(scatter_errors(&atmosphere, &table, samples, &views));
         assert!(stats.vertices > 500, "{stats:?}");
         assert!(
             stats.median <= median && p99.is_none_or(|p99| stats.p99 <= p99),
-            "{atmosphere:?}: {stats:?}"
+            "{atmosphere:?}, {samples} samples: {stats:?}"
         );
     }
 }

@@ -158,11 +158,19 @@ fn visible_vertices(atmosphere: &Atmosphere, camera: Vec3, count: usize) -> Vec<
         .collect()
 }
 
+/// In-scatter (for a light of unit intensity) below which a value cannot
+/// show at any exposure the window offers: at its largest exposure, under a
+/// star at Venus's distance and at the forward peak of a hazy Mie phase
+/// function, 1e-9 tone-maps to 1e-5 of full scale, a tenth of the darkest
+/// 8-bit sRGB level. Thick atmospheres put whole views of the night side
+/// down at 1e-20, where relative errors say nothing.
+const INVISIBLE: f32 = 1e-9;
+
 /// Relative errors of a result against its reference: for each of
 /// rayleigh, mie and transmittance and each RGB channel `|x - ref| / ref`,
 /// the largest; values whose reference is below `floor` (the same quantity's
-/// largest value in the view times 1e-3, too faint to show beside the rest)
-/// are skipped.
+/// largest value in the view times 1e-3, too faint to show beside the rest,
+/// and for the in-scatter at least [`INVISIBLE`]) are skipped.
 fn vertex_error(result: &Scattering, reference: &Scattering, floor: &Scattering) -> f32 {
     let channel = |x: Vec3, r: Vec3, f: Vec3| {
         (0..3)
@@ -203,8 +211,11 @@ pub fn scatter_errors(
             transmittance: Vec3::ZERO,
         };
         for r in &view.reference {
-            floor.rayleigh = floor.rayleigh.max(r.rayleigh * 1e-3);
-            floor.mie = floor.mie.max(r.mie * 1e-3);
+            floor.rayleigh = floor
+                .rayleigh
+                .max(r.rayleigh * 1e-3)
+                .max(Vec3::splat(INVISIBLE));
+            floor.mie = floor.mie.max(r.mie * 1e-3).max(Vec3::splat(INVISIBLE));
             floor.transmittance = floor.transmittance.max(r.transmittance * 1e-3);
         }
         errors.extend(

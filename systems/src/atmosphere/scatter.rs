@@ -374,20 +374,19 @@ impl View {
         for ((piece, &(from, to, low_at_to)), &(d_from, d_to)) in
             pieces.iter_mut().zip(&ends).zip(&depths)
         {
-            let (d_low, d_high) = if low_at_to {
+            let (low, high) = if low_at_to {
                 (d_to, d_from)
             } else {
                 (d_from, d_to)
             };
             *piece = Piece::new(
-                from,
-                to,
+                [from, to],
                 low_at_to,
                 &line,
                 self.planet_radius,
                 self.placement_height,
-            )
-            .tilted(d_low, d_high, least);
+                Seen { low, high, least },
+            );
         }
         let counts = allocate_nodes(&pieces, self.nodes);
         let rules = quadrature::rules();
@@ -495,7 +494,7 @@ struct Piece<const N: usize> {
     low: Lanes<N>,
     /// +1 or -1: the direction of t from the low end to the high end
     sign: Lanes<N>,
-    /// metres: the distance over which the Rayleigh density falls by e at the low end
+    /// metres: the distance over which the nodes' density falls by e
     scale: Lanes<N>,
     /// `1 - e^(-length / scale)`, zero for an empty piece
     span: Lanes<N>,
@@ -519,52 +518,29 @@ struct Piece<const N: usize> {
 /// untilted, 21 % tilted from 0.01).
 const MIN_TILT: f32 = 3.0;
 
+/// Optical depth across a piece above which the nodes' exponential is fitted
+/// to the densities at both ends instead of the slope at the low end.
+/// Measured: from a perigee deep in Venus's haze up to a camera above it,
+/// the low end's slope makes the density at the bright high end 140 times
+/// too large, so the tilted nodes crowd into a sliver beside the camera and
+/// miss most of the light (99th percentile 85 % at 4 samples, 18 % at 64;
+/// fitted, 34 % and 5 %). Below 10 the fit costs Mars's grazing views more
+/// than it gains.
+const MIN_FITTED_TILT: f32 = 10.0;
+
+/// The camera's optical depths (the mean of RGB) at a piece's low and high
+/// ends, and the least on the whole segment.
+#[derive(Clone, Copy)]
+struct Seen<const N: usize> {
+    low: Lanes<N>,
+    high: Lanes<N>,
+    least: Lanes<N>,
+}
+
 impl<const N: usize> Piece<N> {
     /// The piece `[from, to]` (t metres from the vertex) of `line`; the low
-    /// end is `to` if `low_at_to`. Radii are in metres.
-    #[inline(always)]
-    fn new(
-        from: Lanes<N>,
-        to: Lanes<N>,
-        low_at_to: bool,
-        line: &Line<N>,
-        planet_radius: f32,
-        scale_height: f32,
-    ) -> Self {
-        let length = (to - from).max(Lanes::splat(0.0));
-        let (low, sign) = if low_at_to {
-            (to, Lanes::splat(-1.0))
-        } else {
-            (from, Lanes::splat(1.0))
-        };
-        let r_low = line.radius_at(low);
-        // Distance from the perigee, where t = -along.
-        let x0 = (low + line.along).abs();
-        // Solves (x0 / r) k / H + k^2 / (2 r H) = 1: the e-folding distance
-        // from both the slope and the curvature of the height.
-        // Inside the planet (hidden vertices) the shape of the ground's
-        // density is as good as any, and keeps the scale finite.
-        let two_rh = r_low.max(Lanes::splat(planet_radius)) * (2.0 * scale_height);
-        let scale = two_rh / ((x0 * x0 + two_rh).sqrt() + x0);
-        let rest = (-length / scale).exp();
-        let span = -rest + 1.0;
-        let density = (-(r_low - planet_radius).max(Lanes::splat(0.0)) / scale_height).exp();
-        Self {
-            low,
-            sign,
-            scale,
-            span,
-            rest,
-            weight: density * scale * span,
-            tilt: Lanes::splat(0.0),
-            tilt_span: Lanes::splat(0.0),
-            bright_low: Lanes::splat(1.0),
-        }
-    }
-
-    /// The piece with its nodes tilted toward its bright end, given the
-    /// camera's optical depths (mean of RGB) at its low and high ends and
-    /// the least on the segment.
+    /// end is `to` if `low_at_to`. Its nodes are tilted toward its bright
+    /// end by the camera's optical depths at its ends.
     ///
     /// Along a piece of one exponential density the camera's optical depth
     /// is linear in the optical length from the low end, so the camera's
@@ -574,25 +550,68 @@ impl<const N: usize> Piece<N> {
     /// measure `rho e^(-tau_cam)`. Thin, this is the density placement;
     /// thick, the nodes go where the camera can see.
     #[inline(always)]
-    fn tilted(self, depth_low: Lanes<N>, depth_high: Lanes<N>, least: Lanes<N>) -> Self {
-        let bright_low = depth_low.lt(depth_high);
-        let bright = depth_low.min(depth_high);
-        let tilt = (depth_high - depth_low).abs().min(Lanes::splat(1e4));
+    fn new(
+        [from, to]: [Lanes<N>; 2],
+        low_at_to: bool,
+        line: &Line<N>,
+        planet_radius: f32,
+        scale_height: f32,
+        seen: Seen<N>,
+    ) -> Self {
+        let length = (to - from).max(Lanes::splat(0.0));
+        let (low, sign) = if low_at_to {
+            (to, Lanes::splat(-1.0))
+        } else {
+            (from, Lanes::splat(1.0))
+        };
+        let r_low = line.radius_at(low);
+        let bright_low = seen.low.lt(seen.high);
+        let tilt = (seen.high - seen.low).abs().min(Lanes::splat(1e4));
         let flat = tilt.lt(Lanes::splat(MIN_TILT));
+
+        // Distance from the perigee, where t = -along.
+        let x0 = (low + line.along).abs();
+        // Solves (x0 / r) k / H + k^2 / (2 r H) = 1: the e-folding distance
+        // from both the slope and the curvature of the height.
+        // Inside the planet (hidden vertices) the shape of the ground's
+        // density is as good as any, and keeps the scale finite.
+        let two_rh = r_low.max(Lanes::splat(planet_radius)) * (2.0 * scale_height);
+        let local = two_rh / ((x0 * x0 + two_rh).sqrt() + x0);
+        // The e-folding distance that gives both ends their densities; never
+        // longer than the local one, which the height's curvature only
+        // shortens further along. A piece that barely rises (or is empty)
+        // keeps the local one.
+        let rise = (line.radius_at(low + sign * length) - r_low).max(Lanes::splat(0.0));
+        let fitted = (length * scale_height / rise.max(Lanes::splat(f32::MIN_POSITIVE))).min(local);
+        let level = rise.lt(Lanes::splat(scale_height * 1e-3));
+        let scale = Lanes::select(
+            tilt.lt(Lanes::splat(MIN_FITTED_TILT)),
+            local,
+            Lanes::select(level, local, fitted),
+        );
+        let rest = (-length / scale).exp();
+        let span = -rest + 1.0;
+        let density = (-(r_low - planet_radius).max(Lanes::splat(0.0)) / scale_height).exp();
+
         let tilt_span = -(-tilt).exp() + 1.0;
         let mean_attenuation = Lanes::select(flat, Lanes::splat(1.0), tilt_span / tilt);
-        let seen = (-(bright - least).max(Lanes::splat(0.0))).exp();
+        let bright = seen.low.min(seen.high);
+        let visible = (-(bright - seen.least).max(Lanes::splat(0.0))).exp();
         Self {
-            weight: self.weight * seen * mean_attenuation,
+            low,
+            sign,
+            scale,
+            span,
+            rest,
+            weight: density * scale * span * visible * mean_attenuation,
             tilt: Lanes::select(flat, Lanes::splat(0.0), tilt),
             tilt_span,
             bright_low: Lanes::select(bright_low, Lanes::splat(1.0), Lanes::splat(0.0)),
-            ..self
         }
     }
 
     /// The point at v in (0, 1), as t, and dt/dv. Nodes spread so that each
-    /// holds about the same in-scatter (see [`Self::tilted`]).
+    /// holds about the same in-scatter (see [`Self::new`]).
     #[inline(always)]
     fn at(&self, v: Lanes<N>) -> (Lanes<N>, Lanes<N>) {
         // u', the fraction of optical length from the bright end, and du'/dv.
