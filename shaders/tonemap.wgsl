@@ -6,7 +6,9 @@ struct Tonemap {
     exposure: f32,
     // 1 when the output format is not sRGB and the shader must encode.
     encode_srgb: u32,
-    _pad: vec2<u32>,
+    // Top-left corner of the output rectangle, pixels: the HDR texture
+    // covers only that rectangle.
+    origin: vec2<u32>,
 }
 
 @group(0) @binding(0) var<uniform> tonemap: Tonemap;
@@ -25,7 +27,7 @@ fn srgb(linear: vec3<f32>) -> vec3<f32> {
 
 @fragment
 fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
-    let radiance = max(textureLoad(hdr, vec2<i32>(position.xy), 0).rgb, vec3<f32>(0.0));
+    let radiance = max(textureLoad(hdr, vec2<i32>(position.xy) - vec2<i32>(tonemap.origin), 0).rgb, vec3<f32>(0.0));
     var mapped = 1.0 - exp(-tonemap.exposure * radiance);
     if tonemap.encode_srgb == 1u {
         mapped = srgb(mapped);

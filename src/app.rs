@@ -3,15 +3,19 @@
 //!
 //! Each redraw runs input, one simulation update, the UI, the scene and
 //! the UI's drawing, in that order, so the UI always shows the frame it is
-//! drawn over.
+//! drawn over. In compare mode the update and the scene are those of the
+//! comparison's viewports, split across the window, and the main view
+//! waits.
 
 use std::fmt;
 use std::io::{self, Write};
+use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use orrery_systems::camera::{Camera, CameraInput, CameraRig, Viewport};
+use orrery_systems::compare::Comparison;
 use orrery_systems::frame::FrameData;
 use orrery_systems::simulation::Simulation;
 use winit::application::ApplicationHandler;
@@ -21,9 +25,12 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::keyboard::PhysicalKey;
 use winit::window::{Window, WindowId};
 
+use crate::compare_panel::CompareState;
 use crate::gpu::{Gpu, GpuError};
+use crate::headless::{Image, Readback};
 use crate::input::{InputState, KeyAction};
-use crate::render::{RenderError, Renderer};
+use crate::render::{PixelRect, RenderError, Renderer};
+use crate::split_view::{self, SplitRenderer};
 
 /// The scene the window opens without `--scene`, and the name its errors
 /// carry.
@@ -44,10 +51,13 @@ pub const HEADLESS_COMMAND: &str = "orrery render --scene assets/solar_system.ro
      --view assets/views/earth_orbit.ron --size 1280x720 --out frame.png";
 
 /// How the window runs.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Options {
     /// Close after drawing this many frames (for tests and timing).
     pub frames: Option<u64>,
+    /// Where to save the last of those frames as a PNG, as the window
+    /// showed it, UI and all.
+    pub screenshot: Option<PathBuf>,
 }
 
 /// The window's state that a UI reads and edits, kept in the world.
@@ -74,6 +84,8 @@ pub enum AppError {
     Wgpu(String),
     /// The GPU device stopped working (driver reset, GPU removed).
     DeviceLost(String),
+    /// The last frame could not be saved.
+    Screenshot(String),
 }
 
 impl fmt::Display for AppError {
@@ -94,6 +106,7 @@ impl fmt::Display for AppError {
                 "the GPU device was lost ({detail}); restart Orrery, and if this \
                  repeats, check the graphics driver"
             ),
+            Self::Screenshot(detail) => write!(f, "cannot save the screenshot: {detail}"),
         }
     }
 }
@@ -127,7 +140,7 @@ pub fn run(
         .run_app(&mut app)
         .map_err(|e| AppError::EventLoop(e.to_string()))?;
     app.result?;
-    if let (Some(frames), Some(start)) = (options.frames, app.first_frame) {
+    if let (Some(frames), Some(start)) = (app.options.frames, app.first_frame) {
         let seconds = start.elapsed().as_secs_f64();
         // A report for whoever asked for a fixed number of frames; a closed
         // standard output loses nothing else.
@@ -161,6 +174,11 @@ struct Graphics {
     window: Arc<Window>,
     gpu: Gpu,
     renderer: Renderer,
+    /// Compare mode's viewports' renderers.
+    split: SplitRenderer,
+    /// Whether the surface's textures can be copied from, for a
+    /// screenshot; if not, its frame is drawn again into one that can.
+    surface_copies: bool,
     egui: egui_winit::State,
     egui_renderer: egui_wgpu::Renderer,
     /// Set from wgpu's callbacks, which may run on any thread: a lost
@@ -169,7 +187,9 @@ struct Graphics {
 }
 
 impl Graphics {
-    fn new(event_loop: &ActiveEventLoop) -> Result<Self, AppError> {
+    /// Opens the window; `screenshot` says whether a frame will be read
+    /// back from it.
+    fn new(event_loop: &ActiveEventLoop, screenshot: bool) -> Result<Self, AppError> {
         let attributes = Window::default_attributes()
             .with_title("Orrery")
             .with_inner_size(PhysicalSize::new(1280, 720));
@@ -193,8 +213,18 @@ impl Graphics {
             AppError::Surface(format!("{} offers no surface format", gpu.describe()))
         })?;
         let size = window.inner_size();
+        // Copying from the surface can cost a driver its framebuffer
+        // compression, so it is asked for only for a screenshot; where it
+        // is not offered, the screenshot's frame is drawn twice.
+        let surface_copies =
+            screenshot && capabilities.usages.contains(wgpu::TextureUsages::COPY_SRC);
+        let usage = if surface_copies {
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC
+        } else {
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+        };
         let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            usage,
             format,
             width: size.width,
             height: size.height,
@@ -249,6 +279,8 @@ impl Graphics {
             window,
             gpu,
             renderer,
+            split: SplitRenderer::new(format),
+            surface_copies,
             egui,
             egui_renderer,
             alarm,
@@ -274,15 +306,15 @@ impl Graphics {
         self.configure();
     }
 
-    /// Draws `frame` and the UI's `primitives` into the window and presents
-    /// them; `false` when the surface gave no texture this time and the
-    /// frame should be tried again.
+    /// Draws `picture` and the UI's `primitives` into the window and
+    /// presents them, reading the frame back when `capture` is set.
     fn draw(
         &mut self,
-        frame: &FrameData,
+        picture: Picture<'_>,
         primitives: &[egui::ClippedPrimitive],
         screen: &egui_wgpu::ScreenDescriptor,
-    ) -> Result<bool, AppError> {
+        capture: bool,
+    ) -> Result<Drawn, AppError> {
         let texture = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(texture) => texture,
             wgpu::CurrentSurfaceTexture::Suboptimal(texture) => {
@@ -292,11 +324,11 @@ impl Graphics {
                 texture
             }
             wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
-                return Ok(false);
+                return Ok(Drawn::Skipped);
             }
             wgpu::CurrentSurfaceTexture::Outdated => {
                 self.configure();
-                return Ok(false);
+                return Ok(Drawn::Skipped);
             }
             wgpu::CurrentSurfaceTexture::Lost => {
                 self.surface = self
@@ -305,7 +337,7 @@ impl Graphics {
                     .create_surface(self.window.clone())
                     .map_err(|e| AppError::Surface(e.to_string()))?;
                 self.configure();
-                return Ok(false);
+                return Ok(Drawn::Skipped);
             }
             wgpu::CurrentSurfaceTexture::Validation => {
                 return Err(AppError::Surface("the window's surface was refused".into()));
@@ -316,42 +348,128 @@ impl Graphics {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("window frame"),
         });
-        let size = (self.config.width, self.config.height);
-        self.renderer
-            .encode(device, queue, &mut encoder, frame, &view, size)
-            .map_err(AppError::Render)?;
         let callbacks =
             self.egui_renderer
                 .update_buffers(device, queue, &mut encoder, primitives, screen);
-        {
-            let mut pass = encoder
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("egui"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            // Over the scene just drawn.
-                            load: wgpu::LoadOp::Load,
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    ..Default::default()
-                })
-                .forget_lifetime();
-            self.egui_renderer.render(&mut pass, primitives, screen);
-        }
+        self.encode(&mut encoder, picture, &view, primitives, screen)?;
+        let readback = if capture {
+            Some(self.record_readback(
+                &mut encoder,
+                &texture.texture,
+                picture,
+                primitives,
+                screen,
+            )?)
+        } else {
+            None
+        };
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         queue.submit(callbacks.into_iter().chain([encoder.finish()]));
         self.window.pre_present_notify();
         queue.present(texture);
-        Ok(true)
+        let image = readback
+            .map(|readback| readback.finish(device))
+            .transpose()
+            .map_err(|e| AppError::Screenshot(e.to_string()))?;
+        Ok(Drawn::Presented(image))
+    }
+
+    /// Records `picture` and then the UI over it into `view`, a view of a
+    /// texture the size and format of the surface's.
+    fn encode(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        picture: Picture<'_>,
+        view: &wgpu::TextureView,
+        primitives: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) -> Result<(), AppError> {
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        let size = (self.config.width, self.config.height);
+        match picture {
+            Picture::Main(frame) => {
+                self.renderer
+                    .encode(device, queue, encoder, frame, view, PixelRect::whole(size))
+            }
+            Picture::Split(comparison) => self
+                .split
+                .encode(device, queue, encoder, comparison, view, size),
+        }
+        .map_err(AppError::Render)?;
+        let mut pass = encoder
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("egui"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        // Over the scene just drawn.
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                ..Default::default()
+            })
+            .forget_lifetime();
+        self.egui_renderer.render(&mut pass, primitives, screen);
+        Ok(())
+    }
+
+    /// Records the copy of the frame in `surface` to the CPU; where the
+    /// surface cannot be copied from, the frame is drawn a second time,
+    /// identically, into a texture that can.
+    fn record_readback(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        surface: &wgpu::Texture,
+        picture: Picture<'_>,
+        primitives: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) -> Result<Readback, AppError> {
+        let device = &self.gpu.device;
+        let screenshot_error =
+            |e: crate::headless::HeadlessError| AppError::Screenshot(e.to_string());
+        if self.surface_copies {
+            return Readback::record(device, encoder, surface).map_err(screenshot_error);
+        }
+        let copy = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("screenshot"),
+            size: surface.size(),
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: self.config.format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = copy.create_view(&Default::default());
+        self.encode(encoder, picture, &view, primitives, screen)?;
+        Readback::record(&self.gpu.device, encoder, &copy).map_err(screenshot_error)
     }
 
     /// The first error a wgpu callback raised, if any.
     fn take_alarm(&self) -> Option<AppError> {
         self.alarm.lock().ok()?.take()
     }
+}
+
+/// What the window shows.
+#[derive(Clone, Copy)]
+enum Picture<'a> {
+    /// The main 3D view.
+    Main(&'a FrameData),
+    /// Compare mode's viewports, side by side.
+    Split(&'a Comparison),
+}
+
+/// What [`Graphics::draw`] did.
+enum Drawn {
+    /// The surface gave no texture this time; the frame should be tried
+    /// again.
+    Skipped,
+    /// The frame is on screen, and read back if that was asked for.
+    Presented(Option<Image>),
 }
 
 /// A window-system error as a user should read it. winit starts its OS
@@ -432,6 +550,29 @@ impl FrameRate {
     }
 }
 
+/// Compare mode's comparison, while the window shows it split.
+fn shown_comparison(world: &World) -> Option<&Comparison> {
+    world.get_resource::<CompareState>()?.shown()
+}
+
+fn shown_comparison_mut(world: &mut World) -> Option<&mut Comparison> {
+    world
+        .get_resource_mut::<CompareState>()?
+        .into_inner()
+        .active()
+}
+
+/// Writes the window's frame to `path`. The window is opaque, whatever
+/// alpha the UI left in the surface.
+fn save_screenshot(mut image: Image, path: &std::path::Path) -> Result<(), AppError> {
+    for pixel in image.rgba.chunks_exact_mut(4) {
+        pixel[3] = u8::MAX;
+    }
+    image
+        .write_png(path)
+        .map_err(|e| AppError::Screenshot(e.to_string()))
+}
+
 /// Takes the camera off its body, where it is, so that the flight keys
 /// move it.
 fn detach_camera(world: &mut World) {
@@ -491,16 +632,25 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
         self.last_frame = Some(now);
         self.first_frame.get_or_insert(now);
 
+        let mut input = self.input.take();
         let world = &mut self.sim.world;
-        *world.resource_mut::<CameraInput>() = self.input.take();
-        world.insert_resource(Viewport {
-            width_px: width,
-            height_px: height,
-        });
         if let Some(rate) = self.frame_rate.tick(delta_s) {
             world.resource_mut::<WindowStatus>().frames_per_second = rate;
         }
-        self.sim.update(delta_s);
+        if let Some(comparison) = shown_comparison_mut(world) {
+            // A drag in any viewport turns them all; the main view, hidden,
+            // stands still meanwhile.
+            comparison.turn(std::mem::take(&mut input.drag_px));
+            let sizes = split_view::viewport_sizes(comparison, (width, height));
+            comparison.update(delta_s, &sizes);
+        } else {
+            *world.resource_mut::<CameraInput>() = input;
+            world.insert_resource(Viewport {
+                width_px: width,
+                height_px: height,
+            });
+            self.sim.update(delta_s);
+        }
 
         let raw_input = graphics.egui.take_egui_input(&graphics.window);
         let ui = &mut self.ui;
@@ -533,13 +683,28 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
             size_in_pixels: [width, height],
             pixels_per_point: output.pixels_per_point,
         };
-        let drawn = graphics.draw(self.sim.frame(), &primitives, &screen);
+        let picture = match shown_comparison(&self.sim.world) {
+            Some(comparison) => Picture::Split(comparison),
+            None => Picture::Main(self.sim.frame()),
+        };
+        let last = self
+            .options
+            .frames
+            .is_some_and(|n| self.frames_drawn + 1 >= n);
+        let capture = last && self.options.screenshot.is_some();
+        let drawn = graphics.draw(picture, &primitives, &screen, capture);
         for id in textures.free.drain() {
             graphics.egui_renderer.free_texture(&id);
         }
         match drawn {
-            Ok(true) => {}
-            Ok(false) => {
+            Ok(Drawn::Presented(image)) => {
+                if let (Some(image), Some(path)) = (image, &self.options.screenshot)
+                    && let Err(error) = save_screenshot(image, path)
+                {
+                    return self.fail(event_loop, error);
+                }
+            }
+            Ok(Drawn::Skipped) => {
                 graphics.window.request_redraw();
                 return;
             }
@@ -559,7 +724,7 @@ impl<U: FnMut(&egui::Context, &mut World)> ApplicationHandler for App<U> {
         if self.graphics.is_some() {
             return;
         }
-        match Graphics::new(event_loop) {
+        match Graphics::new(event_loop, self.options.screenshot.is_some()) {
             Ok(graphics) => {
                 let adapter = graphics.gpu.describe();
                 // A status line for the terminal; a closed standard output

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::str::FromStr;
 
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, TableLayout};
+use orrery_systems::compare::MAX_VIEWPORTS;
 
 /// Ray directions per view that `orrery accuracy` uses unless told otherwise.
 pub const DEFAULT_DIRECTIONS: usize = 60;
@@ -32,6 +33,11 @@ pub struct WindowOptions {
     pub view: Option<PathBuf>,
     /// Close after this many frames.
     pub frames: Option<u64>,
+    /// Open in compare mode with a viewport for each of these bodies, as
+    /// named on the command line (1 to [`MAX_VIEWPORTS`]).
+    pub compare: Option<Vec<String>>,
+    /// Save the last frame drawn to this PNG; only with `frames`.
+    pub screenshot: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -122,10 +128,13 @@ pub fn usage() -> String {
 Orrery: a small solar system whose bodies have physically based atmospheres.
 
 Usage:
-  orrery [--scene FILE.ron] [--view FILE.ron] [--frames N]
+  orrery [--scene FILE.ron] [--view FILE.ron] [--compare BODY,BODY,...] [--frames N [--screenshot FILE.png]]
       Open the window, on the scene (default: the built-in solar system) seen
       from the view (default: the Earth from orbit, as in
-      assets/views/earth_orbit.ron). With --frames, close after N frames.
+      assets/views/earth_orbit.ron). With --compare, open in compare mode:
+      the view split into one viewport per body (1 to {max_viewports}), all at
+      sunset from 2 m up. With --frames, close after N frames; with
+      --screenshot as well, save the last frame, UI included, as a PNG.
       Press F1 in the window for the controls.
 
   orrery table --preset earth|oneil-2004|mars-like|venus-like|titan-like [--layout horizon|uniform] [--size WxH] --out FILE.png
@@ -155,6 +164,7 @@ Usage:
         directions = DEFAULT_DIRECTIONS,
         render_width = DEFAULT_RENDER_SIZE.0,
         render_height = DEFAULT_RENDER_SIZE.1,
+        max_viewports = MAX_VIEWPORTS,
     )
 }
 
@@ -195,9 +205,17 @@ fn parse_window(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
                 &flag,
                 count(&flag, &args.value(&flag)?)?,
             )?,
+            "--compare" => set(&mut options.compare, &flag, body_list(&args.value(&flag)?)?)?,
+            "--screenshot" => set(&mut options.screenshot, &flag, args.value_os(&flag)?.into())?,
             "--help" | "-h" => return Ok(Command::Help),
             other => return Err(invalid(format!("unknown option `{other}`"))),
         }
+    }
+    if options.screenshot.is_some() && options.frames.is_none() {
+        return Err(invalid(
+            "`--screenshot` saves the last of `--frames N` frames, so it needs `--frames`"
+                .to_owned(),
+        ));
     }
     Ok(Command::Window(options))
 }
@@ -335,6 +353,24 @@ fn count<T: FromStr + PartialOrd + From<u8>>(flag: &str, value: &str) -> Result<
         })
 }
 
+/// The value of `--compare`: 1 to [`MAX_VIEWPORTS`] body names separated
+/// by commas. Whether the scene has them is for the scene to say.
+fn body_list(value: &str) -> Result<Vec<String>, ParseError> {
+    let names: Vec<String> = value.split(',').map(|n| n.trim().to_owned()).collect();
+    if names.iter().any(String::is_empty) {
+        return Err(invalid(format!(
+            "`--compare` expects body names separated by commas, e.g. Earth,Mars,Titan, got `{value}`"
+        )));
+    }
+    if names.len() > MAX_VIEWPORTS {
+        return Err(invalid(format!(
+            "`--compare` shows at most {MAX_VIEWPORTS} bodies, not {} (`{value}`)",
+            names.len()
+        )));
+    }
+    Ok(names)
+}
+
 fn preset_named(name: &str) -> Result<Preset, ParseError> {
     Preset::ALL
         .into_iter()
@@ -410,9 +446,59 @@ mod tests {
                 scene: Some(PathBuf::from("s.ron")),
                 view: Some(PathBuf::from("v.ron")),
                 frames: Some(30),
+                ..WindowOptions::default()
             }))
         );
         assert_eq!(parse_strs(&["--frames", "3", "-h"]), Ok(Command::Help));
+    }
+
+    #[test]
+    fn compare_and_screenshot_flags() {
+        assert_eq!(
+            parse_strs(&[
+                "--compare",
+                "Earth, Mars,Titan",
+                "--frames",
+                "10",
+                "--screenshot",
+                "shot.png",
+            ]),
+            Ok(Command::Window(WindowOptions {
+                frames: Some(10),
+                compare: Some(vec!["Earth".into(), "Mars".into(), "Titan".into()]),
+                screenshot: Some(PathBuf::from("shot.png")),
+                ..WindowOptions::default()
+            }))
+        );
+        let one = parse_strs(&["--compare", "Moon"]);
+        assert_eq!(
+            one,
+            Ok(Command::Window(WindowOptions {
+                compare: Some(vec!["Moon".into()]),
+                ..WindowOptions::default()
+            }))
+        );
+    }
+
+    #[test]
+    fn bad_compare_and_screenshot_flags_say_why() {
+        let five = error_of(&["--compare", "Earth,Mars,Titan,Venus,Moon"]);
+        assert!(
+            five.contains("at most 4") && five.contains("not 5"),
+            "{five}"
+        );
+        for empty in [",", "Earth,,Mars", "Earth,", " "] {
+            let message = error_of(&["--compare", empty]);
+            assert!(
+                message.contains("body names separated by commas"),
+                "{message}"
+            );
+        }
+        assert!(error_of(&["--compare"]).contains("missing value for `--compare`"));
+        assert!(error_of(&["--compare", "Earth", "--compare", "Mars"]).contains("more than once"));
+        let alone = error_of(&["--screenshot", "shot.png"]);
+        assert!(alone.contains("needs `--frames`"), "{alone}");
+        assert!(error_of(&["--screenshot"]).contains("missing value for `--screenshot`"));
     }
 
     #[test]

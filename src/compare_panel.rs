@@ -1,17 +1,19 @@
 //! The compare window: two to four atmospheres side by side under the same
 //! view, and the table method beside the brute-force reference.
 //!
-//! Its state is the [`CompareState`] resource; the pictures are drawn
-//! offscreen by [`crate::compare_view`] only when the comparison changes or
-//! the reference moves on, so an idle comparison costs nothing per frame.
+//! Its state is the [`CompareState`] resource. While the window is open
+//! with a comparison built, the window's 3D view is split into the
+//! comparison's viewports ([`crate::split_view`]); the controls here and a
+//! drag in any viewport change the shared view live.
 
 use bevy_ecs::prelude::*;
 use orrery_systems::atmosphere::Atmosphere;
 use orrery_systems::compare::{Comparison, MAX_VIEWPORTS, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
 
-use crate::compare_view::{CompareView, MethodComparison};
+use crate::compare_view::MethodComparison;
 use crate::headless::Image;
+use crate::split_view;
 
 /// The scene the window opened, from which compare mode builds its
 /// viewports.
@@ -24,29 +26,39 @@ pub struct CompareState {
     pub open: bool,
     /// Bodies and variants chosen, in viewport order.
     pub choices: Vec<ViewportChoice>,
+    /// The conditions the next comparison is built under; once one is
+    /// built, a copy of its own, which the controls and drags change.
     pub same_view: SameView,
     /// Multipliers of each viewport's Rayleigh and Mie coefficients, for
     /// variants (1 = the body's own).
     pub scales: Vec<[f32; 2]>,
     pub comparison: Option<Comparison>,
-    /// Why the last comparison could not be built.
+    /// Why the last change could not be made.
     pub error: Option<String>,
     pub method: Option<MethodComparison>,
-    pictures: CompareView,
-    /// Width of each picture, pixels.
-    picture_width: u32,
-    textures: Vec<egui::TextureHandle>,
     /// The method comparison's table, reference and heatmap pictures.
     method_textures: Vec<(&'static str, egui::TextureHandle)>,
-    /// Whether the pictures must be drawn again.
-    stale: bool,
 }
 
 impl Default for CompareState {
     fn default() -> Self {
+        Self::with_bodies(&["Earth", "Mars", "Titan"])
+    }
+}
+
+/// Width of the method comparison's pictures, pixels; their height
+/// follows the first viewport's aspect.
+const METHOD_PICTURE_WIDTH_PX: u32 = 400;
+/// Mesh resolution of the viewports: the window's.
+const SUBDIVISIONS: u32 = orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
+
+impl CompareState {
+    /// Closed, with a viewport for each of `bodies` under the default
+    /// view, not yet built.
+    pub fn with_bodies(bodies: &[&str]) -> Self {
         Self {
             open: false,
-            choices: ["Earth", "Mars", "Titan"]
+            choices: bodies
                 .iter()
                 .map(|b| ViewportChoice {
                     body: b.to_string(),
@@ -54,27 +66,14 @@ impl Default for CompareState {
                 })
                 .collect(),
             same_view: SameView::default(),
-            scales: vec![[1.0, 1.0]; 3],
+            scales: vec![[1.0, 1.0]; bodies.len()],
             comparison: None,
             error: None,
             method: None,
-            pictures: CompareView::default(),
-            picture_width: PICTURE_WIDTH,
-            textures: Vec::new(),
             method_textures: Vec::new(),
-            stale: true,
         }
     }
-}
 
-/// Pictures are this many pixels wide per viewport unless the user picks
-/// another width in [`PICTURE_WIDTHS`].
-const PICTURE_WIDTH: u32 = 400;
-const PICTURE_WIDTHS: std::ops::RangeInclusive<u32> = 160..=960;
-/// Mesh resolution of the viewports: the window's.
-const SUBDIVISIONS: u32 = orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
-
-impl CompareState {
     /// Builds the viewports from the choices and the shared view; keeps the
     /// previous comparison and says why when that fails.
     pub fn apply(&mut self, scene: &Scene) {
@@ -88,22 +87,24 @@ impl CompareState {
             })
             .collect();
         match Comparison::new(scene, &choices, self.same_view, SUBDIVISIONS) {
-            Ok(mut comparison) => {
-                let (width, height) = self.picture_size();
-                comparison.update(0.0, width, height);
+            Ok(comparison) => {
                 self.comparison = Some(comparison);
                 self.method = None;
                 self.error = None;
-                self.stale = true;
             }
             Err(error) => self.error = Some(error),
         }
     }
 
-    fn picture_size(&self) -> (u32, u32) {
-        let width = self.picture_width;
-        let aspect = 16.0 / 9.0;
-        (width, (width as f32 / aspect) as u32)
+    /// The comparison the window splits its view into: the built one,
+    /// while the compare window is open.
+    pub fn shown(&self) -> Option<&Comparison> {
+        self.comparison.as_ref().filter(|_| self.open)
+    }
+
+    /// [`CompareState::shown`], to change.
+    pub fn active(&mut self) -> Option<&mut Comparison> {
+        self.comparison.as_mut().filter(|_| self.open)
     }
 }
 
@@ -121,32 +122,8 @@ fn variant(scene: &Scene, body: &str, rayleigh: f32, mie: f32) -> Option<Atmosph
     Some(atmosphere)
 }
 
-/// One line naming a viewport's body and its key parameters.
-pub fn label(choice: &ViewportChoice, scene: &Scene) -> String {
-    let spec = scene.bodies.iter().find(|b| b.name == choice.body);
-    let atmosphere = choice
-        .variant
-        .or_else(|| spec.and_then(|s| Some(s.atmosphere?.atmosphere(s.radius_m as f32))));
-    match atmosphere {
-        Some(a) => format!(
-            "{}{}: βR {:.2e}/m (green), H_R {:.1} km, βM {:.2e}/m, H_M {:.1} km, g {:.2}",
-            choice.body,
-            if choice.variant.is_some() {
-                " (variant)"
-            } else {
-                ""
-            },
-            a.rayleigh_scattering.y,
-            a.rayleigh_scale_height / 1e3,
-            a.mie_extinction.y,
-            a.mie_scale_height / 1e3,
-            a.mie_g
-        ),
-        None => format!("{}: no atmosphere", choice.body),
-    }
-}
-
-/// Draws the compare window when it is open.
+/// Draws the compare window when it is open, and the labels of the
+/// viewports the window's view is split into.
 pub fn show(ctx: &egui::Context, world: &mut World) {
     let Some(scene) = world.get_resource::<LoadedScene>().map(|s| s.0.clone()) else {
         return;
@@ -156,16 +133,21 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         return;
     }
     let state = &mut *state;
+    if let Some(comparison) = &state.comparison {
+        split_view::show_labels(ctx, comparison);
+    }
     let mut open = true;
     egui::Window::new("Compare atmospheres")
         .open(&mut open)
-        .default_width(860.0)
+        .default_width(320.0)
+        // Over the last viewport's ground, clear of the skies.
+        .default_pos(ctx.content_rect().right_bottom() - egui::vec2(340.0, 330.0))
         .show(ctx, |ui| {
             controls(ui, state, &scene);
             if let Some(error) = &state.error {
                 ui.colored_label(egui::Color32::LIGHT_RED, error);
             }
-            pictures(ui, state, &scene);
+            method(ui, state);
         });
     state.open = open;
 }
@@ -204,61 +186,25 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
                         ui.selectable_value(&mut choice.body, name.to_string(), *name);
                     }
                 });
-            ui.add(
-                egui::Slider::new(&mut scale[0], 0.1..=10.0)
-                    .logarithmic(true)
-                    .text("× Rayleigh"),
-            );
-            ui.add(
-                egui::Slider::new(&mut scale[1], 0.1..=10.0)
-                    .logarithmic(true)
-                    .text("× Mie"),
-            );
+            // Small drag values rather than sliders keep the window narrow
+            // enough to leave the viewports in view.
+            for (value, name) in scale.iter_mut().zip(["× Rayleigh", "× Mie"]) {
+                ui.label(name);
+                ui.add(
+                    egui::DragValue::new(value)
+                        .range(0.1..=10.0)
+                        .speed(0.01)
+                        .fixed_decimals(2),
+                );
+            }
         });
-    }
-    let same = &mut state.same_view;
-    ui.horizontal_wrapped(|ui| {
-        ui.add(
-            egui::Slider::new(&mut same.altitude_m, 2.0..=1.0e7)
-                .logarithmic(true)
-                .text("altitude (m)"),
-        );
-        ui.add(egui::Slider::new(&mut same.latitude_deg, -80.0..=80.0).text("latitude (°)"));
-        ui.add(
-            egui::Slider::new(&mut same.sun_elevation_deg, -10.0..=90.0)
-                .text("light elevation (°)"),
-        );
-        ui.add(
-            egui::Slider::new(&mut same.heading_deg, -180.0..=180.0)
-                .text("heading from the light (°)"),
-        );
-        ui.add(egui::Slider::new(&mut same.pitch_deg, -90.0..=90.0).text("pitch (°)"));
-        ui.add(egui::Slider::new(&mut same.fov_deg, 10.0..=120.0).text("field of view (°)"));
-        ui.add(
-            egui::Slider::new(&mut same.exposure, 0.1..=50.0)
-                .logarithmic(true)
-                .text("exposure"),
-        );
-    });
-    let mut width = state.picture_width;
-    let resized = ui
-        .add(egui::Slider::new(&mut width, PICTURE_WIDTHS).text("picture width (px)"))
-        .changed();
-    if resized && width != state.picture_width {
-        state.picture_width = width;
-        let (width, height) = state.picture_size();
-        if let Some(comparison) = &mut state.comparison {
-            // Culling depends on the aspect and size of each view.
-            comparison.update(0.0, width, height);
-        }
-        // The method comparison's pictures are scaled until the reference
-        // next moves on.
-        state.stale = true;
     }
     ui.horizontal(|ui| {
         if ui
             .button("Same view")
-            .on_hover_text("Put every viewport under these conditions")
+            .on_hover_text(
+                "Build the viewports from these bodies and variants, under the conditions below",
+            )
             .clicked()
         {
             state.apply(scene);
@@ -278,88 +224,143 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
             }
         }
     });
+    ui.label("Shared by every viewport; drag in any viewport to turn them all.");
+    let mut same = state
+        .comparison
+        .as_ref()
+        .map_or(state.same_view, |c| c.same_view);
+    egui::Grid::new("same view").num_columns(2).show(ui, |ui| {
+        let row = |ui: &mut egui::Ui, name: &str, slider: egui::Slider<'_>| {
+            let label = ui.label(name);
+            ui.add(slider).labelled_by(label.id);
+            ui.end_row();
+        };
+        row(
+            ui,
+            "light elevation (°)",
+            egui::Slider::new(&mut same.sun_elevation_deg, -10.0..=90.0),
+        );
+        row(
+            ui,
+            "altitude (m)",
+            egui::Slider::new(&mut same.altitude_m, 2.0..=1.0e7).logarithmic(true),
+        );
+        row(
+            ui,
+            "heading from the light (°)",
+            egui::Slider::new(&mut same.heading_deg, -180.0..=180.0),
+        );
+        row(
+            ui,
+            "pitch (°)",
+            egui::Slider::new(&mut same.pitch_deg, -90.0..=90.0),
+        );
+        row(
+            ui,
+            "latitude (°)",
+            egui::Slider::new(&mut same.latitude_deg, -80.0..=80.0),
+        );
+        row(
+            ui,
+            "field of view (°)",
+            egui::Slider::new(&mut same.fov_deg, 10.0..=120.0),
+        );
+        row(
+            ui,
+            "exposure",
+            egui::Slider::new(&mut same.exposure, 0.1..=50.0).logarithmic(true),
+        );
+    });
+    ui.checkbox(
+        &mut same.exposure_per_light,
+        "expose for each body's own light",
+    )
+    .on_hover_text(
+        "Divide the exposure by the light each body gets, so that the distance \
+             from the light does not tell the viewports apart, only their atmospheres",
+    );
+    match &mut state.comparison {
+        Some(comparison) if same != comparison.same_view => {
+            state.error = comparison.set_same_view(same).err();
+            state.same_view = comparison.same_view;
+        }
+        Some(_) => {}
+        None => state.same_view = same,
+    }
 }
 
-fn pictures(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
-    let size = state.picture_size();
-    let Some(comparison) = &state.comparison else {
-        ui.label("Choose bodies and press Same view.");
+/// The table method beside the reference for the first viewport, while
+/// the view is the one the reference was started for.
+fn method(ui: &mut egui::Ui, state: &mut CompareState) {
+    let (Some(comparison), Some(method)) = (&state.comparison, &mut state.method) else {
         return;
     };
-    if state.stale {
-        match state.pictures.draw(comparison, size) {
-            Ok(()) => {
-                state.textures = state
-                    .pictures
-                    .images
-                    .iter()
-                    .enumerate()
-                    .map(|(i, image)| {
-                        ui.ctx().load_texture(
-                            format!("compare {i}"),
-                            colour_image(image),
-                            egui::TextureOptions::LINEAR,
-                        )
-                    })
-                    .collect();
-                state.stale = false;
-            }
-            Err(error) => state.error = Some(error),
-        }
+    if method.same_view != comparison.same_view {
+        // The reference's colours are for the view it started from.
+        state.method = None;
+        state.method_textures.clear();
+        return;
     }
-    let shown = egui::vec2(size.0 as f32, size.1 as f32);
-    ui.horizontal_wrapped(|ui| {
-        for (texture, viewport) in state.textures.iter().zip(&comparison.viewports) {
+    ui.separator();
+    ui.add(
+        egui::ProgressBar::new(method.job.progress() as f32)
+            .text(format!("reference {:.0} %", method.job.progress() * 100.0)),
+    );
+    let size = method_picture_size(comparison);
+    match method.draw(comparison, size) {
+        Ok(true) => {
+            let images = [
+                ("table method", method.table_image.as_ref()),
+                ("reference", method.reference_image.as_ref()),
+                ("error", method.heatmap.as_ref().map(|h| &h.image)),
+            ];
+            state.method_textures = images
+                .into_iter()
+                .filter_map(|(name, image)| {
+                    let texture = ui.ctx().load_texture(
+                        format!("method {name}"),
+                        colour_image(image?),
+                        egui::TextureOptions::LINEAR,
+                    );
+                    Some((name, texture))
+                })
+                .collect();
+        }
+        Ok(false) => {}
+        Err(error) => state.error = Some(error),
+    }
+    // Three across the window's width.
+    let width = (ui.available_width() / 3.0 - 8.0).max(40.0);
+    let shown = egui::vec2(width, width * size.1 as f32 / size.0 as f32);
+    ui.horizontal(|ui| {
+        for (name, texture) in &state.method_textures {
             ui.vertical(|ui| {
                 ui.image((texture.id(), shown));
-                ui.label(label(&viewport.choice, scene));
+                ui.label(*name);
             });
         }
     });
-    if let Some(method) = &mut state.method {
-        ui.separator();
-        ui.add(
-            egui::ProgressBar::new(method.job.progress() as f32)
-                .text(format!("reference {:.0} %", method.job.progress() * 100.0)),
-        );
-        match method.draw(comparison, size) {
-            Ok(true) => {
-                let images = [
-                    ("table method", method.table_image.as_ref()),
-                    ("reference", method.reference_image.as_ref()),
-                    ("error", method.heatmap.as_ref().map(|h| &h.image)),
-                ];
-                state.method_textures = images
-                    .into_iter()
-                    .filter_map(|(name, image)| {
-                        let texture = ui.ctx().load_texture(
-                            format!("method {name}"),
-                            colour_image(image?),
-                            egui::TextureOptions::LINEAR,
-                        );
-                        Some((name, texture))
-                    })
-                    .collect();
-            }
-            Ok(false) => {}
-            Err(error) => state.error = Some(error),
-        }
-        ui.horizontal_wrapped(|ui| {
-            for (name, texture) in &state.method_textures {
-                ui.vertical(|ui| {
-                    ui.image((texture.id(), shown));
-                    ui.label(*name);
-                });
-            }
-        });
-        if let Some(heatmap) = &method.heatmap {
-            ui.label(format!(
-                "error of the table method: mean {:.2} %, 99th percentile {:.2} % (black 0.1 %, blue 1 %, green 10 %, red 100 %)",
-                heatmap.mean_error * 100.0,
-                heatmap.p99_error * 100.0
-            ));
-        }
+    if let Some(heatmap) = &method.heatmap {
+        ui.label(format!(
+            "error of the table method: mean {:.2} %, 99th percentile {:.2} % (black 0.1 %, blue 1 %, green 10 %, red 100 %)",
+            heatmap.mean_error * 100.0,
+            heatmap.p99_error * 100.0
+        ));
     }
+}
+
+/// The method comparison's pictures' size: [`METHOD_PICTURE_WIDTH_PX`]
+/// wide, at the first viewport's aspect.
+fn method_picture_size(comparison: &Comparison) -> (u32, u32) {
+    let viewport = comparison
+        .viewports
+        .first()
+        .map_or_else(orrery_systems::camera::Viewport::default, |v| {
+            *v.sim.world.resource::<orrery_systems::camera::Viewport>()
+        });
+    let height = u64::from(METHOD_PICTURE_WIDTH_PX) * u64::from(viewport.height_px)
+        / u64::from(viewport.width_px.max(1));
+    (METHOD_PICTURE_WIDTH_PX, (height as u32).max(1))
 }
 
 fn colour_image(image: &Image) -> egui::ColorImage {

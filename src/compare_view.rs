@@ -1,44 +1,14 @@
-//! Compare mode's pictures: each viewport drawn offscreen, and the table
-//! method beside the reference with an error heatmap between them.
-//!
-//! Each viewport has a device and renderer of its own, because the
-//! viewports are separate worlds whose entity ids coincide, and the
-//! renderer caches GPU buffers by entity.
+//! Compare mode's method comparison: the table method's picture of the
+//! first viewport beside the brute-force reference's, with an error
+//! heatmap between them. These are offscreen pictures, shown in the
+//! compare window; the viewports themselves are drawn into the window by
+//! [`crate::split_view`].
 
 use orrery_systems::body::srgb_to_linear;
-use orrery_systems::compare::{Comparison, ReferenceJob};
+use orrery_systems::compare::{Comparison, ReferenceJob, SameView};
 
 use crate::gpu::{self, Gpu};
 use crate::headless::{Headless, Image};
-
-/// The pictures of compare mode, redrawn every frame.
-#[derive(Default)]
-pub struct CompareView {
-    devices: Vec<Headless>,
-    /// The latest picture of each viewport, in order.
-    pub images: Vec<Image>,
-}
-
-impl CompareView {
-    /// Draws every viewport of `comparison` at `width` × `height` pixels.
-    pub fn draw(
-        &mut self,
-        comparison: &Comparison,
-        (width, height): (u32, u32),
-    ) -> Result<(), String> {
-        while self.devices.len() < comparison.viewports.len() {
-            self.devices.push(new_headless()?);
-        }
-        self.images.clear();
-        for (viewport, headless) in comparison.viewports.iter().zip(&mut self.devices) {
-            let image = headless
-                .render(viewport.sim.frame(), width, height)
-                .map_err(|e| e.to_string())?;
-            self.images.push(image);
-        }
-        Ok(())
-    }
-}
 
 fn new_headless() -> Result<Headless, String> {
     let gpu = Gpu::new(gpu::instance(), None).map_err(|e| e.to_string())?;
@@ -48,6 +18,9 @@ fn new_headless() -> Result<Headless, String> {
 /// The table method, the reference and their difference for one viewport.
 pub struct MethodComparison {
     pub job: ReferenceJob,
+    /// The conditions the reference was started under; it says nothing
+    /// about any other view.
+    pub same_view: SameView,
     table: Headless,
     reference: Headless,
     /// Progress of the reference when the pictures were last drawn.
@@ -68,6 +41,7 @@ impl MethodComparison {
             .ok_or("the viewport's body has no atmosphere to compare")?;
         Ok(Self {
             job,
+            same_view: comparison.same_view,
             table: new_headless()?,
             reference: new_headless()?,
             drawn_at: None,

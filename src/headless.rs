@@ -3,13 +3,13 @@
 use std::fmt;
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
 use orrery_systems::frame::FrameData;
 
 use crate::gpu::Gpu;
-use crate::render::{RenderError, Renderer};
+use crate::render::{PixelRect, RenderError, Renderer};
 
 /// The offscreen target's format: 8-bit sRGB, as a PNG stores it.
 pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -35,7 +35,27 @@ impl Image {
         bytes.try_into().ok()
     }
 
+    /// Writes the image to `path` as a PNG, whole or not at all: it goes
+    /// to a file beside `path` first and is renamed into place, so that a
+    /// reader never sees half a picture.
     pub fn write_png(&self, path: &Path) -> Result<(), HeadlessError> {
+        let png_error =
+            |e: &dyn fmt::Display| HeadlessError::Png(format!("{}: {e}", path.display()));
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(format!(".{}.partial", std::process::id()));
+        let partial = PathBuf::from(partial);
+        let written = self
+            .encode_png(&partial)
+            .and_then(|()| std::fs::rename(&partial, path).map_err(|e| png_error(&e)));
+        if written.is_err() {
+            // Nothing useful is left in a partial file; failing to remove
+            // one that was never made is no news.
+            let _ = std::fs::remove_file(&partial);
+        }
+        written
+    }
+
+    fn encode_png(&self, path: &Path) -> Result<(), HeadlessError> {
         let png_error =
             |e: &dyn fmt::Display| HeadlessError::Png(format!("{}: {e}", path.display()));
         let file = File::create(path).map_err(|e| png_error(&e))?;
@@ -106,68 +126,131 @@ impl Headless {
         width: u32,
         height: u32,
     ) -> Result<Image, HeadlessError> {
-        let limit = self.gpu.device.limits().max_texture_dimension_2d;
-        if width == 0 || height == 0 || width > limit || height > limit {
-            return Err(HeadlessError::Size(format!(
-                "{width}x{height}: each side must be from 1 to {limit} pixels"
-            )));
-        }
-        let device = &self.gpu.device;
-        let size = wgpu::Extent3d {
+        let renderer = &mut self.renderer;
+        let gpu = &self.gpu;
+        capture(gpu, (width, height), |gpu, encoder, view| {
+            renderer.encode(
+                &gpu.device,
+                &gpu.queue,
+                encoder,
+                frame,
+                view,
+                PixelRect::whole((width, height)),
+            )?;
+            Ok(())
+        })
+    }
+}
+
+/// Runs `draw` on a new `(width, height)` texture of [`FORMAT`], then reads
+/// the texture back; what `draw` records is submitted with the copy.
+pub fn capture(
+    gpu: &Gpu,
+    (width, height): (u32, u32),
+    draw: impl FnOnce(&Gpu, &mut wgpu::CommandEncoder, &wgpu::TextureView) -> Result<(), HeadlessError>,
+) -> Result<Image, HeadlessError> {
+    let device = &gpu.device;
+    let limit = device.limits().max_texture_dimension_2d;
+    if width == 0 || height == 0 || width > limit || height > limit {
+        return Err(HeadlessError::Size(format!(
+            "{width}x{height}: each side must be from 1 to {limit} pixels"
+        )));
+    }
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("headless"),
+        size: wgpu::Extent3d {
             width,
             height,
             depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("headless"),
+    });
+    let view = texture.create_view(&Default::default());
+    draw(gpu, &mut encoder, &view)?;
+    let readback = Readback::record(device, &mut encoder, &texture)?;
+    gpu.queue.submit([encoder.finish()]);
+    readback.finish(device)
+}
+
+/// A copy of a texture's pixels on its way to the CPU.
+pub struct Readback {
+    buffer: wgpu::Buffer,
+    width: u32,
+    height: u32,
+    /// Bytes per row in `buffer`, a multiple of 256 as copies require.
+    padded_row_bytes: u32,
+    /// Whether the texture stores blue first, to be swapped into RGBA.
+    bgra: bool,
+}
+
+impl Readback {
+    /// Records the copy of the whole of `texture` (made with `COPY_SRC`,
+    /// of an 8-bit RGBA or BGRA format, sRGB or not) into `encoder`, after
+    /// whatever it already holds.
+    pub fn record(
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+    ) -> Result<Self, HeadlessError> {
+        use wgpu::TextureFormat::{Bgra8Unorm, Bgra8UnormSrgb, Rgba8Unorm, Rgba8UnormSrgb};
+        let bgra = match texture.format() {
+            Rgba8Unorm | Rgba8UnormSrgb => false,
+            Bgra8Unorm | Bgra8UnormSrgb => true,
+            other => {
+                return Err(HeadlessError::Readback(format!(
+                    "pixels of format {other:?} cannot be saved as 8-bit RGBA"
+                )));
+            }
         };
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("headless"),
-            size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let (width, height) = (texture.width(), texture.height());
         // Rows of a texture-to-buffer copy start at multiples of 256 bytes.
-        let row_bytes = width * BYTES_PER_PIXEL;
-        let padded_row_bytes = row_bytes.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+        let padded_row_bytes = (width * BYTES_PER_PIXEL)
+            .div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("headless readback"),
+        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
             size: u64::from(padded_row_bytes) * u64::from(height),
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("headless"),
-        });
-        let view = texture.create_view(&Default::default());
-        self.renderer.encode(
-            device,
-            &self.gpu.queue,
-            &mut encoder,
-            frame,
-            &view,
-            (width, height),
-        )?;
         encoder.copy_texture_to_buffer(
             texture.as_image_copy(),
             wgpu::TexelCopyBufferInfo {
-                buffer: &readback,
+                buffer: &buffer,
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
                     bytes_per_row: Some(padded_row_bytes),
                     rows_per_image: Some(height),
                 },
             },
-            size,
+            texture.size(),
         );
-        self.gpu.queue.submit([encoder.finish()]);
+        Ok(Self {
+            buffer,
+            width,
+            height,
+            padded_row_bytes,
+            bgra,
+        })
+    }
+
+    /// Waits for the copy, once the encoder that recorded it has been
+    /// submitted, and returns the pixels as RGBA.
+    pub fn finish(self, device: &wgpu::Device) -> Result<Image, HeadlessError> {
         let (sender, receiver) = mpsc::channel();
-        readback.map_async(wgpu::MapMode::Read, .., move |result| {
-            // The receiver waits below, so a failed send cannot happen.
-            let _ = sender.send(result);
-        });
+        self.buffer
+            .map_async(wgpu::MapMode::Read, .., move |result| {
+                // The receiver waits below, so a failed send cannot happen.
+                let _ = sender.send(result);
+            });
         device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| HeadlessError::Readback(e.to_string()))?;
@@ -175,17 +258,24 @@ impl Headless {
             .recv()
             .map_err(|e| HeadlessError::Readback(e.to_string()))?
             .map_err(|e| HeadlessError::Readback(e.to_string()))?;
-        let mapped = readback
+        let mapped = self
+            .buffer
             .get_mapped_range(..)
             .map_err(|e| HeadlessError::Readback(e.to_string()))?;
-        let rgba = mapped
-            .chunks_exact(padded_row_bytes as usize)
-            .flat_map(|row| &row[..row_bytes as usize])
+        let row_bytes = (self.width * BYTES_PER_PIXEL) as usize;
+        let mut rgba: Vec<u8> = mapped
+            .chunks_exact(self.padded_row_bytes as usize)
+            .flat_map(|row| &row[..row_bytes])
             .copied()
             .collect();
+        if self.bgra {
+            for pixel in rgba.chunks_exact_mut(BYTES_PER_PIXEL as usize) {
+                pixel.swap(0, 2);
+            }
+        }
         Ok(Image {
-            width,
-            height,
+            width: self.width,
+            height: self.height,
             rgba,
         })
     }

@@ -12,5 +12,6 @@ pub mod input;
 pub mod overlay;
 pub mod render;
 pub mod screenshot;
+pub mod split_view;
 pub mod table_image;
 pub mod ui;

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use bevy_ecs::world::World;
 use orrery::app::{self, AppError, WindowStatus};
-use orrery::compare_panel::LoadedScene;
+use orrery::compare_panel::{CompareState, LoadedScene};
 use orrery::gpu::{self, Gpu};
 use orrery::headless::Headless;
 use orrery::overlay;
@@ -134,7 +134,11 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         .map_err(|e| Failure::Run(format!("cannot apply the view: {e}")))?;
     let app_options = app::Options {
         frames: options.frames,
+        screenshot: options.screenshot.clone(),
     };
+    if let Some(bodies) = &options.compare {
+        sim.world.insert_resource(compare_mode(&scene, bodies)?);
+    }
     sim.world.insert_resource(LoadedScene(scene));
     sim.world.insert_resource(AppInfo {
         scene_path: options.scene.clone(),
@@ -154,6 +158,41 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         AppError::DeviceLost(_) => Failure::DeviceLost(error.to_string()),
         _ => Failure::Run(error.to_string()),
     })
+}
+
+/// Compare mode open on `bodies`, under the default same view; each name
+/// is the scene's own spelling of it, whatever its case on the command
+/// line.
+fn compare_mode(scene: &Scene, bodies: &[String]) -> Result<CompareState, Failure> {
+    let names = bodies
+        .iter()
+        .map(|wanted| {
+            scene
+                .bodies
+                .iter()
+                .find(|b| b.name.eq_ignore_ascii_case(wanted))
+                .map(|b| b.name.as_str())
+                .ok_or_else(|| {
+                    let known: Vec<&str> = scene
+                        .bodies
+                        .iter()
+                        .filter(|b| b.star.is_none())
+                        .map(|b| b.name.as_str())
+                        .collect();
+                    Failure::Usage(format!(
+                        "`--compare`: the scene has no body named `{wanted}`; it has {}",
+                        known.join(", ")
+                    ))
+                })
+        })
+        .collect::<Result<Vec<&str>, Failure>>()?;
+    let mut state = CompareState::with_bodies(&names);
+    state.open = true;
+    state.apply(scene);
+    match state.error.take() {
+        Some(error) => Err(Failure::Usage(format!("`--compare`: {error}"))),
+        None => Ok(state),
+    }
 }
 
 /// `print!` without its panic when stdout is closed (e.g. piped to `head`).

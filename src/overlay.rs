@@ -6,6 +6,7 @@ use bevy_ecs::prelude::*;
 use orrery_systems::camera::CameraRig;
 
 use crate::app::WindowStatus;
+use crate::compare_panel::CompareState;
 use crate::input::CONTROLS_HINT;
 
 /// Builds the overlay from the world; a UI hook for [`crate::app::run`].
@@ -27,8 +28,20 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         });
 }
 
-/// Where the camera is, in words: at a body, flying to one, or free.
+/// Where the camera is, in words: at a body, flying to one, or free; in
+/// compare mode, the bodies compared.
 fn camera_place(world: &World) -> String {
+    if let Some(comparison) = world
+        .get_resource::<CompareState>()
+        .and_then(CompareState::shown)
+    {
+        let bodies: Vec<&str> = comparison
+            .viewports
+            .iter()
+            .map(|v| v.choice.body.as_str())
+            .collect();
+        return format!("comparing {} (drag: turn them all)", bodies.join(", "));
+    }
     let name = |body: Entity| {
         world
             .get::<Name>(body)

@@ -1,10 +1,15 @@
-//! Compare mode's pictures on a real adapter: viewports differ by their
-//! atmosphere alone, and the table method stays close to the reference.
+//! Compare mode on a real adapter: the viewports, split across one target,
+//! differ by their atmosphere alone, and the table method stays close to
+//! the reference.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use orrery::compare_view::{CompareView, MethodComparison};
+use orrery::compare_view::MethodComparison;
+use orrery::gpu::{self, Gpu};
+use orrery::headless::{self, FORMAT, Image};
+use orrery::split_view::{self, SEPARATOR_PX, SplitRenderer};
+use orrery_systems::camera::Viewport;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
 use orrery_systems::tables::ScatterSettings;
@@ -28,28 +33,64 @@ fn comparison(bodies: &[&str], subdivisions: u32) -> Comparison {
         subdivisions,
     )
     .unwrap();
-    comparison.update(0.0, SIZE.0, SIZE.1);
+    comparison.update(
+        0.0,
+        &[Viewport {
+            width_px: SIZE.0,
+            height_px: SIZE.1,
+        }],
+    );
     comparison
 }
 
-fn mean(image: &orrery::headless::Image) -> [f64; 3] {
+/// Mean sRGB value of the pixels of `image` in `rect`.
+fn mean(image: &Image, rect: orrery::render::PixelRect) -> [f64; 3] {
     let mut sum = [0.0; 3];
-    for p in image.rgba.chunks(4) {
-        for c in 0..3 {
-            sum[c] += p[c] as f64;
+    for y in rect.y..rect.y + rect.height {
+        for x in rect.x..rect.x + rect.width {
+            let p = image.pixel(x, y).unwrap();
+            for c in 0..3 {
+                sum[c] += p[c] as f64;
+            }
         }
     }
-    sum.map(|s| s / (image.width * image.height) as f64)
+    sum.map(|s| s / f64::from(rect.width * rect.height))
 }
 
 #[test]
-fn viewports_show_their_own_atmospheres() {
-    let comparison = comparison(&["Earth", "Mars"], 3);
-    let mut view = CompareView::default();
-    view.draw(&comparison, SIZE)
-        .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(view.images.len(), 2);
-    let (earth, mars) = (mean(&view.images[0]), mean(&view.images[1]));
+fn viewports_show_their_own_atmospheres_side_by_side() {
+    let mut comparison = comparison(&["Earth", "Mars"], 3);
+    let size = (2 * SIZE.0 + SEPARATOR_PX, SIZE.1);
+    comparison.update(0.0, &split_view::viewport_sizes(&comparison, size));
+    let gpu = Gpu::new(gpu::instance(), None).unwrap_or_else(|e| panic!("{e}"));
+    let mut split = SplitRenderer::new(FORMAT);
+    let image = headless::capture(&gpu, size, |gpu, encoder, view| {
+        split.encode(&gpu.device, &gpu.queue, encoder, &comparison, view, size)?;
+        Ok(())
+    })
+    .unwrap_or_else(|e| panic!("{e}"));
+    let rects = split_view::split(2, size);
+    assert_eq!((rects[0].width, rects[1].width), (SIZE.0, SIZE.0));
+    let (earth, mars) = (mean(&image, rects[0]), mean(&image, rects[1]));
+    // The separator between them is one dark grey, drawn by neither.
+    let separator = image.pixel(SIZE.0, 0).unwrap();
+    assert!(separator[..3].iter().all(|&c| c < 50), "{separator:?}");
+    for y in 0..size.1 {
+        for x in SIZE.0..SIZE.0 + SEPARATOR_PX {
+            assert_eq!(image.pixel(x, y), Some(separator), "separator at {x},{y}");
+        }
+    }
+    // Each viewport fills its own rectangle: no column of either is the
+    // separator's colour throughout.
+    for rect in &rects {
+        for x in [rect.x, rect.x + rect.width - 1] {
+            let column = (0..size.1).map(|y| image.pixel(x, y).unwrap());
+            assert!(
+                column.clone().any(|p| p[..3].iter().any(|&c| c > 60)),
+                "column {x} is empty"
+            );
+        }
+    }
     // The same sunset: orange on the Earth, bluish on Mars.
     assert!(earth[0] > 1.4 * earth[2], "Earth {earth:?}");
     assert!(

@@ -98,13 +98,17 @@ fn same_view_puts_every_viewport_alike() {
             viewport.choice.body
         );
     }
-    // The labels name each body and its parameters.
+    // The viewports' labels name each body and its parameters, from the
+    // frame after their first, in which they measure themselves.
+    frame(&ctx, &mut world, Vec::new());
     let output = frame(&ctx, &mut world, Vec::new());
     for body in ["Earth", "Mars", "Titan"] {
-        let labelled = output.shapes.iter().any(|c| match &c.shape {
-            egui::Shape::Text(t) => t.galley.text().starts_with(&format!("{body}: βR")),
-            _ => false,
-        });
-        assert!(labelled, "no label for {body}");
+        assert!(find_text(&output, body).is_some(), "no label for {body}");
     }
+    let rayleigh_lines = output
+        .shapes
+        .iter()
+        .filter(|c| matches!(&c.shape, egui::Shape::Text(t) if t.galley.text().starts_with("Rayleigh β ")))
+        .count();
+    assert_eq!(rayleigh_lines, 3);
 }

@@ -501,3 +501,78 @@ fn follow_off_leaves_the_camera_where_it_is_and_on_picks_the_body_up() {
         (after - offset).length()
     );
 }
+
+/// Light elevation and pitch (degrees) of each compare viewport's camera,
+/// relative to its own body.
+fn compare_conditions(h: &Harness) -> Vec<(f64, f64)> {
+    use orrery::compare_panel::CompareState;
+    use orrery_systems::body::WorldPosition;
+    let state = h.sim.world.resource::<CompareState>();
+    let comparison = state.comparison.as_ref().expect("a comparison");
+    comparison
+        .viewports
+        .iter()
+        .map(|viewport| {
+            let world = &viewport.sim.world;
+            let camera = *world.resource::<Camera>();
+            let centre = world.get::<WorldPosition>(camera.focus.unwrap()).unwrap().0;
+            let LightSelection::Star(star) = *world.resource::<LightSelection>() else {
+                panic!("not lit by a star");
+            };
+            let up = (camera.position - centre).normalize();
+            let to_light = (world.get::<WorldPosition>(star).unwrap().0 - centre).normalize();
+            (
+                to_light.dot(up).asin().to_degrees(),
+                camera.forward().dot(up).asin().to_degrees(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn compare_controls_apply_live_and_hide_the_main_panels() {
+    use orrery::compare_panel::{CompareState, LoadedScene};
+    let mut h = Harness::new(Path::new(SCENE));
+    let scene = Scene::load(Path::new(SCENE)).unwrap();
+    h.sim.world.insert_resource(LoadedScene(scene));
+    // The bodies panel is open by default.
+    assert!(h.nodes.iter().any(|(_, n)| name(n) == Some("Mars")));
+    h.open("Compare");
+    h.click("Same view");
+    h.frames(2);
+    assert_eq!(h.sim.world.resource::<CompareState>().error, None);
+    // The main view's panels act on a view compare mode hides.
+    assert!(
+        !h.nodes
+            .iter()
+            .any(|(_, n)| name(n) == Some("Mars") && n.role() == Role::Button)
+    );
+    h.set_value("light elevation (°)", 20.0);
+    h.set_value("pitch (°)", -5.0);
+    // The window runs the viewports' frames; here the test does.
+    h.sim
+        .world
+        .resource_mut::<CompareState>()
+        .active()
+        .expect("shown while the window is open")
+        .update(DT, &[]);
+    let conditions = compare_conditions(&h);
+    assert_eq!(conditions.len(), 3);
+    for (elevation, pitch) in conditions {
+        assert!((elevation - 20.0).abs() < 0.05, "light at {elevation}°");
+        assert!((pitch + 5.0).abs() < 0.05, "pitch {pitch}°");
+    }
+    let same = h.sim.world.resource::<CompareState>().same_view;
+    assert_eq!((same.sun_elevation_deg, same.pitch_deg), (20.0, -5.0));
+    // Closing the window brings the main view and its panels back.
+    h.click("Compare");
+    h.frames(2);
+    assert!(
+        h.sim
+            .world
+            .resource_mut::<CompareState>()
+            .active()
+            .is_none()
+    );
+    assert!(h.nodes.iter().any(|(_, n)| name(n) == Some("Mars")));
+}

@@ -71,6 +71,36 @@ impl Globals {
     }
 }
 
+/// A rectangle of an output texture, pixels from its top-left corner.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PixelRect {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl PixelRect {
+    /// The whole of a texture of `(width, height)` pixels.
+    pub fn whole((width, height): (u32, u32)) -> Self {
+        Self {
+            x: 0,
+            y: 0,
+            width,
+            height,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.width == 0 || self.height == 0
+    }
+
+    /// Whether the pixel at column `x`, row `y` lies inside.
+    pub fn contains(&self, x: u32, y: u32) -> bool {
+        (self.x..self.x + self.width).contains(&x) && (self.y..self.y + self.height).contains(&y)
+    }
+}
+
 /// Why a frame could not be drawn.
 #[derive(Debug)]
 pub enum RenderError {
@@ -355,9 +385,9 @@ impl Renderer {
         self.output_format
     }
 
-    /// Draws `frame` into `target`, a view of the output format of `size`
-    /// pixels, and submits the work. A zero size (a minimised window) draws
-    /// nothing.
+    /// Draws `frame` into the whole of `target`, a view of the output
+    /// format of `size` pixels, and submits the work. A zero size (a
+    /// minimised window) draws nothing.
     pub fn render(
         &mut self,
         device: &wgpu::Device,
@@ -369,15 +399,24 @@ impl Renderer {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("frame"),
         });
-        self.encode(device, queue, &mut encoder, frame, target, size)?;
+        self.encode(
+            device,
+            queue,
+            &mut encoder,
+            frame,
+            target,
+            PixelRect::whole(size),
+        )?;
         scoped(device, || {
             queue.submit([encoder.finish()]);
         })
     }
 
-    /// [`Renderer::render`] without the submission: records the frame into
-    /// `encoder`, so that a caller can draw more (a UI) after it. Buffer
-    /// uploads go through `queue` and take effect at the next submission.
+    /// [`Renderer::render`] without the submission, and into `rect` of
+    /// `target` alone: records the frame into `encoder`, so that a caller
+    /// can draw more (other viewports, a UI) after it. Every pixel of
+    /// `rect` is written and none outside it. Buffer uploads go through
+    /// `queue` and take effect at the next submission.
     pub fn encode(
         &mut self,
         device: &wgpu::Device,
@@ -385,20 +424,20 @@ impl Renderer {
         encoder: &mut wgpu::CommandEncoder,
         frame: &FrameData,
         target: &wgpu::TextureView,
-        size: (u32, u32),
+        rect: PixelRect,
     ) -> Result<(), RenderError> {
         check_camera(&frame.camera)?;
-        if size.0 == 0 || size.1 == 0 {
+        if rect.is_empty() {
             return Ok(());
         }
-        scoped(device, || self.prepare(device, queue, frame, size))??;
+        scoped(device, || self.prepare(device, queue, frame, rect))??;
         let targets = match &self.targets {
             Some(targets) => targets,
             None => return Err(RenderError::Gpu("no render targets".into())),
         };
         scoped(device, || {
             self.draw_scene(encoder, frame, targets);
-            self.tonemap.draw(encoder, target, &targets.tonemap);
+            self.tonemap.draw(encoder, target, rect, &targets.tonemap);
         })
     }
 
@@ -408,13 +447,15 @@ impl Renderer {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         frame: &FrameData,
-        size: (u32, u32),
+        rect: PixelRect,
     ) -> Result<(), RenderError> {
+        let size = (rect.width, rect.height);
         if self.targets.as_ref().map(|targets| targets.size) != Some(size) {
             self.targets = Some(self.create_targets(device, size));
         }
         self.globals.set(queue, Globals::new(&frame.camera, size));
-        self.tonemap.set_exposure(queue, frame.camera.exposure);
+        self.tonemap
+            .set(queue, frame.camera.exposure, [rect.x, rect.y]);
         self.bodies
             .prepare(device, queue, &self.layouts, &frame.bodies)?;
         self.stars.prepare(device, queue, &frame.stars);

@@ -3,7 +3,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{PipelineSpec, UniformBuffer, pipeline, shader};
+use super::{PipelineSpec, PixelRect, UniformBuffer, pipeline, shader};
 
 /// Keep in sync with `Tonemap` in `shaders/tonemap.wgsl`.
 #[repr(C)]
@@ -14,7 +14,9 @@ struct TonemapUniform {
     /// 1 when the output format is linear, so the shader encodes sRGB;
     /// 0 when the hardware does.
     encode_srgb: u32,
-    _pad: [u32; 2],
+    /// Top-left corner of the output rectangle, pixels, where the HDR
+    /// texture's first texel lands.
+    origin_px: [u32; 2],
 }
 
 pub(crate) struct Tonemap {
@@ -72,7 +74,7 @@ impl Tonemap {
         let value = TonemapUniform {
             exposure: 1.0,
             encode_srgb: u32::from(!output_format.is_srgb()),
-            _pad: [0; 2],
+            origin_px: [0; 2],
         };
         Self {
             uniform: UniformBuffer::new(device, "tonemap", value),
@@ -81,9 +83,11 @@ impl Tonemap {
         }
     }
 
-    pub fn set_exposure(&mut self, queue: &wgpu::Queue, exposure: f32) {
+    /// Sets the exposure and the output rectangle's corner, pixels.
+    pub fn set(&mut self, queue: &wgpu::Queue, exposure: f32, origin_px: [u32; 2]) {
         let value = TonemapUniform {
             exposure,
+            origin_px,
             ..self.uniform.value()
         };
         self.uniform.set(queue, value);
@@ -106,10 +110,13 @@ impl Tonemap {
         })
     }
 
+    /// Writes every pixel of `rect` of `target` and leaves the rest as it
+    /// was, so that several renderers can share one target.
     pub fn draw(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         target: &wgpu::TextureView,
+        rect: PixelRect,
         bind_group: &wgpu::BindGroup,
     ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -119,7 +126,7 @@ impl Tonemap {
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    load: wgpu::LoadOp::Load,
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -128,6 +135,14 @@ impl Tonemap {
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        let PixelRect {
+            x,
+            y,
+            width,
+            height,
+        } = rect;
+        pass.set_viewport(x as f32, y as f32, width as f32, height as f32, 0.0, 1.0);
+        pass.set_scissor_rect(x, y, width, height);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, bind_group, &[]);
         pass.draw(0..3, 0..1);

@@ -77,34 +77,44 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         let state = &mut *state;
         help::handle_keys(ctx, state);
         let mut compare = world.get_resource_or_insert_with(CompareState::default);
-        toolbar(ctx, state, &mut compare.open);
-        if state.labels {
-            labels::draw(ctx, world);
+        let comparing = compare.shown().is_some();
+        toolbar(ctx, state, &mut compare.open, comparing);
+        // The main view's panels act on the main view, which compare mode
+        // hides; they come back with it.
+        if !comparing {
+            if state.labels {
+                labels::draw(ctx, world);
+            }
+            bodies::window(ctx, world, state);
+            time::window(ctx, world, &mut state.time_open);
+            light::window(ctx, world, &mut state.light_open);
+            editor::window(ctx, world, state);
         }
-        bodies::window(ctx, world, state);
-        time::window(ctx, world, &mut state.time_open);
-        light::window(ctx, world, &mut state.light_open);
-        editor::window(ctx, world, state);
         stats::window(ctx, world, &mut state.stats_open);
         help::window(ctx, &mut state.help_open);
         compare_panel::show(ctx, world);
     });
 }
 
-/// The row of toggles that opens and closes the panels.
-fn toolbar(ctx: &egui::Context, state: &mut UiState, compare_open: &mut bool) {
+/// The row of toggles that opens and closes the panels; those of the main
+/// view's panels are greyed out while `comparing` hides that view.
+fn toolbar(ctx: &egui::Context, state: &mut UiState, compare_open: &mut bool, comparing: bool) {
     egui::Area::new(egui::Id::unique("orrery toolbar"))
         .anchor(egui::Align2::CENTER_TOP, egui::vec2(0.0, 4.0))
         .show(ctx, |ui| {
             egui::Frame::popup(ui.style()).show(ui, |ui| {
                 ui.horizontal(|ui| {
-                    ui.toggle_value(&mut state.bodies_open, "Bodies");
-                    ui.toggle_value(&mut state.time_open, "Time");
-                    ui.toggle_value(&mut state.light_open, "Light");
-                    ui.toggle_value(&mut state.editor_open, "Atmosphere");
+                    ui.add_enabled_ui(!comparing, |ui| {
+                        ui.toggle_value(&mut state.bodies_open, "Bodies");
+                        ui.toggle_value(&mut state.time_open, "Time");
+                        ui.toggle_value(&mut state.light_open, "Light");
+                        ui.toggle_value(&mut state.editor_open, "Atmosphere");
+                    });
                     ui.toggle_value(&mut state.stats_open, "Stats");
                     ui.toggle_value(compare_open, "Compare");
-                    ui.toggle_value(&mut state.labels, "Labels");
+                    ui.add_enabled_ui(!comparing, |ui| {
+                        ui.toggle_value(&mut state.labels, "Labels");
+                    });
                     ui.toggle_value(&mut state.help_open, "Help (F1)");
                 });
             });

@@ -183,7 +183,7 @@ pub struct CameraInput {
 }
 
 /// Radians of orbit or of looking round per pixel of drag.
-const DRAG_RAD_PER_PX: f64 = 0.005;
+pub const DRAG_RAD_PER_PX: f64 = 0.005;
 /// Fraction of the altitude one wheel step moves.
 const ZOOM_PER_STEP: f64 = 0.15;
 /// Free-flight speed in altitudes per second: the ground approaches in about

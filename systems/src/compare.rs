@@ -11,15 +11,18 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 use crate::atmosphere::{Atmosphere, Scattering, scatter_reference};
-use crate::body::{Orientation, WorldPosition};
-use crate::camera::{Camera, Viewport};
+use crate::body::{Light, Orientation, SUN_AT_1_AU_UNITS, WorldPosition};
+use crate::camera::{Camera, CameraRig, DRAG_RAD_PER_PX, Viewport};
+use crate::clock::Clock;
 use crate::colours::{Shell, Shells, VertexColours, visible_vertex_indices};
 use crate::frame::FrameData;
+use crate::light::LightSelection;
 use crate::scene::Scene;
 use crate::simulation::Simulation;
+use crate::system::SolarSystem;
 use crate::view::{CameraSpec, LightSpec, ViewSpec};
 
 /// The most viewports compare mode splits the window into.
@@ -40,7 +43,16 @@ pub struct SameView {
     pub sun_elevation_deg: f64,
     /// Vertical field of view, degrees.
     pub fov_deg: f64,
+    /// Exposure k of the tone map `1 - exp(-k L)` for a light as bright as
+    /// the Sun at 1 AU; see `exposure_per_light`.
     pub exposure: f32,
+    /// Whether each viewport divides `exposure` by the irradiance its light
+    /// gives its body (relative to the Sun's at 1 AU), as a photographer
+    /// exposes for the light there, so that the distance from the light
+    /// does not tell the viewports apart: only their atmospheres do.
+    /// Without it, Titan's sky, under a ninetieth of the Earth's sunlight,
+    /// is black beside the Earth's.
+    pub exposure_per_light: bool,
 }
 
 impl Default for SameView {
@@ -54,6 +66,7 @@ impl Default for SameView {
             sun_elevation_deg: 3.0,
             fov_deg: 70.0,
             exposure: 2.0,
+            exposure_per_light: true,
         }
     }
 }
@@ -72,6 +85,46 @@ pub struct CompareViewport {
     pub choice: ViewportChoice,
     pub sim: Simulation,
 }
+
+impl CompareViewport {
+    /// The atmosphere this viewport shows (its variant, if it has one), as
+    /// its world holds it; `None` for an airless body.
+    pub fn atmosphere(&self) -> Option<Atmosphere> {
+        let world = &self.sim.world;
+        let body = world.resource::<Camera>().focus?;
+        world.get::<Atmosphere>(body).copied()
+    }
+
+    /// The irradiance the viewport's light gives its body, as a fraction
+    /// of the Sun's at 1 AU (by the brightest channel); `None` without a
+    /// star for a light.
+    pub fn light_fraction(&self) -> Option<f64> {
+        let world = &self.sim.world;
+        let body = world.resource::<Camera>().focus?;
+        let LightSelection::Star(star) = *world.get_resource::<LightSelection>()? else {
+            return None;
+        };
+        let offset_m = world.get::<WorldPosition>(star)?.0 - world.get::<WorldPosition>(body)?.0;
+        let distance_m = offset_m.length() / world.resource::<SolarSystem>().distance_scale;
+        let irradiance = world.get::<Light>(star)?.irradiance_at(distance_m);
+        let fraction = f64::from(irradiance.max_element()) / SUN_AT_1_AU_UNITS;
+        (fraction > 0.0).then_some(fraction)
+    }
+
+    /// The exposure this viewport's camera gets under `same`.
+    pub fn exposure(&self, same: &SameView) -> f32 {
+        match self.light_fraction() {
+            Some(fraction) if same.exposure_per_light => {
+                (f64::from(same.exposure) / fraction) as f32
+            }
+            _ => same.exposure,
+        }
+    }
+}
+
+/// Steepest pitch a drag turns the shared view to, degrees: the same limit
+/// as dragging the camera on the ground, short of the zenith and nadir.
+const MAX_DRAG_PITCH_DEG: f64 = 88.8;
 
 /// Compare mode's viewports.
 #[derive(Resource)]
@@ -99,6 +152,13 @@ impl Comparison {
         let viewports = choices
             .iter()
             .map(|choice| {
+                let spec = scene.bodies.iter().find(|b| b.name == choice.body);
+                if spec.is_some_and(|b| b.star.is_some()) {
+                    return Err(format!(
+                        "{} is a star; compare mode stands on planets and moons",
+                        choice.body
+                    ));
+                }
                 let mut sim = Simulation::new(scene, subdivisions);
                 if let Some(variant) = choice.variant {
                     variant
@@ -147,17 +207,90 @@ impl Comparison {
             };
             view.apply(&mut viewport.sim)
                 .map_err(|e| format!("{}: {e}", viewport.choice.body))?;
+            // The light's distance is known once the view has solved the
+            // orbits; one more frame carries the exposure into the frame
+            // data.
+            let exposure = viewport.exposure(&same);
+            if exposure != same.exposure {
+                viewport.sim.world.resource_mut::<Camera>().exposure = exposure;
+                viewport.sim.update(0.0);
+            }
         }
         Ok(())
     }
 
-    /// Runs a frame of every viewport, each `width_px` × `height_px`.
-    pub fn update(&mut self, real_delta_s: f64, width_px: u32, height_px: u32) {
+    /// Sets the conditions every viewport shares, live. A new latitude or
+    /// light elevation places every viewport again; anything else only
+    /// moves the cameras, which is cheap enough for every frame of a drag.
+    /// When the viewports cannot be placed (a light that never reaches the
+    /// elevation), the previous conditions stay and the error says why.
+    pub fn set_same_view(&mut self, same: SameView) -> Result<(), String> {
+        let old = self.same_view;
+        if same.latitude_deg == old.latitude_deg && same.sun_elevation_deg == old.sun_elevation_deg
+        {
+            self.move_cameras(same);
+            return Ok(());
+        }
+        let time_s = self
+            .viewports
+            .first()
+            .map_or(0.0, |v| v.sim.world.resource::<Clock>().time_s);
+        self.same_view = same;
+        let placed = self.place(time_s);
+        if placed.is_err() {
+            self.same_view = old;
+            // The old conditions were met before, so they are met again.
+            self.place(time_s)?;
+        }
+        placed
+    }
+
+    /// Turns the shared view direction by a mouse drag of `drag_px` (x
+    /// right, y down), at the rate a drag turns the camera on the ground,
+    /// in every viewport alike.
+    pub fn turn(&mut self, drag_px: Vec2) {
+        if drag_px == Vec2::ZERO {
+            return;
+        }
+        let drag_deg = (drag_px.as_dvec2() * DRAG_RAD_PER_PX).map(f64::to_degrees);
+        let mut same = self.same_view;
+        // Kept in (-180, 180], the range of the compare panel's slider.
+        same.heading_deg = 180.0 - (180.0 - (same.heading_deg + drag_deg.x)).rem_euclid(360.0);
+        same.pitch_deg =
+            (same.pitch_deg + drag_deg.y).clamp(-MAX_DRAG_PITCH_DEG, MAX_DRAG_PITCH_DEG);
+        self.move_cameras(same);
+    }
+
+    /// Applies `same`'s direction, altitude, field of view and exposure to
+    /// every camera; its latitude and light elevation are taken to be the
+    /// ones the viewports were placed for.
+    fn move_cameras(&mut self, same: SameView) {
+        let turn_rad = (same.heading_deg - self.same_view.heading_deg).to_radians();
+        self.same_view = same;
         for viewport in &mut self.viewports {
-            viewport.sim.world.insert_resource(Viewport {
-                width_px,
-                height_px,
-            });
+            let world = &mut viewport.sim.world;
+            if let CameraRig::Body(view) = &mut *world.resource_mut::<CameraRig>() {
+                // The rig's heading is from north, the shared one from the
+                // light's azimuth, so only the change carries over.
+                view.heading_rad += turn_rad;
+                view.pitch_rad = same.pitch_deg.clamp(-90.0, 90.0).to_radians();
+                view.altitude_m = same.altitude_m;
+            }
+            let exposure = viewport.exposure(&same);
+            let mut camera = viewport.sim.world.resource_mut::<Camera>();
+            camera.fov_y_rad = same.fov_deg.clamp(1.0, 170.0).to_radians();
+            camera.exposure = exposure;
+        }
+    }
+
+    /// Runs a frame of every viewport after `real_delta_s` real seconds;
+    /// viewport `i` is `sizes[i]` big (its culling depends on it), and
+    /// those past the end of `sizes` keep their size.
+    pub fn update(&mut self, real_delta_s: f64, sizes: &[Viewport]) {
+        for (i, viewport) in self.viewports.iter_mut().enumerate() {
+            if let Some(&size) = sizes.get(i) {
+                viewport.sim.world.insert_resource(size);
+            }
             viewport.sim.update(real_delta_s);
         }
     }

@@ -4,10 +4,14 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use glam::{DVec3, Vec2};
 use orrery_systems::atmosphere::{Atmosphere, scatter_reference};
 use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::Camera;
-use orrery_systems::compare::{Comparison, ReferenceJob, SameView, ViewportChoice};
+use orrery_systems::camera::{DRAG_RAD_PER_PX, Viewport};
+use orrery_systems::compare::{
+    CompareViewport, Comparison, ReferenceJob, SameView, ViewportChoice,
+};
 use orrery_systems::light::LightSelection;
 use orrery_systems::scene::Scene;
 
@@ -23,9 +27,47 @@ fn choice(body: &str) -> ViewportChoice {
     }
 }
 
+/// A viewport's camera relative to its own body and light.
+#[derive(Debug)]
+struct Relative {
+    altitude_m: f64,
+    light_elevation_deg: f64,
+    pitch_deg: f64,
+    /// The view direction's azimuth from the light's, toward east, degrees.
+    heading_deg: f64,
+}
+
+fn relative(viewport: &CompareViewport) -> Relative {
+    let world = &viewport.sim.world;
+    let camera = *world.resource::<Camera>();
+    let body = camera.focus.unwrap();
+    let centre = world.get::<WorldPosition>(body).unwrap().0;
+    let radius = world.get::<Radius>(body).unwrap().0;
+    let LightSelection::Star(star) = *world.resource::<LightSelection>() else {
+        panic!()
+    };
+    let up = (camera.position - centre).normalize();
+    let to_light = (world.get::<WorldPosition>(star).unwrap().0 - centre).normalize();
+    let forward = camera.forward();
+    // Both directions flattened onto the local horizontal plane.
+    let flat = |v: DVec3| (v - up * v.dot(up)).normalize();
+    let (light_flat, view_flat) = (flat(to_light), flat(forward));
+    // East of the light's azimuth is clockwise seen from above.
+    let east_of_light = light_flat.cross(up);
+    Relative {
+        altitude_m: (camera.position - centre).length() - radius,
+        light_elevation_deg: to_light.dot(up).asin().to_degrees(),
+        pitch_deg: forward.dot(up).asin().to_degrees(),
+        heading_deg: view_flat
+            .dot(east_of_light)
+            .atan2(view_flat.dot(light_flat))
+            .to_degrees(),
+    }
+}
+
 /// Altitude (m), light elevation (degrees) and pitch (degrees) of a
 /// viewport's camera relative to its own body.
-fn conditions(viewport: &orrery_systems::compare::CompareViewport) -> (f64, f64, f64) {
+fn conditions(viewport: &CompareViewport) -> (f64, f64, f64) {
     let world = &viewport.sim.world;
     let camera = *world.resource::<Camera>();
     let body = camera.focus.unwrap();
@@ -162,4 +204,172 @@ fn the_reference_runs_in_the_background_and_matches_scatter_reference() {
         }
     }
     assert!(checked > 0, "the reference changed no vertex");
+}
+
+fn earth_mars_titan(same: SameView) -> Comparison {
+    Comparison::new(
+        &scene(),
+        &[choice("Earth"), choice("Mars"), choice("Titan")],
+        same,
+        1,
+    )
+    .unwrap()
+}
+
+fn assert_close(found: f64, expected: f64, tolerance: f64, what: &str) {
+    assert!(
+        (found - expected).abs() < tolerance,
+        "{what}: {found}, expected {expected}"
+    );
+}
+
+#[test]
+fn a_drag_turns_every_viewport_alike_relative_to_its_horizon() {
+    let mut comparison = earth_mars_titan(SameView::default());
+    let before: Vec<Relative> = comparison.viewports.iter().map(relative).collect();
+    for r in &before {
+        assert_close(r.heading_deg, 0.0, 0.05, "heading before");
+    }
+    // Right and up, as the camera on the ground turns for the same drag.
+    let drag = Vec2::new(120.0, -40.0);
+    comparison.turn(drag);
+    comparison.update(0.0, &[]);
+    let turn_deg = (f64::from(drag.x) * DRAG_RAD_PER_PX).to_degrees();
+    let tilt_deg = (f64::from(drag.y) * DRAG_RAD_PER_PX).to_degrees();
+    let same = comparison.same_view;
+    assert_close(same.heading_deg, turn_deg, 1e-9, "shared heading");
+    assert_close(same.pitch_deg, 8.0 + tilt_deg, 1e-9, "shared pitch");
+    for (viewport, old) in comparison.viewports.iter().zip(&before) {
+        let new = relative(viewport);
+        let name = &viewport.choice.body;
+        assert_close(new.heading_deg, turn_deg, 0.05, name);
+        assert_close(new.pitch_deg, old.pitch_deg + tilt_deg, 0.05, name);
+        // Turning the head moves neither the camera nor the light.
+        assert_close(new.altitude_m, old.altitude_m, 1e-3, name);
+        assert_close(new.light_elevation_deg, old.light_elevation_deg, 1e-6, name);
+    }
+    // A full turn and more comes back round, and the pitch stops short of
+    // the nadir (a drag up looks down, as it does on the ground).
+    comparison.turn(Vec2::new(
+        (std::f64::consts::TAU / DRAG_RAD_PER_PX) as f32,
+        -1.0e5,
+    ));
+    assert!((-180.0..=180.0).contains(&comparison.same_view.heading_deg));
+    assert_close(comparison.same_view.heading_deg, turn_deg, 1e-3, "wrapped");
+    assert!(comparison.same_view.pitch_deg > -90.0);
+    comparison.update(0.0, &[]);
+    for viewport in &comparison.viewports {
+        let r = relative(viewport);
+        assert_close(r.heading_deg, turn_deg, 0.05, &viewport.choice.body);
+        assert!(r.pitch_deg > -89.0 && r.pitch_deg < -85.0, "{r:?}");
+    }
+}
+
+#[test]
+fn the_shared_view_changes_live_and_refuses_the_impossible() {
+    let mut comparison = earth_mars_titan(SameView::default());
+    // The cheap path: only the cameras move.
+    let mut same = comparison.same_view;
+    same.altitude_m = 500.0;
+    same.fov_deg = 40.0;
+    same.heading_deg = -30.0;
+    comparison.set_same_view(same).unwrap();
+    comparison.update(0.0, &[]);
+    for viewport in &comparison.viewports {
+        let r = relative(viewport);
+        let name = &viewport.choice.body;
+        assert_close(r.altitude_m, 500.0, 0.01, name);
+        assert_close(r.heading_deg, -30.0, 0.05, name);
+        let camera = viewport.sim.world.resource::<Camera>();
+        assert_close(camera.fov_y_rad.to_degrees(), 40.0, 1e-9, name);
+        assert_close(
+            f64::from(viewport.sim.frame().camera.fov_y_radians).to_degrees(),
+            40.0,
+            1e-4,
+            name,
+        );
+    }
+    // A new light elevation places every viewport again.
+    same.sun_elevation_deg = 20.0;
+    comparison.set_same_view(same).unwrap();
+    for viewport in &comparison.viewports {
+        let r = relative(viewport);
+        let name = &viewport.choice.body;
+        assert_close(r.light_elevation_deg, 20.0, 0.05, name);
+        assert_close(r.altitude_m, 500.0, 0.01, name);
+        assert_close(r.heading_deg, -30.0, 0.05, name);
+    }
+    // At 80 degrees latitude a light on a body tilted at most 27 degrees
+    // never climbs past 37 degrees.
+    let mut impossible = same;
+    impossible.latitude_deg = 80.0;
+    impossible.sun_elevation_deg = 60.0;
+    let error = comparison.set_same_view(impossible).unwrap_err();
+    assert!(error.contains("never reaches"), "{error}");
+    assert_eq!(comparison.same_view, same);
+    for viewport in &comparison.viewports {
+        assert_close(
+            relative(viewport).light_elevation_deg,
+            20.0,
+            0.05,
+            &viewport.choice.body,
+        );
+    }
+}
+
+#[test]
+fn exposure_follows_each_bodys_light_unless_told_otherwise() {
+    let same = SameView::default();
+    let comparison = earth_mars_titan(same);
+    let exposure = |c: &Comparison, i: usize| f64::from(c.viewports[i].sim.frame().camera.exposure);
+    // The Sun's irradiance falls as the inverse square of the distance: the
+    // Earth is within 2 % of 1 AU, Saturn (and so Titan) 9.0 to 10.1 AU out.
+    let earth = exposure(&comparison, 0) / f64::from(same.exposure);
+    assert!((0.96..1.04).contains(&earth), "Earth's exposure × {earth}");
+    let titan = exposure(&comparison, 2) / exposure(&comparison, 0);
+    assert!(
+        (9.0f64.powi(2) * 0.96..10.1f64.powi(2) * 1.04).contains(&titan),
+        "Titan × {titan}"
+    );
+    // Mars: 1.38 to 1.67 AU.
+    let mars = exposure(&comparison, 1) / exposure(&comparison, 0);
+    assert!(
+        (1.38f64.powi(2) * 0.96..1.67f64.powi(2) * 1.04).contains(&mars),
+        "Mars × {mars}"
+    );
+
+    let mut fixed = earth_mars_titan(same);
+    fixed
+        .set_same_view(SameView {
+            exposure_per_light: false,
+            ..same
+        })
+        .unwrap();
+    fixed.update(0.0, &[]);
+    for i in 0..3 {
+        assert_eq!(exposure(&fixed, i), f64::from(same.exposure));
+    }
+}
+
+#[test]
+fn each_viewport_gets_its_own_size_and_stars_are_refused() {
+    let mut comparison = earth_mars_titan(SameView::default());
+    let sizes = [
+        Viewport {
+            width_px: 426,
+            height_px: 720,
+        },
+        Viewport {
+            width_px: 425,
+            height_px: 720,
+        },
+    ];
+    comparison.update(0.0, &sizes);
+    let size = |i: usize| *comparison.viewports[i].sim.world.resource::<Viewport>();
+    assert_eq!(size(0), sizes[0]);
+    assert_eq!(size(1), sizes[1]);
+    // Past the end of the sizes, a viewport keeps its own.
+    assert_eq!(size(2), Viewport::default());
+    let star = Comparison::new(&scene(), &[choice("Sun")], SameView::default(), 1);
+    assert!(star.err().unwrap().contains("is a star"));
 }

@@ -1,0 +1,246 @@
+//! Compare mode in the window: the 3D view split into one viewport per
+//! compared atmosphere, each drawn live every frame into its own rectangle
+//! of the window, with a label over it naming the body and its
+//! atmosphere's key parameters.
+//!
+//! Each viewport has a renderer of its own, because the viewports are
+//! separate worlds whose entity ids coincide and a renderer caches GPU
+//! buffers by entity; they all share the window's device and queue.
+
+use orrery_systems::camera::{Camera, Viewport};
+use orrery_systems::compare::{CompareViewport, Comparison};
+
+use crate::render::{PixelRect, RenderError, Renderer};
+
+/// Width of the lines between viewports, pixels.
+pub const SEPARATOR_PX: u32 = 2;
+
+/// The separators' colour: a dark grey, apart from any sky or ground.
+const SEPARATOR: wgpu::Color = wgpu::Color {
+    r: 0.02,
+    g: 0.02,
+    b: 0.02,
+    a: 1.0,
+};
+
+/// The rectangles of `count` viewports in an area of `(width, height)`
+/// pixels, in viewport order, [`SEPARATOR_PX`] apart. Two or three sit
+/// side by side along the area's longer side; four make a 2 × 2 grid, the
+/// first two on top. Sizes differ by at most a pixel; an area too small to
+/// hold them gives empty rectangles.
+pub fn split(count: usize, (width, height): (u32, u32)) -> Vec<PixelRect> {
+    let count_u32 = u32::try_from(count).unwrap_or(u32::MAX);
+    let (columns, rows) = match count_u32 {
+        0..=3 if width >= height => (count_u32, 1),
+        0..=3 => (1, count_u32),
+        _ => {
+            // The smallest square grid that holds them, less its empty rows.
+            let root = count_u32.isqrt();
+            let columns = if root * root == count_u32 {
+                root
+            } else {
+                root + 1
+            };
+            (columns, count_u32.div_ceil(columns))
+        }
+    };
+    let columns_x = spans(columns, width);
+    let rows_y = spans(rows, height);
+    (0..count_u32)
+        .map(|i| {
+            let (x, width) = columns_x[(i % columns) as usize];
+            let (y, height) = rows_y[(i / columns) as usize];
+            PixelRect {
+                x,
+                y,
+                width,
+                height,
+            }
+        })
+        .collect()
+}
+
+/// Start and length of `parts` spans of `length` pixels with
+/// [`SEPARATOR_PX`] between each two.
+fn spans(parts: u32, length: u32) -> Vec<(u32, u32)> {
+    let usable = length.saturating_sub(parts.saturating_sub(1) * SEPARATOR_PX);
+    let edge = |i: u32| (u64::from(i) * u64::from(usable) / u64::from(parts.max(1))) as u32;
+    (0..parts)
+        .map(|i| (i * SEPARATOR_PX + edge(i), edge(i + 1) - edge(i)))
+        .collect()
+}
+
+/// The size each viewport of `comparison` has in a window of `size`
+/// pixels, for the viewports' culling.
+pub fn viewport_sizes(comparison: &Comparison, size: (u32, u32)) -> Vec<Viewport> {
+    split(comparison.viewports.len(), size)
+        .into_iter()
+        .map(|rect| Viewport {
+            // The simulation divides by these.
+            width_px: rect.width.max(1),
+            height_px: rect.height.max(1),
+        })
+        .collect()
+}
+
+/// The renderers of compare mode's viewports, one per viewport, made when
+/// first needed.
+pub struct SplitRenderer {
+    output_format: wgpu::TextureFormat,
+    renderers: Vec<Renderer>,
+}
+
+impl SplitRenderer {
+    /// Draws into views of `output_format`, as [`Renderer::new`] does.
+    pub fn new(output_format: wgpu::TextureFormat) -> Self {
+        Self {
+            output_format,
+            renderers: Vec::new(),
+        }
+    }
+
+    /// Records every viewport of `comparison` into its rectangle of
+    /// `target`, a view of `size` pixels, and the separators between them.
+    pub fn encode(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        comparison: &Comparison,
+        target: &wgpu::TextureView,
+        size: (u32, u32),
+    ) -> Result<(), RenderError> {
+        let rects = split(comparison.viewports.len(), size);
+        while self.renderers.len() < rects.len() {
+            self.renderers
+                .push(Renderer::new(device, self.output_format)?);
+        }
+        // Renderers of viewports gone hold buffers of worlds gone.
+        self.renderers.truncate(rects.len());
+        // The viewports cover all but the separators, so clearing the whole
+        // target paints those.
+        encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("separators"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(SEPARATOR),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            ..Default::default()
+        });
+        for ((viewport, rect), renderer) in comparison
+            .viewports
+            .iter()
+            .zip(rects)
+            .zip(&mut self.renderers)
+        {
+            renderer.encode(device, queue, encoder, viewport.sim.frame(), target, rect)?;
+        }
+        Ok(())
+    }
+}
+
+/// A viewport's label: the body's name, then its atmosphere's coefficients
+/// at the ground per red, green and blue channel, scale heights and the
+/// Mie asymmetry, then its light and exposure.
+pub fn label(viewport: &CompareViewport) -> Vec<String> {
+    let name = &viewport.choice.body;
+    let exposure = viewport.sim.world.resource::<Camera>().exposure;
+    let light = match viewport.light_fraction() {
+        Some(fraction) => format!(
+            "light {} % of the Sun's at 1 AU · exposure {}",
+            significant(fraction * 100.0),
+            significant(f64::from(exposure))
+        ),
+        None => format!("exposure {}", significant(f64::from(exposure))),
+    };
+    let Some(a) = viewport.atmosphere() else {
+        return vec![format!("{name}: no atmosphere"), light];
+    };
+    let title = if viewport.choice.variant.is_some() {
+        format!("{name} (variant)")
+    } else {
+        name.clone()
+    };
+    let per_mm = |beta: glam::Vec3| {
+        beta.to_array()
+            .map(|b| significant(f64::from(b) * 1e6))
+            .join(", ")
+    };
+    vec![
+        title,
+        format!(
+            "Rayleigh β {} /Mm · H {:.1} km",
+            per_mm(a.rayleigh_scattering),
+            a.rayleigh_scale_height / 1e3
+        ),
+        format!(
+            "Mie β {} /Mm · H {:.1} km · g {:.2}",
+            per_mm(a.mie_scattering),
+            a.mie_scale_height / 1e3,
+            a.mie_g
+        ),
+        light,
+    ]
+}
+
+/// `value` to three significant figures, without an exponent.
+fn significant(value: f64) -> String {
+    let decimals = if value == 0.0 || !value.is_finite() {
+        0
+    } else {
+        (2 - value.abs().log10().floor() as i32).max(0) as usize
+    };
+    format!("{value:.decimals$}")
+}
+
+/// Where a label sits from its viewport's top-left corner, points: below
+/// the toolbar, which spans the top of the window's middle.
+const LABEL_OFFSET: egui::Vec2 = egui::vec2(6.0, 44.0);
+
+/// Draws each viewport's label in its top-left corner, beneath the panels,
+/// for a window of egui's screen size.
+pub fn show_labels(ctx: &egui::Context, comparison: &Comparison) {
+    let screen = ctx.content_rect();
+    let pixels_per_point = ctx.pixels_per_point();
+    let size_px = (
+        (screen.width() * pixels_per_point).round() as u32,
+        (screen.height() * pixels_per_point).round() as u32,
+    );
+    let rects = split(comparison.viewports.len(), size_px);
+    for (i, (viewport, rect)) in comparison.viewports.iter().zip(rects).enumerate() {
+        let corner =
+            screen.min + egui::vec2(rect.x as f32, rect.y as f32) / pixels_per_point + LABEL_OFFSET;
+        egui::Area::new(egui::Id::unique(("viewport label", i)))
+            .order(egui::Order::Background)
+            .fixed_pos(corner)
+            .interactable(false)
+            .show(ctx, |ui| {
+                egui::Frame::new()
+                    .fill(egui::Color32::from_black_alpha(140))
+                    .corner_radius(3.0)
+                    .inner_margin(egui::Margin::symmetric(5, 3))
+                    .show(ui, |ui| {
+                        let mut lines = label(viewport).into_iter();
+                        if let Some(title) = lines.next() {
+                            ui.label(
+                                egui::RichText::new(title)
+                                    .strong()
+                                    .color(egui::Color32::WHITE),
+                            );
+                        }
+                        for line in lines {
+                            ui.label(
+                                egui::RichText::new(line)
+                                    .small()
+                                    .color(egui::Color32::from_gray(220)),
+                            );
+                        }
+                    });
+            });
+    }
+}
