@@ -159,6 +159,16 @@ fn bad_input_exits_2_and_names_the_problem() {
         (&["table", "--preset", "earth", "--bogus", "1"], "--bogus"),
         (&["accuracy", "--directions", "eight"], "eight"),
         (&["orbit"], "orbit"),
+        // Compare mode's bodies are checked against the scene before any
+        // window opens.
+        (
+            &["--compare", "Earth,Vulcan", "--frames", "1"],
+            "no body named `Vulcan`",
+        ),
+        (&["--compare", "Sun", "--frames", "1"], "Sun is a star"),
+        (&["--compare", "Earth,Mars,Titan,Venus,Moon"], "at most 4"),
+        (&["--compare", "Earth,,Mars"], "separated by commas"),
+        (&["--screenshot", out], "needs `--frames`"),
     ];
     for (args, problem) in cases {
         let output = orrery(args);
