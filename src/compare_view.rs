@@ -1,19 +1,16 @@
 //! Compare mode's method comparison: the table method's picture of the
 //! first viewport beside the brute-force reference's, with an error
 //! heatmap between them. These are offscreen pictures, shown in the
-//! compare window; the viewports themselves are drawn into the window by
-//! [`crate::split_view`].
+//! compare window, drawn on a device of their own since the UI that shows
+//! them has no hold on the window's; the viewports themselves are drawn
+//! into the window by [`crate::split_view`].
 
 use orrery_systems::body::srgb_to_linear;
 use orrery_systems::compare::{Comparison, ReferenceJob, SameView};
 
 use crate::gpu::{self, Gpu};
-use crate::headless::{Headless, Image};
-
-fn new_headless() -> Result<Headless, String> {
-    let gpu = Gpu::new(gpu::instance(), None).map_err(|e| e.to_string())?;
-    Headless::new(gpu).map_err(|e| e.to_string())
-}
+use crate::headless::{self, FORMAT, Image};
+use crate::render::Renderer;
 
 /// The table method, the reference and their difference for one viewport.
 pub struct MethodComparison {
@@ -21,8 +18,11 @@ pub struct MethodComparison {
     /// The conditions the reference was started under; it says nothing
     /// about any other view.
     pub same_view: SameView,
-    table: Headless,
-    reference: Headless,
+    /// One device draws both pictures, each with a renderer of its own so
+    /// that neither uploads the other's colours.
+    gpu: Gpu,
+    table: Renderer,
+    reference: Renderer,
     /// Progress of the reference when the pictures were last drawn.
     drawn_at: Option<f64>,
     pub table_image: Option<Image>,
@@ -39,11 +39,13 @@ impl MethodComparison {
             .ok_or("no viewport to compare")?;
         let job = ReferenceJob::start(&viewport.sim)
             .ok_or("the viewport's body has no atmosphere to compare")?;
+        let gpu = Gpu::new(gpu::instance(), None).map_err(|e| e.to_string())?;
         Ok(Self {
             job,
             same_view: comparison.same_view,
-            table: new_headless()?,
-            reference: new_headless()?,
+            table: Renderer::new(&gpu.device, FORMAT).map_err(|e| e.to_string())?,
+            reference: Renderer::new(&gpu.device, FORMAT).map_err(|e| e.to_string())?,
+            gpu,
             drawn_at: None,
             table_image: None,
             reference_image: None,
@@ -54,11 +56,7 @@ impl MethodComparison {
     /// Redraws the pictures when the reference has moved on since the last
     /// time, and says whether it did; cheap otherwise. `comparison` must be
     /// the one it started from.
-    pub fn draw(
-        &mut self,
-        comparison: &Comparison,
-        (width, height): (u32, u32),
-    ) -> Result<bool, String> {
+    pub fn draw(&mut self, comparison: &Comparison, size: (u32, u32)) -> Result<bool, String> {
         let progress = self.job.progress();
         if self.drawn_at == Some(progress) {
             return Ok(false);
@@ -68,14 +66,11 @@ impl MethodComparison {
             .first()
             .ok_or("no viewport to compare")?;
         let frame = viewport.sim.frame();
-        let table = self
-            .table
-            .render(frame, width, height)
+        let table = headless::render_frame(&self.gpu, &mut self.table, frame, size)
             .map_err(|e| e.to_string())?;
-        let reference = self
-            .reference
-            .render(&self.job.frame(frame), width, height)
-            .map_err(|e| e.to_string())?;
+        let reference =
+            headless::render_frame(&self.gpu, &mut self.reference, &self.job.frame(frame), size)
+                .map_err(|e| e.to_string())?;
         self.heatmap = Some(Heatmap::between(&table, &reference));
         self.table_image = Some(table);
         self.reference_image = Some(reference);

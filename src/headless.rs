@@ -126,20 +126,29 @@ impl Headless {
         width: u32,
         height: u32,
     ) -> Result<Image, HeadlessError> {
-        let renderer = &mut self.renderer;
-        let gpu = &self.gpu;
-        capture(gpu, (width, height), |gpu, encoder, view| {
-            renderer.encode(
-                &gpu.device,
-                &gpu.queue,
-                encoder,
-                frame,
-                view,
-                PixelRect::whole((width, height)),
-            )?;
-            Ok(())
-        })
+        render_frame(&self.gpu, &mut self.renderer, frame, (width, height))
     }
+}
+
+/// Draws `frame` with `renderer`, made for [`FORMAT`] on `gpu`'s device,
+/// at `size` pixels and reads it back.
+pub fn render_frame(
+    gpu: &Gpu,
+    renderer: &mut Renderer,
+    frame: &FrameData,
+    size: (u32, u32),
+) -> Result<Image, HeadlessError> {
+    capture(gpu, size, |gpu, encoder, view| {
+        renderer.encode(
+            &gpu.device,
+            &gpu.queue,
+            encoder,
+            frame,
+            view,
+            PixelRect::whole(size),
+        )?;
+        Ok(())
+    })
 }
 
 /// Runs `draw` on a new `(width, height)` texture of [`FORMAT`], then reads

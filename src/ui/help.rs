@@ -44,6 +44,10 @@ pub const CONTROLS: &[(&str, &str)] = &[
         "frames per second, CPU time per system, table rebuilds, adapter",
     ),
     ("Labels", "show or hide body names over the view"),
+    (
+        "Compare window",
+        "split the view into two to four atmospheres under the same view; drag in any to turn them all",
+    ),
 ];
 
 /// F1 toggles the overlay.
