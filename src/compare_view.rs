@@ -1,55 +1,28 @@
-//! Compare mode's pictures: each viewport drawn offscreen, and the table
-//! method beside the reference with an error heatmap between them.
-//!
-//! Each viewport has a device and renderer of its own, because the
-//! viewports are separate worlds whose entity ids coincide, and the
-//! renderer caches GPU buffers by entity.
+//! Compare mode's method comparison: the table method's picture of the
+//! first viewport beside the brute-force reference's, with an error
+//! heatmap between them. These are offscreen pictures, shown in the
+//! compare window, drawn on a device of their own since the UI that shows
+//! them has no hold on the window's; the viewports themselves are drawn
+//! into the window by [`crate::split_view`].
 
 use orrery_systems::body::srgb_to_linear;
-use orrery_systems::compare::{Comparison, ReferenceJob};
+use orrery_systems::compare::{Comparison, ReferenceJob, SameView};
 
 use crate::gpu::{self, Gpu};
-use crate::headless::{Headless, Image};
-
-/// The pictures of compare mode, redrawn every frame.
-#[derive(Default)]
-pub struct CompareView {
-    devices: Vec<Headless>,
-    /// The latest picture of each viewport, in order.
-    pub images: Vec<Image>,
-}
-
-impl CompareView {
-    /// Draws every viewport of `comparison` at `width` × `height` pixels.
-    pub fn draw(
-        &mut self,
-        comparison: &Comparison,
-        (width, height): (u32, u32),
-    ) -> Result<(), String> {
-        while self.devices.len() < comparison.viewports.len() {
-            self.devices.push(new_headless()?);
-        }
-        self.images.clear();
-        for (viewport, headless) in comparison.viewports.iter().zip(&mut self.devices) {
-            let image = headless
-                .render(viewport.sim.frame(), width, height)
-                .map_err(|e| e.to_string())?;
-            self.images.push(image);
-        }
-        Ok(())
-    }
-}
-
-fn new_headless() -> Result<Headless, String> {
-    let gpu = Gpu::new(gpu::instance(), None).map_err(|e| e.to_string())?;
-    Headless::new(gpu).map_err(|e| e.to_string())
-}
+use crate::headless::{self, FORMAT, Image};
+use crate::render::Renderer;
 
 /// The table method, the reference and their difference for one viewport.
 pub struct MethodComparison {
     pub job: ReferenceJob,
-    table: Headless,
-    reference: Headless,
+    /// The conditions the reference was started under; it says nothing
+    /// about any other view.
+    pub same_view: SameView,
+    /// One device draws both pictures, each with a renderer of its own so
+    /// that neither uploads the other's colours.
+    gpu: Gpu,
+    table: Renderer,
+    reference: Renderer,
     /// Progress of the reference when the pictures were last drawn.
     drawn_at: Option<f64>,
     pub table_image: Option<Image>,
@@ -66,10 +39,13 @@ impl MethodComparison {
             .ok_or("no viewport to compare")?;
         let job = ReferenceJob::start(&viewport.sim)
             .ok_or("the viewport's body has no atmosphere to compare")?;
+        let gpu = Gpu::new(gpu::instance(), None).map_err(|e| e.to_string())?;
         Ok(Self {
             job,
-            table: new_headless()?,
-            reference: new_headless()?,
+            same_view: comparison.same_view,
+            table: Renderer::new(&gpu.device, FORMAT).map_err(|e| e.to_string())?,
+            reference: Renderer::new(&gpu.device, FORMAT).map_err(|e| e.to_string())?,
+            gpu,
             drawn_at: None,
             table_image: None,
             reference_image: None,
@@ -80,11 +56,7 @@ impl MethodComparison {
     /// Redraws the pictures when the reference has moved on since the last
     /// time, and says whether it did; cheap otherwise. `comparison` must be
     /// the one it started from.
-    pub fn draw(
-        &mut self,
-        comparison: &Comparison,
-        (width, height): (u32, u32),
-    ) -> Result<bool, String> {
+    pub fn draw(&mut self, comparison: &Comparison, size: (u32, u32)) -> Result<bool, String> {
         let progress = self.job.progress();
         if self.drawn_at == Some(progress) {
             return Ok(false);
@@ -94,14 +66,11 @@ impl MethodComparison {
             .first()
             .ok_or("no viewport to compare")?;
         let frame = viewport.sim.frame();
-        let table = self
-            .table
-            .render(frame, width, height)
+        let table = headless::render_frame(&self.gpu, &mut self.table, frame, size)
             .map_err(|e| e.to_string())?;
-        let reference = self
-            .reference
-            .render(&self.job.frame(frame), width, height)
-            .map_err(|e| e.to_string())?;
+        let reference =
+            headless::render_frame(&self.gpu, &mut self.reference, &self.job.frame(frame), size)
+                .map_err(|e| e.to_string())?;
         self.heatmap = Some(Heatmap::between(&table, &reference));
         self.table_image = Some(table);
         self.reference_image = Some(reference);
