@@ -14,6 +14,7 @@ use orrery_systems::scene::Scene;
 use crate::compare_view::MethodComparison;
 use crate::headless::Image;
 use crate::split_view;
+use crate::ui::atmosphere_sliders;
 
 /// The scene the window opened, from which compare mode builds its
 /// viewports.
@@ -29,9 +30,8 @@ pub struct CompareState {
     /// The conditions the next comparison is built under; once one is
     /// built, a copy of its own, which the controls and drags change.
     pub same_view: SameView,
-    /// Multipliers of each viewport's Rayleigh and Mie coefficients, for
-    /// variants (1 = the body's own).
-    pub scales: Vec<[f32; 2]>,
+    /// The viewport whose variant the variant editor is editing.
+    pub editing: Option<usize>,
     pub comparison: Option<Comparison>,
     /// Why the last change could not be made.
     pub error: Option<String>,
@@ -66,7 +66,7 @@ impl CompareState {
                 })
                 .collect(),
             same_view: SameView::default(),
-            scales: vec![[1.0, 1.0]; bodies.len()],
+            editing: None,
             comparison: None,
             error: None,
             method: None,
@@ -77,16 +77,7 @@ impl CompareState {
     /// Builds the viewports from the choices and the shared view; keeps the
     /// previous comparison and says why when that fails.
     pub fn apply(&mut self, scene: &Scene) {
-        let choices: Vec<ViewportChoice> = self
-            .choices
-            .iter()
-            .zip(&self.scales)
-            .map(|(choice, &[rayleigh, mie])| ViewportChoice {
-                body: choice.body.clone(),
-                variant: variant(scene, &choice.body, rayleigh, mie),
-            })
-            .collect();
-        match Comparison::new(scene, &choices, self.same_view, SUBDIVISIONS) {
+        match Comparison::new(scene, &self.choices, self.same_view, SUBDIVISIONS) {
             Ok(comparison) => {
                 self.comparison = Some(comparison);
                 self.method = None;
@@ -108,18 +99,14 @@ impl CompareState {
     }
 }
 
-/// The body's own atmosphere with its coefficients scaled, or `None` when
-/// both scales are 1 (or the body has no atmosphere).
-fn variant(scene: &Scene, body: &str, rayleigh: f32, mie: f32) -> Option<Atmosphere> {
-    if rayleigh == 1.0 && mie == 1.0 {
-        return None;
-    }
-    let spec = scene.bodies.iter().find(|b| b.name == body)?;
-    let mut atmosphere = spec.atmosphere?.atmosphere(spec.radius_m as f32);
-    atmosphere.rayleigh_scattering *= rayleigh;
-    atmosphere.mie_scattering *= mie;
-    atmosphere.mie_extinction *= mie;
-    Some(atmosphere)
+/// The atmosphere viewport `index` shows or will show: its variant, or its
+/// body's own; `None` for an airless body.
+fn shown_atmosphere(state: &CompareState, scene: &Scene, index: usize) -> Option<Atmosphere> {
+    let choice = state.choices.get(index)?;
+    choice.variant.or_else(|| {
+        let spec = scene.bodies.iter().find(|b| b.name == choice.body)?;
+        Some(spec.atmosphere?.atmosphere(spec.radius_m as f32))
+    })
 }
 
 /// Draws the compare window when it is open, and the labels of the
@@ -150,6 +137,73 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
             method(ui, state);
         });
     state.open = open;
+    variant_editor(ctx, state, &scene);
+}
+
+/// The editor of one viewport's variant: every parameter of the body's
+/// atmosphere, applied to that viewport live, and Reset to the body's own.
+fn variant_editor(ctx: &egui::Context, state: &mut CompareState, scene: &Scene) {
+    let Some(index) = state.editing.filter(|&i| i < state.choices.len()) else {
+        state.editing = None;
+        return;
+    };
+    let body = state.choices[index].body.clone();
+    let mut open = true;
+    egui::Window::new(format!("Variant of {body} (viewport {})", index + 1))
+        .id(egui::Id::unique("variant editor"))
+        .open(&mut open)
+        .default_pos(egui::pos2(40.0, 120.0))
+        .default_height(600.0)
+        .vscroll(true)
+        .show(ctx, |ui| {
+            let Some(current) = shown_atmosphere(state, scene, index) else {
+                ui.label(format!("{body} has no atmosphere to vary."));
+                return;
+            };
+            let is_variant = state.choices[index].variant.is_some();
+            let reset = ui
+                .add_enabled(is_variant, egui::Button::new("Reset"))
+                .on_hover_text(format!("back to {body}'s own atmosphere"))
+                .clicked();
+            ui.separator();
+            let edited = atmosphere_sliders(ui, current);
+            let variant = if reset {
+                None
+            } else if edited != current {
+                Some(edited)
+            } else {
+                return;
+            };
+            set_variant(state, index, variant);
+        });
+    if !open {
+        state.editing = None;
+    }
+}
+
+/// Gives viewport `index` `variant` (or its body's own atmosphere), in the
+/// choices and, when it shows that body, live in the built comparison.
+fn set_variant(state: &mut CompareState, index: usize, variant: Option<Atmosphere>) {
+    let choice = &mut state.choices[index];
+    let live = state
+        .comparison
+        .as_mut()
+        .and_then(|c| c.viewports.get_mut(index))
+        .filter(|viewport| viewport.choice.body == choice.body);
+    let outcome = match (live, variant) {
+        (Some(viewport), _) => viewport.set_variant(variant),
+        (None, Some(edited)) => edited
+            .validate()
+            .map_err(|e| format!("{}: {e}", choice.body)),
+        (None, None) => Ok(()),
+    };
+    match outcome {
+        Ok(()) => {
+            choice.variant = variant;
+            state.error = None;
+        }
+        Err(error) => state.error = Some(format!("Refused: {error}")),
+    }
 }
 
 fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
@@ -173,12 +227,12 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
                         variant: None,
                     })
                 });
-                state.scales.resize(count, [1.0, 1.0]);
             }
         }
     });
-    for (i, (choice, scale)) in state.choices.iter_mut().zip(&mut state.scales).enumerate() {
+    for (i, choice) in state.choices.iter_mut().enumerate() {
         ui.horizontal(|ui| {
+            let before = choice.body.clone();
             egui::ComboBox::from_id_salt(("compare body", i))
                 .selected_text(&choice.body)
                 .show_ui(ui, |ui| {
@@ -186,16 +240,20 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
                         ui.selectable_value(&mut choice.body, name.to_string(), *name);
                     }
                 });
-            // Small drag values rather than sliders keep the window narrow
-            // enough to leave the viewports in view.
-            for (value, name) in scale.iter_mut().zip(["× Rayleigh", "× Mie"]) {
-                ui.label(name);
-                ui.add(
-                    egui::DragValue::new(value)
-                        .range(0.1..=10.0)
-                        .speed(0.01)
-                        .fixed_decimals(2),
-                );
+            // A variant is of one body's atmosphere.
+            if choice.body != before {
+                choice.variant = None;
+            }
+            let editing = state.editing == Some(i);
+            if ui
+                .selectable_label(editing, "Edit")
+                .on_hover_text("edit this viewport's atmosphere as a variant")
+                .clicked()
+            {
+                state.editing = if editing { None } else { Some(i) };
+            }
+            if choice.variant.is_some() {
+                ui.label("variant");
             }
         });
     }

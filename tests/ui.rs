@@ -156,6 +156,16 @@ impl Harness {
         })]);
     }
 
+    /// Runs a frame of compare mode's viewports, as the window does.
+    fn update_comparison(&mut self) {
+        self.sim
+            .world
+            .resource_mut::<orrery::compare_panel::CompareState>()
+            .active()
+            .expect("shown while the window is open")
+            .update(DT, &[]);
+    }
+
     fn body(&mut self, name: &str) -> Entity {
         let mut names = self.sim.world.query::<(Entity, &Name)>();
         names
@@ -550,12 +560,7 @@ fn compare_controls_apply_live_and_hide_the_main_panels() {
     h.set_value("light elevation (°)", 20.0);
     h.set_value("pitch (°)", -5.0);
     // The window runs the viewports' frames; here the test does.
-    h.sim
-        .world
-        .resource_mut::<CompareState>()
-        .active()
-        .expect("shown while the window is open")
-        .update(DT, &[]);
+    h.update_comparison();
     let conditions = compare_conditions(&h);
     assert_eq!(conditions.len(), 3);
     for (elevation, pitch) in conditions {
@@ -575,4 +580,62 @@ fn compare_controls_apply_live_and_hide_the_main_panels() {
             .is_none()
     );
     assert!(h.nodes.iter().any(|(_, n)| name(n) == Some("Mars")));
+}
+
+#[test]
+fn a_compare_variant_is_edited_live_and_reset() {
+    use orrery::compare_panel::{CompareState, LoadedScene};
+    let mut h = Harness::new(Path::new(SCENE));
+    h.sim
+        .world
+        .insert_resource(LoadedScene(Scene::load(Path::new(SCENE)).unwrap()));
+    h.open("Compare");
+    h.click("Same view");
+    h.frames(2);
+    let shown = |h: &Harness, i: usize| {
+        let state = h.sim.world.resource::<CompareState>();
+        let viewport = &state.comparison.as_ref().unwrap().viewports[i];
+        let world = &viewport.sim.world;
+        let body = world.resource::<Camera>().focus.unwrap();
+        let table = world
+            .get::<OpticalDepthTable>(body)
+            .unwrap()
+            .texels()
+            .to_vec();
+        (*world.get::<Atmosphere>(body).unwrap(), table)
+    };
+    let before: Vec<_> = (0..3).map(|i| shown(&h, i)).collect();
+    // The second viewport's Edit button: Mars.
+    let edit = h
+        .nodes
+        .iter()
+        .filter(|(_, n)| name(n) == Some("Edit"))
+        .map(|(_, n)| centre(n))
+        .nth(1)
+        .expect("an Edit button per viewport");
+    h.click_at(edit);
+    h.frames(2);
+    h.set_value("Mie scale height (m)", 3_000.0);
+    h.update_comparison();
+    let state = h.sim.world.resource::<CompareState>();
+    assert_eq!(state.error, None);
+    let variant = state.choices[1].variant.expect("Mars is now a variant");
+    assert_eq!(variant.mie_scale_height, 3_000.0);
+    let (atmosphere, table) = shown(&h, 1);
+    assert_eq!(atmosphere, variant);
+    assert_ne!(table, before[1].1, "Mars's table was not rebuilt");
+    for i in [0, 2] {
+        assert_eq!(shown(&h, i), before[i], "viewport {i} changed");
+    }
+    // The label names the variant.
+    let viewport = &state.comparison.as_ref().unwrap().viewports[1];
+    assert!(orrery::split_view::label(viewport)[0].contains("variant"));
+
+    h.click("Reset");
+    h.update_comparison();
+    assert_eq!(
+        h.sim.world.resource::<CompareState>().choices[1].variant,
+        None
+    );
+    assert_eq!(shown(&h, 1), before[1]);
 }

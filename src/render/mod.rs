@@ -385,36 +385,9 @@ impl Renderer {
         self.output_format
     }
 
-    /// Draws `frame` into the whole of `target`, a view of the output
-    /// format of `size` pixels, and submits the work. A zero size (a
-    /// minimised window) draws nothing.
-    pub fn render(
-        &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
-        frame: &FrameData,
-        target: &wgpu::TextureView,
-        size: (u32, u32),
-    ) -> Result<(), RenderError> {
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("frame"),
-        });
-        self.encode(
-            device,
-            queue,
-            &mut encoder,
-            frame,
-            target,
-            PixelRect::whole(size),
-        )?;
-        scoped(device, || {
-            queue.submit([encoder.finish()]);
-        })
-    }
-
-    /// [`Renderer::render`] without the submission, and into `rect` of
-    /// `target` alone: records the frame into `encoder`, so that a caller
-    /// can draw more (other viewports, a UI) after it. Every pixel of
+    /// Records `frame` into `encoder`, drawn into `rect` of `target` (a view
+    /// of the output format) alone, so that a caller can draw more (other
+    /// viewports, a UI) after it before submitting. Every pixel of
     /// `rect` is written and none outside it. Buffer uploads go through
     /// `queue` and take effect at the next submission.
     pub fn encode(

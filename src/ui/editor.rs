@@ -108,7 +108,11 @@ fn edit(
         None => {}
     }
     ui.separator();
-    let edited = if reset { loaded } else { sliders(ui, current) };
+    let edited = if reset {
+        loaded
+    } else {
+        atmosphere_sliders(ui, current)
+    };
     if edited != current {
         match edited.validate() {
             Ok(()) => {
@@ -126,7 +130,9 @@ fn edit(
 
 /// Every parameter as a slider over its valid range; returns the edited
 /// copy.
-fn sliders(ui: &mut egui::Ui, current: Atmosphere) -> Atmosphere {
+/// A slider for every parameter of `current` within its valid range,
+/// shared with compare mode's variant editor; returns the edited copy.
+pub(crate) fn atmosphere_sliders(ui: &mut egui::Ui, current: Atmosphere) -> Atmosphere {
     let mut a = current;
     let radius = a.planet_radius;
     ui.label(format!(

@@ -17,6 +17,7 @@ use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 
 pub use editor::EditorState;
+pub(crate) use editor::atmosphere_sliders;
 
 use crate::compare_panel::{self, CompareState};
 pub use labels::project;

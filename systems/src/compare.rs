@@ -84,9 +84,46 @@ pub struct ViewportChoice {
 pub struct CompareViewport {
     pub choice: ViewportChoice,
     pub sim: Simulation,
+    /// The body's own atmosphere, as the scene gives it, for a variant to
+    /// return to; `None` for an airless body.
+    own_atmosphere: Option<Atmosphere>,
 }
 
 impl CompareViewport {
+    /// Shows `variant` instead of the body's own atmosphere, or the body's
+    /// own again for `None`. Only a real change touches the body's
+    /// `Atmosphere`, so that change detection rebuilds this viewport's
+    /// table alone. Refuses an invalid variant, or one for an airless body,
+    /// and keeps what was shown.
+    pub fn set_variant(&mut self, variant: Option<Atmosphere>) -> Result<(), String> {
+        let name = &self.choice.body;
+        let shown = match variant {
+            Some(variant) => {
+                variant.validate().map_err(|e| format!("{name}: {e}"))?;
+                if self.own_atmosphere.is_none() {
+                    return Err(format!("{name} has no atmosphere to vary"));
+                }
+                Some(variant)
+            }
+            None => self.own_atmosphere,
+        };
+        let body = self.sim.body_named(name)?;
+        if let Some(shown) = shown
+            && let Some(mut atmosphere) = self.sim.world.get_mut::<Atmosphere>(body)
+            && *atmosphere != shown
+        {
+            *atmosphere = shown;
+        }
+        self.choice.variant = variant;
+        Ok(())
+    }
+
+    /// The body's own atmosphere, as the scene gives it; `None` for an
+    /// airless body.
+    pub fn own_atmosphere(&self) -> Option<Atmosphere> {
+        self.own_atmosphere
+    }
+
     /// The atmosphere this viewport shows (its variant, if it has one), as
     /// its world holds it; `None` for an airless body.
     pub fn atmosphere(&self) -> Option<Atmosphere> {
@@ -160,20 +197,17 @@ impl Comparison {
                     ));
                 }
                 let mut sim = Simulation::new(scene, subdivisions);
-                if let Some(variant) = choice.variant {
-                    variant
-                        .validate()
-                        .map_err(|e| format!("{}: {e}", choice.body))?;
-                    let body = sim.body_named(&choice.body)?;
-                    if sim.world.get::<Atmosphere>(body).is_none() {
-                        return Err(format!("{} has no atmosphere to vary", choice.body));
-                    }
-                    sim.world.entity_mut(body).insert(variant);
-                }
-                Ok(CompareViewport {
-                    choice: choice.clone(),
+                let body = sim.body_named(&choice.body)?;
+                let mut viewport = CompareViewport {
+                    own_atmosphere: sim.world.get::<Atmosphere>(body).copied(),
+                    choice: ViewportChoice {
+                        body: choice.body.clone(),
+                        variant: None,
+                    },
                     sim,
-                })
+                };
+                viewport.set_variant(choice.variant)?;
+                Ok(viewport)
             })
             .collect::<Result<Vec<_>, String>>()?;
         let mut comparison = Self {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use glam::{DVec3, Vec2};
-use orrery_systems::atmosphere::{Atmosphere, scatter_reference};
+use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, scatter_reference};
 use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::Camera;
 use orrery_systems::camera::{DRAG_RAD_PER_PX, Viewport};
@@ -14,6 +14,7 @@ use orrery_systems::compare::{
 };
 use orrery_systems::light::LightSelection;
 use orrery_systems::scene::Scene;
+use orrery_systems::timings::Timings;
 
 fn scene() -> Scene {
     Scene::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/solar_system.ron"))
@@ -152,6 +153,73 @@ fn a_variant_changes_only_its_viewport() {
     assert!(Comparison::new(&scene(), &[], SameView::default(), 1).is_err());
     let unknown = Comparison::new(&scene(), &[choice("Vulcan")], SameView::default(), 1);
     assert!(unknown.err().unwrap().contains("Vulcan"));
+}
+
+/// The body's atmosphere and table as viewport `i`'s world holds them.
+fn shown(comparison: &Comparison, i: usize) -> (Atmosphere, Vec<f32>) {
+    let world = &comparison.viewports[i].sim.world;
+    let body = world.resource::<Camera>().focus.unwrap();
+    (
+        *world.get::<Atmosphere>(body).unwrap(),
+        world
+            .get::<OpticalDepthTable>(body)
+            .unwrap()
+            .texels()
+            .to_vec(),
+    )
+}
+
+#[test]
+fn editing_a_variant_live_rebuilds_only_its_viewports_table() {
+    let mut comparison = Comparison::new(
+        &scene(),
+        &[choice("Earth"), choice("Earth"), choice("Moon")],
+        SameView::default(),
+        1,
+    )
+    .unwrap();
+    comparison.update(0.0, &[]);
+    let before: Vec<_> = (0..2).map(|i| shown(&comparison, i)).collect();
+    let mut hazy = Atmosphere::earth();
+    hazy.mie_scale_height *= 3.0;
+    comparison.viewports[1].set_variant(Some(hazy)).unwrap();
+    comparison.update(0.0, &[]);
+    let built = |comparison: &Comparison, i: usize| {
+        comparison.viewports[i]
+            .sim
+            .world
+            .resource::<Timings>()
+            .tables_built
+    };
+    assert_eq!((built(&comparison, 0), built(&comparison, 1)), (0, 1));
+    assert_eq!(shown(&comparison, 0), before[0]);
+    let (atmosphere, texels) = shown(&comparison, 1);
+    assert_eq!(atmosphere, hazy);
+    assert_ne!(texels, before[1].1);
+    assert_eq!(comparison.viewports[1].choice.variant, Some(hazy));
+
+    // Setting the same variant again rebuilds nothing.
+    comparison.viewports[1].set_variant(Some(hazy)).unwrap();
+    comparison.update(0.0, &[]);
+    assert_eq!(built(&comparison, 1), 0);
+
+    // An invalid edit is refused and the variant stays.
+    let mut broken = hazy;
+    broken.mie_extinction = broken.mie_scattering * 0.5;
+    let refused = comparison.viewports[1].set_variant(Some(broken));
+    assert!(refused.unwrap_err().contains("mie_extinction"));
+    assert_eq!(shown(&comparison, 1).0, hazy);
+
+    // Back to the body's own, which is the scene's.
+    comparison.viewports[1].set_variant(None).unwrap();
+    comparison.update(0.0, &[]);
+    assert_eq!(shown(&comparison, 1), before[1]);
+    assert_eq!(comparison.viewports[1].choice.variant, None);
+
+    // The airless Moon has nothing to vary.
+    let refused = comparison.viewports[2].set_variant(Some(hazy));
+    assert!(refused.unwrap_err().contains("no atmosphere"));
+    assert_eq!(comparison.viewports[2].own_atmosphere(), None);
 }
 
 #[test]
