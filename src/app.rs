@@ -638,9 +638,10 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
             world.resource_mut::<WindowStatus>().frames_per_second = rate;
         }
         if let Some(comparison) = shown_comparison_mut(world) {
-            // A drag in any viewport turns them all; the main view, hidden,
-            // stands still meanwhile.
+            // A drag in any viewport turns them all and the wheel moves them
+            // all up or down; the main view, hidden, stands still meanwhile.
             comparison.turn(std::mem::take(&mut input.drag_px));
+            comparison.zoom(std::mem::take(&mut input.zoom_steps));
             let sizes = split_view::viewport_sizes(comparison, (width, height));
             comparison.update(delta_s, &sizes);
         } else {

@@ -8,7 +8,9 @@
 
 use bevy_ecs::prelude::*;
 use orrery_systems::atmosphere::Atmosphere;
-use orrery_systems::compare::{Comparison, MAX_VIEWPORTS, SameView, ViewportChoice};
+use orrery_systems::compare::{
+    ALTITUDE_RANGE_M, Comparison, MAX_VIEWPORTS, SameView, ViewportChoice,
+};
 use orrery_systems::scene::Scene;
 
 use crate::compare_view::MethodComparison;
@@ -301,7 +303,7 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
         row(
             ui,
             "altitude (m)",
-            egui::Slider::new(&mut same.altitude_m, 2.0..=1.0e7).logarithmic(true),
+            egui::Slider::new(&mut same.altitude_m, ALTITUDE_RANGE_M).logarithmic(true),
         );
         row(
             ui,

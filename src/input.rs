@@ -14,6 +14,8 @@ use winit::keyboard::KeyCode;
 /// overlay.
 pub const CONTROLS_HINT: &str =
     "drag: orbit · wheel: zoom · 1-9, 0: bodies · C, WASD: fly · F1: help";
+/// The same line in compare mode.
+pub const COMPARE_HINT: &str = "drag: turn every viewport · wheel: their altitude · F1: help";
 
 /// Physical pixels of a touchpad's smooth scroll taken as one wheel step;
 /// about what browsers scroll per notch, so both feel alike.

@@ -7,11 +7,15 @@ use orrery_systems::camera::CameraRig;
 
 use crate::app::WindowStatus;
 use crate::compare_panel::CompareState;
-use crate::input::CONTROLS_HINT;
+use crate::input::{COMPARE_HINT, CONTROLS_HINT};
 
 /// Builds the overlay from the world; a UI hook for [`crate::app::run`].
 pub fn show(ctx: &egui::Context, world: &mut World) {
     let place = camera_place(world);
+    let comparing = world
+        .get_resource::<CompareState>()
+        .and_then(CompareState::shown)
+        .is_some();
     let Some(status) = world.get_resource::<WindowStatus>() else {
         return;
     };
@@ -23,7 +27,11 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
                 ui.label(format!("{:.0} frames/s", status.frames_per_second));
                 ui.label(&status.adapter);
                 ui.label(place);
-                ui.weak(CONTROLS_HINT);
+                ui.weak(if comparing {
+                    COMPARE_HINT
+                } else {
+                    CONTROLS_HINT
+                });
             });
         });
 }
@@ -40,7 +48,7 @@ fn camera_place(world: &World) -> String {
             .iter()
             .map(|v| v.choice.body.as_str())
             .collect();
-        return format!("comparing {} (drag: turn them all)", bodies.join(", "));
+        return format!("comparing {}", bodies.join(", "));
     }
     let name = |body: Entity| {
         world

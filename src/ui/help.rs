@@ -46,7 +46,7 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ("Labels", "show or hide body names over the view"),
     (
         "Compare window",
-        "split the view into two to four atmospheres under the same view; drag in any to turn them all",
+        "split the view into two to four atmospheres under the same view; drag in any to turn them all, wheel to move them all up or down; Edit varies one",
     ),
 ];
 

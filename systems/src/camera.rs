@@ -185,7 +185,7 @@ pub struct CameraInput {
 /// Radians of orbit or of looking round per pixel of drag.
 pub const DRAG_RAD_PER_PX: f64 = 0.005;
 /// Fraction of the altitude one wheel step moves.
-const ZOOM_PER_STEP: f64 = 0.15;
+pub const ZOOM_PER_STEP: f64 = 0.15;
 /// Free-flight speed in altitudes per second: the ground approaches in about
 /// a second whatever the height.
 const FLY_ALTITUDES_PER_S: f64 = 1.0;

@@ -15,7 +15,7 @@ use glam::{Vec2, Vec3};
 
 use crate::atmosphere::{Atmosphere, Scattering, scatter_reference};
 use crate::body::{Light, Orientation, SUN_AT_1_AU_UNITS, WorldPosition};
-use crate::camera::{Camera, CameraRig, DRAG_RAD_PER_PX, Viewport};
+use crate::camera::{Camera, CameraRig, DRAG_RAD_PER_PX, Viewport, ZOOM_PER_STEP};
 use crate::clock::Clock;
 use crate::colours::{Shell, Shells, VertexColours, visible_vertex_indices};
 use crate::frame::FrameData;
@@ -159,6 +159,10 @@ impl CompareViewport {
     }
 }
 
+/// The shared altitudes offered, metres: from standing on the ground to
+/// well beyond every scene atmosphere's top.
+pub const ALTITUDE_RANGE_M: std::ops::RangeInclusive<f64> = 2.0..=1.0e7;
+
 /// Steepest pitch a drag turns the shared view to, degrees: the same limit
 /// as dragging the camera on the ground, short of the zenith and nadir.
 const MAX_DRAG_PITCH_DEG: f64 = 88.8;
@@ -292,6 +296,20 @@ impl Comparison {
         same.heading_deg = 180.0 - (180.0 - (same.heading_deg + drag_deg.x)).rem_euclid(360.0);
         same.pitch_deg =
             (same.pitch_deg + drag_deg.y).clamp(-MAX_DRAG_PITCH_DEG, MAX_DRAG_PITCH_DEG);
+        self.move_cameras(same);
+    }
+
+    /// Moves every camera up or down by `steps` wheel steps (positive is
+    /// down), in proportion to the altitude as the wheel zooms the camera,
+    /// within [`ALTITUDE_RANGE_M`].
+    pub fn zoom(&mut self, steps: f32) {
+        if steps == 0.0 || !steps.is_finite() {
+            return;
+        }
+        let mut same = self.same_view;
+        let factor = (1.0 - ZOOM_PER_STEP).powf(f64::from(steps));
+        same.altitude_m =
+            (same.altitude_m * factor).clamp(*ALTITUDE_RANGE_M.start(), *ALTITUDE_RANGE_M.end());
         self.move_cameras(same);
     }
 

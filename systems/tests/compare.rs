@@ -441,3 +441,30 @@ fn each_viewport_gets_its_own_size_and_stars_are_refused() {
     let star = Comparison::new(&scene(), &[choice("Sun")], SameView::default(), 1);
     assert!(star.err().unwrap().contains("is a star"));
 }
+
+#[test]
+fn the_wheel_moves_every_viewport_up_or_down_alike() {
+    let mut comparison = earth_mars_titan(SameView {
+        altitude_m: 1_000.0,
+        ..SameView::default()
+    });
+    // Five steps out: the altitude grows by 1 / 0.85^5, about 2.25 times.
+    comparison.zoom(-5.0);
+    let expected = 1_000.0 / 0.85f64.powi(5);
+    assert_close(
+        comparison.same_view.altitude_m,
+        expected,
+        1e-9,
+        "shared altitude",
+    );
+    comparison.update(0.0, &[]);
+    for viewport in &comparison.viewports {
+        let altitude = relative(viewport).altitude_m;
+        assert_close(altitude, expected, 1e-3, &viewport.choice.body);
+    }
+    // Never below the ground's 2 m, nor for a NaN step.
+    comparison.zoom(1e4);
+    assert_eq!(comparison.same_view.altitude_m, 2.0);
+    comparison.zoom(f32::NAN);
+    assert_eq!(comparison.same_view.altitude_m, 2.0);
+}
