@@ -23,7 +23,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet};
-use super::lanes::{Lanes, Lanes3, each};
+use super::lanes::{Lanes, Lanes3, Mask, each};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
@@ -340,8 +340,18 @@ impl View {
         let at_camera = Lanes::splat(0.0);
         let mut at = [Lanes::splat(0.0); 3];
         for (depth, &t) in at.iter_mut().zip(&[perigee, gap_lo, gap_hi]) {
-            let r = line.radius_at(t);
-            *depth = mean(self.depth_from_camera(&line, line.lengths_at(table, t, r)));
+            // A point clamped to an end of the segment has that end's depth,
+            // exactly what a lookup there gives; a batch whose points all
+            // are (no perigee inside, no shadow) saves the lookup.
+            let known = Lanes::select(t.le(t_vertex), at_vertex, at_camera);
+            let between: Mask<N> = each(|i| t_vertex.0[i] < t.0[i] && t.0[i] < t_camera.0[i]);
+            *depth = if between.contains(&true) {
+                let r = line.radius_at(t);
+                let looked_up = mean(self.depth_from_camera(&line, line.lengths_at(table, t, r)));
+                Lanes::select(between, looked_up, known)
+            } else {
+                known
+            };
         }
         let [at_perigee, at_gap_lo, at_gap_hi] = at;
         let depths = [
@@ -370,10 +380,15 @@ impl View {
                 d_from.min(d_to),
             ));
         }
+        // Empty pieces (all but one or two, without a shadow) stay default:
+        // with no span they get no nodes, as they would built.
         let mut pieces = [Piece::default(); 4];
         for ((piece, &(from, to, low_at_to)), &(d_from, d_to)) in
             pieces.iter_mut().zip(&ends).zip(&depths)
         {
+            if !to.le(from).contains(&false) {
+                continue;
+            }
             let (low, high) = if low_at_to {
                 (d_to, d_from)
             } else {
@@ -488,7 +503,7 @@ impl<const N: usize> Line<N> {
 
 /// A stretch of the view segment along which the height is monotonic and
 /// the light is not cut off, with the node spacing that follows its density.
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy)]
 struct Piece<const N: usize> {
     /// metres from the vertex, at the low end
     low: Lanes<N>,
@@ -535,6 +550,26 @@ struct Seen<const N: usize> {
     low: Lanes<N>,
     high: Lanes<N>,
     least: Lanes<N>,
+}
+
+impl<const N: usize> Default for Piece<N> {
+    /// An empty piece: its nodes, if a lane with nothing lit gives it any,
+    /// weigh nothing, and sit at finite points.
+    fn default() -> Self {
+        let zero = Lanes::splat(0.0);
+        let one = Lanes::splat(1.0);
+        Self {
+            low: zero,
+            sign: one,
+            scale: one,
+            span: zero,
+            rest: one,
+            weight: zero,
+            tilt: zero,
+            tilt_span: zero,
+            bright_low: one,
+        }
+    }
 }
 
 impl<const N: usize> Piece<N> {
