@@ -368,6 +368,59 @@ fn saving_writes_the_scene_file_that_loads_back_the_same() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A save that fails part way, once before the new text is written and
+/// once after, with the temporary file and then the backup blocked by a
+/// directory in their place: the editor says why, and the scene file is
+/// the old one, byte for byte.
+#[test]
+fn an_interrupted_save_leaves_the_scene_file_as_it_was() {
+    let dir = std::env::temp_dir().join(format!("orrery-ui-failed-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path: PathBuf = dir.join("solar_system.ron");
+    std::fs::copy(SCENE, &path).unwrap();
+    let original = std::fs::read(&path).unwrap();
+
+    let mut h = Harness::new(&path);
+    let venus = h.focus().unwrap();
+    h.sim.world.insert_resource(AppInfo {
+        scene_path: Some(path.clone()),
+        ..Default::default()
+    });
+    h.open("Atmosphere");
+    for (blocked, value) in [
+        ("solar_system.ron.saving", 11_000.0),
+        ("solar_system.ron.bak", 12_000.0),
+    ] {
+        let blocker = dir.join(blocked);
+        std::fs::create_dir_all(blocker.join("in the way")).unwrap();
+        h.set_value("Rayleigh scale height (m)", value);
+        h.click("Save");
+        let refused = h
+            .nodes
+            .iter()
+            .filter_map(|(_, n)| name(n))
+            .find(|t| t.starts_with("Not saved: "))
+            .map(str::to_owned);
+        assert!(refused.is_some(), "no error shown with {blocked} blocked");
+        // The edit is kept, to save again once the way is clear.
+        assert!(!h.node_as("Save", Role::Button).1.is_disabled());
+        assert_eq!(h.atmosphere(venus).rayleigh_scale_height, value);
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            original,
+            "with {blocked} blocked"
+        );
+        std::fs::remove_dir_all(&blocker).unwrap();
+    }
+    // Nothing half-written is left behind.
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["solar_system.ron"], "{left:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn f1_toggles_the_help() {
     let mut h = Harness::new(Path::new(SCENE));
