@@ -404,7 +404,7 @@ fn an_interrupted_save_leaves_the_scene_file_as_it_was() {
         assert!(refused.is_some(), "no error shown with {blocked} blocked");
         // The edit is kept, to save again once the way is clear.
         assert!(!h.node_as("Save", Role::Button).1.is_disabled());
-        assert_eq!(h.atmosphere(venus).rayleigh_scale_height, value);
+        assert_eq!(f64::from(h.atmosphere(venus).rayleigh_scale_height), value);
         assert_eq!(
             std::fs::read(&path).unwrap(),
             original,
