@@ -692,3 +692,74 @@ fn a_compare_variant_is_edited_live_and_reset() {
     );
     assert_eq!(shown(&h, 1), before[1]);
 }
+
+#[test]
+fn free_flight_detaches_the_camera_and_the_keys_fly_it() {
+    let mut h = Harness::new(Path::new(SCENE));
+    h.click("Free flight");
+    let CameraRig::Absolute { position_m, .. } = *h.sim.world.resource::<CameraRig>() else {
+        panic!("the camera is still on its body");
+    };
+    // Detached, it stays put while the bodies move on.
+    h.frames(3);
+    let before = *h.sim.world.resource::<Camera>();
+    assert_eq!(before.position, position_m);
+    // W held, as the window reports it.
+    h.sim
+        .world
+        .resource_mut::<orrery_systems::camera::CameraInput>()
+        .fly = glam::DVec3::Z;
+    h.frames(1);
+    let moved = h.sim.world.resource::<Camera>().position - before.position;
+    assert!(moved.length() > 0.0, "W did not move the camera");
+    assert!(
+        moved.normalize().dot(before.forward()) > 0.999,
+        "moved {moved} rather than forward"
+    );
+}
+
+#[test]
+fn the_custom_lights_pad_points_it_where_it_is_dragged() {
+    let mut h = Harness::new(Path::new(SCENE));
+    h.open("Light");
+    let at = centre(h.node_as("Custom light", Role::RadioButton).1);
+    h.click_at(at);
+    assert_eq!(
+        *h.sim.world.resource::<LightSelection>(),
+        LightSelection::Custom
+    );
+    h.frames(1);
+    // The pad lies between its caption and the angles written under it.
+    let bounds = |h: &Harness, starts: &str| {
+        h.nodes
+            .iter()
+            .find(|(_, n)| name(n).is_some_and(|t| t.starts_with(starts)))
+            .and_then(|(_, n)| n.bounds())
+            .unwrap_or_else(|| panic!("no text starting {starts:?}"))
+    };
+    let (caption, angles) = (
+        bounds(&h, "Direction toward the light"),
+        bounds(&h, "azimuth "),
+    );
+    let (top, bottom) = (caption.y1 as f32, angles.y0 as f32);
+    let left = caption.x0 as f32;
+    // A quarter of the pad's width right of centre is 90 degrees of
+    // azimuth (toward +x), and a quarter of its height above the middle
+    // 45 degrees of elevation.
+    let pad = egui::Rect::from_min_max(egui::pos2(left, top), egui::pos2(left + 180.0, bottom));
+    let target = egui::pos2(
+        pad.left() + 0.75 * pad.width(),
+        pad.center().y - 0.25 * 90.0,
+    );
+    h.click_at(target);
+    let to_light = h
+        .sim
+        .world
+        .resource::<orrery_systems::light::CustomLight>()
+        .to_light;
+    let expected = glam::DVec3::new(1.0, 1.0, 0.0).normalize();
+    assert!(
+        to_light.angle_between(expected).to_degrees() < 3.0,
+        "the light points along {to_light}"
+    );
+}
