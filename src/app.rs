@@ -11,7 +11,7 @@ use std::fmt;
 use std::io::{self, Write};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use bevy_ecs::prelude::*;
 use orrery_systems::camera::{Camera, CameraInput, CameraRig, Viewport};
@@ -20,8 +20,8 @@ use orrery_systems::frame::FrameData;
 use orrery_systems::simulation::Simulation;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
-use winit::event::{KeyEvent, WindowEvent};
-use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::event::{KeyEvent, StartCause, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::PhysicalKey;
 use winit::window::{Window, WindowId};
 
@@ -550,6 +550,10 @@ impl FrameRate {
     }
 }
 
+/// How long a window whose frame could not be shown (occluded, or its
+/// surface timed out) waits before drawing again.
+const SKIPPED_RETRY: Duration = Duration::from_millis(100);
+
 /// Compare mode's comparison, while the window shows it split.
 fn shown_comparison(world: &World) -> Option<&Comparison> {
     world.get_resource::<CompareState>()?.shown()
@@ -706,7 +710,10 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
                 }
             }
             Ok(Drawn::Skipped) => {
-                graphics.window.request_redraw();
+                // Off screen (occluded) or not ready: try again shortly
+                // rather than at once, which would spin a core on frames
+                // nobody sees.
+                event_loop.set_control_flow(ControlFlow::WaitUntil(Instant::now() + SKIPPED_RETRY));
                 return;
             }
             Err(error) => return self.fail(event_loop, error),
@@ -721,6 +728,16 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
 }
 
 impl<U: FnMut(&egui::Context, &mut World)> ApplicationHandler for App<U> {
+    fn new_events(&mut self, event_loop: &ActiveEventLoop, cause: StartCause) {
+        // The wait after a skipped frame is over.
+        if let StartCause::ResumeTimeReached { .. } = cause {
+            event_loop.set_control_flow(ControlFlow::Wait);
+            if let Some(graphics) = &self.graphics {
+                graphics.window.request_redraw();
+            }
+        }
+    }
+
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         if self.graphics.is_some() {
             return;
@@ -758,6 +775,7 @@ impl<U: FnMut(&egui::Context, &mut World)> ApplicationHandler for App<U> {
                 graphics.window.request_redraw();
             }
             WindowEvent::Focused(false) => self.input.release_all(),
+            WindowEvent::Occluded(false) => graphics.window.request_redraw(),
             WindowEvent::KeyboardInput { event, .. } => self.key(event_loop, &event, consumed),
             // As with keys, a release always gets through.
             WindowEvent::MouseInput { state, button, .. } if !consumed || !state.is_pressed() => {
