@@ -66,26 +66,6 @@ fn relative(viewport: &CompareViewport) -> Relative {
     }
 }
 
-/// Altitude (m), light elevation (degrees) and pitch (degrees) of a
-/// viewport's camera relative to its own body.
-fn conditions(viewport: &CompareViewport) -> (f64, f64, f64) {
-    let world = &viewport.sim.world;
-    let camera = *world.resource::<Camera>();
-    let body = camera.focus.unwrap();
-    let centre = world.get::<WorldPosition>(body).unwrap().0;
-    let radius = world.get::<Radius>(body).unwrap().0;
-    let LightSelection::Star(star) = *world.resource::<LightSelection>() else {
-        panic!()
-    };
-    let up = (camera.position - centre).normalize();
-    let to_light = (world.get::<WorldPosition>(star).unwrap().0 - centre).normalize();
-    (
-        (camera.position - centre).length() - radius,
-        to_light.dot(up).asin().to_degrees(),
-        camera.forward().dot(up).asin().to_degrees(),
-    )
-}
-
 #[test]
 fn same_view_puts_every_camera_alike_relative_to_its_body() {
     let same = SameView::default();
@@ -98,7 +78,12 @@ fn same_view_puts_every_camera_alike_relative_to_its_body() {
     .unwrap();
     assert_eq!(comparison.viewports.len(), 3);
     for viewport in &comparison.viewports {
-        let (altitude, elevation, pitch) = conditions(viewport);
+        let Relative {
+            altitude_m: altitude,
+            light_elevation_deg: elevation,
+            pitch_deg: pitch,
+            ..
+        } = relative(viewport);
         let name = &viewport.choice.body;
         assert!(
             (altitude - same.altitude_m).abs() < 0.01,

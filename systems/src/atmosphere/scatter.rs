@@ -615,15 +615,18 @@ impl<const N: usize> Piece<N> {
         // The e-folding distance that gives both ends their densities; never
         // longer than the local one, which the height's curvature only
         // shortens further along. A piece that barely rises (or is empty)
-        // keeps the local one.
-        let rise = (line.radius_at(low + sign * length) - r_low).max(Lanes::splat(0.0));
-        let fitted = (length * scale_height / rise.max(Lanes::splat(f32::MIN_POSITIVE))).min(local);
-        let level = rise.lt(Lanes::splat(scale_height * 1e-3));
-        let scale = Lanes::select(
-            tilt.lt(Lanes::splat(MIN_FITTED_TILT)),
-            local,
-            Lanes::select(level, local, fitted),
-        );
+        // keeps the local one, and so does a batch with no piece deep
+        // enough to fit, which skips the work.
+        let thin = tilt.lt(Lanes::splat(MIN_FITTED_TILT));
+        let scale = if thin.contains(&false) {
+            let rise = (line.radius_at(low + sign * length) - r_low).max(Lanes::splat(0.0));
+            let fitted =
+                (length * scale_height / rise.max(Lanes::splat(f32::MIN_POSITIVE))).min(local);
+            let level = rise.lt(Lanes::splat(scale_height * 1e-3));
+            Lanes::select(thin, local, Lanes::select(level, local, fitted))
+        } else {
+            local
+        };
         let rest = (-length / scale).exp();
         let span = -rest + 1.0;
         let density = (-(r_low - planet_radius).max(Lanes::splat(0.0)) / scale_height).exp();
