@@ -261,7 +261,11 @@ impl View {
         let toward_camera: [bool; N] =
             each(|i| self.camera_in_space || r_camera_end.0[i] > r_vertex_end.0[i]);
         line.sign = Lanes::select(toward_camera, Lanes::splat(1.0), Lanes::splat(-1.0));
-        line.camera_lengths = line.lengths_at(table, t_camera, r_camera_end);
+        // From where a camera in space enters, the line runs out of the
+        // atmosphere at once: nothing to look up.
+        if !self.camera_in_space {
+            line.camera_lengths = line.lengths_at(table, t_camera, r_camera_end);
+        }
         let vertex_depth =
             self.depth_from_camera(&line, line.lengths_at(table, t_vertex, r_vertex_end));
         let transmittance = vertex_depth.exp_neg();
@@ -404,6 +408,9 @@ impl View {
             );
         }
         let counts = allocate_nodes(&pieces, self.nodes);
+        let tilted = pieces
+            .iter()
+            .any(|piece| piece.inverse_tilt.0.iter().any(|&inverse| inverse > 0.0));
         let rules = quadrature::rules();
 
         let zero = Lanes::splat(0.0);
@@ -431,7 +438,7 @@ impl View {
             };
             let u = Lanes(each(|l| rule(l).0));
             let weight = Lanes(each(|l| rule(l).1));
-            let (t, jacobian) = piece.at(u);
+            let (t, jacobian) = piece.at(u, tilted);
             let weight = weight * jacobian;
 
             let r = line.radius_at(t);
@@ -518,9 +525,10 @@ struct Piece<const N: usize> {
     /// an estimate of the piece's share of the in-scatter, in optical
     /// length (metres) times a transmittance relative to the whole segment's
     weight: Lanes<N>,
-    /// how much deeper (optical depth) the far end of the piece is than
-    /// the bright end; below [`MIN_TILT`] the nodes are not tilted
-    tilt: Lanes<N>,
+    /// 1 / how much deeper (optical depth) the far end of the piece is
+    /// than the bright end; 0 below [`MIN_TILT`], where the nodes are not
+    /// tilted
+    inverse_tilt: Lanes<N>,
     /// `1 - e^(-tilt)`
     tilt_span: Lanes<N>,
     /// 1 where the low end is the bright one, else 0
@@ -565,7 +573,7 @@ impl<const N: usize> Default for Piece<N> {
             span: zero,
             rest: one,
             weight: zero,
-            tilt: zero,
+            inverse_tilt: zero,
             tilt_span: zero,
             bright_low: one,
         }
@@ -629,10 +637,12 @@ impl<const N: usize> Piece<N> {
         };
         let rest = (-length / scale).exp();
         let span = -rest + 1.0;
-        let density = (-(r_low - planet_radius).max(Lanes::splat(0.0)) / scale_height).exp();
+        let density =
+            (-(r_low - planet_radius).max(Lanes::splat(0.0)) * (1.0 / scale_height)).exp();
 
         let tilt_span = -(-tilt).exp() + 1.0;
-        let mean_attenuation = Lanes::select(flat, Lanes::splat(1.0), tilt_span / tilt);
+        let inverse_tilt = Lanes::select(flat, Lanes::splat(0.0), Lanes::splat(1.0) / tilt);
+        let mean_attenuation = Lanes::select(flat, Lanes::splat(1.0), tilt_span * inverse_tilt);
         let bright = seen.low.min(seen.high);
         let visible = (-(bright - seen.least).max(Lanes::splat(0.0))).exp();
         Self {
@@ -642,22 +652,32 @@ impl<const N: usize> Piece<N> {
             span,
             rest,
             weight: density * scale * span * visible * mean_attenuation,
-            tilt: Lanes::select(flat, Lanes::splat(0.0), tilt),
+            inverse_tilt,
             tilt_span,
             bright_low: Lanes::select(bright_low, Lanes::splat(1.0), Lanes::splat(0.0)),
         }
     }
 
     /// The point at v in (0, 1), as t, and dt/dv. Nodes spread so that each
-    /// holds about the same in-scatter (see [`Self::new`]).
+    /// holds about the same in-scatter (see [`Self::new`]). `tilted` is
+    /// false when no piece of the batch is tilted, which skips the work.
     #[inline(always)]
-    fn at(&self, v: Lanes<N>) -> (Lanes<N>, Lanes<N>) {
+    fn at(&self, v: Lanes<N>, tilted: bool) -> (Lanes<N>, Lanes<N>) {
         // u', the fraction of optical length from the bright end, and du'/dv.
-        let flat = self.tilt.lt(Lanes::splat(MIN_TILT));
-        let dim = -(v * self.tilt_span) + 1.0;
-        let tilt = self.tilt.max(Lanes::splat(MIN_TILT));
-        let u = Lanes::select(flat, v, -dim.ln() / tilt);
-        let du = Lanes::select(flat, Lanes::splat(1.0), self.tilt_span / (tilt * dim));
+        let (u, du) = if tilted {
+            let flat = self.inverse_tilt.le(Lanes::splat(0.0));
+            let dim = -(v * self.tilt_span) + 1.0;
+            (
+                Lanes::select(flat, v, -dim.ln() * self.inverse_tilt),
+                Lanes::select(
+                    flat,
+                    Lanes::splat(1.0),
+                    self.tilt_span * self.inverse_tilt / dim,
+                ),
+            )
+        } else {
+            (v, Lanes::splat(1.0))
+        };
         // q, the density over the low end's, from whichever end keeps its
         // precision: `1 - u' span` from the low end, `rest + u' span` from
         // the high end.
@@ -676,7 +696,7 @@ impl<const N: usize> Piece<N> {
             span: Lanes::select(mask, other.span, self.span),
             rest: Lanes::select(mask, other.rest, self.rest),
             weight: Lanes::select(mask, other.weight, self.weight),
-            tilt: Lanes::select(mask, other.tilt, self.tilt),
+            inverse_tilt: Lanes::select(mask, other.inverse_tilt, self.inverse_tilt),
             tilt_span: Lanes::select(mask, other.tilt_span, self.tilt_span),
             bright_low: Lanes::select(mask, other.bright_low, self.bright_low),
         }
@@ -760,6 +780,7 @@ fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lane
         .iter()
         .fold(Lanes::splat(0.0), |sum, w| sum + *w)
         .max(Lanes::splat(f32::MIN_POSITIVE));
+    let inverse_total = Lanes::splat(1.0) / total;
     let spare = (-occupied + k).max(Lanes::splat(0.0));
     let enough = occupied.le(Lanes::splat(k));
     let mut heaviest = Lanes::splat(0.0);
@@ -771,7 +792,7 @@ fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lane
     }
     let mut counts: [Lanes<N>; 4] = each(|i| {
         let w = weights[i];
-        let share = (spare * w / total).floor() + 1.0;
+        let share = (spare * w * inverse_total).floor() + 1.0;
         Lanes::select(Lanes::splat(0.0).lt(w), share, Lanes::splat(0.0))
     });
     let given = counts.iter().fold(Lanes::splat(0.0), |sum, c| sum + *c);

@@ -190,25 +190,43 @@ impl OpticalDepthTable {
     #[inline(always)]
     pub(crate) fn height_lanes<const N: usize>(&self, radius: Lanes<N>) -> Height<N> {
         let height = (radius - self.planet_radius).clamp(0.0, self.thickness);
-        let (u, mu_horizon) = match self.layout {
-            TableLayout::Uniform => (height / self.thickness, Lanes::splat(0.0)),
+        // The one division that every lookup from these points shares: it
+        // turns dot products into cosines, and gives the horizon's. Above
+        // the top the table is clamped to the top, and so is this.
+        let top = self.planet_radius + self.thickness;
+        let inverse_radius = Lanes::splat(1.0) / radius.clamp(f32::MIN_POSITIVE, top);
+        let (u, mu_horizon, inverse_spans) = match self.layout {
+            TableLayout::Uniform => (
+                height * (1.0 / self.thickness),
+                Lanes::splat(0.0),
+                [Lanes::splat(1.0); 2],
+            ),
             TableLayout::Horizon => {
                 let radius = height + self.planet_radius;
                 // cos of the horizon's angle, computed without 1 - (R/r)^2's cancellation.
-                let mu_horizon = -(height * (height + 2.0 * self.planet_radius)).sqrt() / radius;
-                ((height / self.thickness).sqrt(), mu_horizon)
+                let mu_horizon =
+                    -(height * (height + 2.0 * self.planet_radius)).sqrt() * inverse_radius;
+                // 1 / (1 -+ mu) = (1 +- mu) / (1 - mu^2), and 1 - mu^2 = (R/r)^2
+                // at the horizon: the spans' inverses without dividing.
+                let stretch = radius * radius * (1.0 / (self.planet_radius * self.planet_radius));
+                (
+                    (height * (1.0 / self.thickness)).sqrt(),
+                    mu_horizon,
+                    [(mu_horizon + 1.0) * stretch, (-mu_horizon + 1.0) * stretch],
+                )
             }
         };
         let x = u * (self.width - 1) as f32;
         // Clamped on both sides, which also maps NaN to 0 (`Lanes::max`).
         let column = x.floor().clamp(0.0, (self.width - 2) as f32);
+        let [inverse_span_above, inverse_span_below] = inverse_spans;
         Height {
-            inverse_radius: Lanes::splat(1.0) / radius.max(Lanes::splat(f32::MIN_POSITIVE)),
+            inverse_radius,
             column,
             fx: x - column,
             mu_horizon,
-            inverse_span_above: Lanes::splat(1.0) / (-mu_horizon + 1.0),
-            inverse_span_below: Lanes::splat(1.0) / (mu_horizon + 1.0),
+            inverse_span_above,
+            inverse_span_below,
         }
     }
 
