@@ -14,13 +14,22 @@ use std::cell::Cell;
 /// The instruction sets the batches are compiled for, narrowest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum InstructionSet {
-    /// No target features: 8 lanes a batch, as the baseline CPU allows.
+    /// No target features: what the baseline CPU allows.
     Portable,
-    /// AVX2: 8 lanes a batch, one 256-bit register.
+    /// AVX2: a value of a batch fills four 256-bit registers.
     Avx2,
-    /// AVX-512F: 16 lanes a batch, one 512-bit register.
+    /// AVX-512F: a value of a batch fills two 512-bit registers.
     Avx512,
 }
+
+/// Values per batch, in every set: more than one register's worth.
+/// The batch code is long chains of dependent exp, ln, square roots and
+/// divisions; with one register a value (8 lanes AVX2, 16 AVX-512) the core
+/// mostly waits on them, and with several it overlaps independent ones.
+/// Measured on vertex colours, one core: AVX2 5.5 M/s at 8 lanes, 8.2 at
+/// 16, 10.1 at 32; AVX-512 7.4 at 16, 10.9 at 32, 7.7 at 48; at 64 LLVM no
+/// longer unrolls the lane loops and AVX2 falls to 2.9.
+pub const BATCH_LANES: usize = 32;
 
 thread_local! {
     /// The widest set this thread's callers allow.
@@ -67,14 +76,6 @@ impl InstructionSet {
         work()
     }
 
-    /// Values per batch.
-    pub fn lanes(self) -> usize {
-        match self {
-            Self::Portable | Self::Avx2 => 8,
-            Self::Avx512 => 16,
-        }
-    }
-
     /// Runs `work` compiled for this set. The caller has checked that the
     /// CPU supports it, which [`current`](Self::current) guarantees.
     pub(crate) fn run(self, work: impl Batches) {
@@ -86,7 +87,7 @@ impl InstructionSet {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2.
             Self::Avx2 => unsafe { run_avx2(work) },
-            _ => work.run::<8>(),
+            _ => work.run::<BATCH_LANES>(),
         }
     }
 }
@@ -100,13 +101,13 @@ pub(crate) trait Batches {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn run_avx2(work: impl Batches) {
-    work.run::<8>();
+    work.run::<BATCH_LANES>();
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_avx512(work: impl Batches) {
-    work.run::<16>();
+    work.run::<BATCH_LANES>();
 }
 
 #[cfg(test)]

@@ -11,7 +11,7 @@ mod reference;
 mod scatter;
 mod table;
 
-pub use instructions::InstructionSet;
+pub use instructions::{BATCH_LANES, InstructionSet};
 pub use parameters::{Atmosphere, AtmosphereError};
 pub use phase::{mie_phase, rayleigh_phase};
 pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};

@@ -84,8 +84,8 @@ pub fn scatter(
     view.scatter_lanes::<1>(table, &[vertex])[0]
 }
 
-/// [`scatter`] for every vertex, on all cores and in SIMD batches of 8 or 16
-/// vertices (see [`InstructionSet`]); `out[i]` receives the result for `vertices[i]`.
+/// [`scatter`] for every vertex, on all cores and in SIMD batches of
+/// [`BATCH_LANES`](super::BATCH_LANES) vertices (see [`InstructionSet`]); `out[i]` receives the result for `vertices[i]`.
 ///
 /// # Panics
 /// If `out` and `vertices` differ in length.
