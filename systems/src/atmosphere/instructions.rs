@@ -5,9 +5,8 @@
 //! [`super::lanes`]), and compiled three times: plainly, inside an AVX2
 //! function and inside an AVX-512 function, where LLVM turns each per-lane
 //! loop into a few vector instructions (see [`BATCH_LANES`]). The widest
-//! set the CPU has is used, unless a
-//! caller limits it with [`InstructionSet::limit`] to measure or test a
-//! narrower one. Every set does the same arithmetic in the same order (no
+//! set the CPU has is used, unless a caller limits it with
+//! [`InstructionSet::limit`] to measure or test a narrower one. Every set does the same arithmetic in the same order (no
 //! fused multiply-adds), so the results agree to the bit.
 
 use std::cell::Cell;

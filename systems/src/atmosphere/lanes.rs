@@ -1,8 +1,9 @@
 //! `Lanes<N>`: N independent f32 values that move through the scattering
 //! code together, so that one copy of the arithmetic serves a single vertex
-//! (`N = 1`) and a SIMD batch (`N = 32`, several vector registers). Every operation
-//! is a plain per-lane loop without calls, which LLVM turns into vector
-//! instructions; `exp` and `ln` are polynomial so that they vectorise too.
+//! (`N = 1`) and a SIMD batch (`N = 32`, several vector registers). Every
+//! operation is a plain per-lane loop without calls, which LLVM turns into
+//! vector instructions; `exp` and `ln` are polynomial so that they
+//! vectorise too.
 //!
 //! Arrays are filled by [`each`], a plain indexed loop: `std::array::from_fn`
 //! goes through an iterator adaptor that LLVM leaves as an out-of-line call

@@ -85,7 +85,8 @@ pub fn scatter(
 }
 
 /// [`scatter`] for every vertex, on all cores and in SIMD batches of
-/// [`BATCH_LANES`](super::BATCH_LANES) vertices (see [`InstructionSet`]); `out[i]` receives the result for `vertices[i]`.
+/// [`BATCH_LANES`](super::BATCH_LANES) vertices (see [`InstructionSet`]);
+/// `out[i]` receives the result for `vertices[i]`.
 ///
 /// # Panics
 /// If `out` and `vertices` differ in length.

@@ -195,12 +195,9 @@ impl OpticalDepthTable {
         // the top the table is clamped to the top, and so is this.
         let top = self.planet_radius + self.thickness;
         let inverse_radius = Lanes::splat(1.0) / radius.clamp(f32::MIN_POSITIVE, top);
+        let fraction = height * (1.0 / self.thickness);
         let (u, mu_horizon, inverse_spans) = match self.layout {
-            TableLayout::Uniform => (
-                height * (1.0 / self.thickness),
-                Lanes::splat(0.0),
-                [Lanes::splat(1.0); 2],
-            ),
+            TableLayout::Uniform => (fraction, Lanes::splat(0.0), [Lanes::splat(1.0); 2]),
             TableLayout::Horizon => {
                 let radius = height + self.planet_radius;
                 // cos of the horizon's angle, computed without 1 - (R/r)^2's cancellation.
@@ -210,7 +207,7 @@ impl OpticalDepthTable {
                 // at the horizon: the spans' inverses without dividing.
                 let stretch = radius * radius * (1.0 / (self.planet_radius * self.planet_radius));
                 (
-                    (height * (1.0 / self.thickness)).sqrt(),
+                    fraction.sqrt(),
                     mu_horizon,
                     [(mu_horizon + 1.0) * stretch, (-mu_horizon + 1.0) * stretch],
                 )
