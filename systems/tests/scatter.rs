@@ -167,8 +167,10 @@ fn uniform_layout_is_worse_near_the_horizon_of_a_thin_atmosphere() {
     );
 }
 
-/// Every instruction set does the same arithmetic in the same order, so
-/// each agrees with the one-vertex path to the bit.
+/// On every instruction set a vertex gets the same colours, to the bit,
+/// whatever batch it shares; and the sets agree with each other to within
+/// rounding (the AVX2 and AVX-512 batches fuse their multiply-adds, the
+/// portable ones do not).
 #[test]
 fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
     let atmosphere = Atmosphere::earth();
@@ -195,6 +197,7 @@ fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
         .filter(|&set| set <= InstructionSet::detected())
         .collect();
     for samples in [1, 3, 4, 16] {
+        let mut portable = Vec::new();
         for &set in &supported {
             let mut out = vec![Scattering::NONE; vertices.len()];
             set.limit(|| {
@@ -206,11 +209,26 @@ fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
                     samples,
                     &vertices,
                     &mut out,
-                )
+                );
+                for (vertex, many) in vertices.iter().zip(&out) {
+                    let one = scatter(&atmosphere, &table, camera, *vertex, to_light, samples);
+                    assert_eq!(*many, one, "{set:?}, vertex {vertex}, {samples} samples");
+                }
             });
-            for (vertex, many) in vertices.iter().zip(&out) {
-                let one = scatter(&atmosphere, &table, camera, *vertex, to_light, samples);
-                assert_eq!(*many, one, "{set:?}, vertex {vertex}, {samples} samples");
+            if set == InstructionSet::Portable {
+                portable = out;
+                continue;
+            }
+            for ((vertex, fast), plain) in vertices.iter().zip(&out).zip(&portable) {
+                let quantities = |s: &Scattering| [s.rayleigh, s.mie, s.transmittance];
+                for (fast, plain) in quantities(fast).into_iter().zip(quantities(plain)) {
+                    let difference = (fast - plain).abs().max_element();
+                    assert!(
+                        difference <= 1e-5 * plain.abs().max_element() + 1e-12,
+                        "{set:?} against Portable at vertex {vertex}, {samples} samples: \
+                         {fast} and {plain}"
+                    );
+                }
             }
         }
     }

@@ -6,17 +6,23 @@
 //! function and inside an AVX-512 function, where LLVM turns each per-lane
 //! loop into a few vector instructions (see [`BATCH_LANES`]). The widest
 //! set the CPU has is used, unless a caller limits it with
-//! [`InstructionSet::limit`] to measure or test a narrower one. Every set does the same arithmetic in the same order (no
-//! fused multiply-adds), so the results agree to the bit.
+//! [`InstructionSet::limit`] to measure or test a narrower one.
+//!
+//! Every set does the same operations in the same order; the AVX2 and
+//! AVX-512 batches fuse their multiply-adds and the portable ones do not
+//! (see [`Arithmetic`]), so those two agree with each other to the bit and
+//! with the portable batches to a few ulp.
 
 use std::cell::Cell;
+
+use super::lanes::{Arithmetic, Fused, Unfused};
 
 /// The instruction sets the batches are compiled for, narrowest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum InstructionSet {
     /// No target features: what the baseline CPU allows.
     Portable,
-    /// AVX2: a value of a batch fills four 256-bit registers.
+    /// AVX2 and FMA: a value of a batch fills four 256-bit registers.
     Avx2,
     /// AVX-512F: a value of a batch fills two 512-bit registers.
     Avx512,
@@ -47,7 +53,7 @@ impl InstructionSet {
             if std::is_x86_feature_detected!("avx512f") {
                 return Self::Avx512;
             }
-            if std::is_x86_feature_detected!("avx2") {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 return Self::Avx2;
             }
         }
@@ -85,29 +91,31 @@ impl InstructionSet {
             // SAFETY: the set came from `current`, so the CPU has AVX-512F.
             Self::Avx512 => unsafe { run_avx512(work) },
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above, for AVX2.
+            // SAFETY: as above, for AVX2 and FMA.
             Self::Avx2 => unsafe { run_avx2(work) },
-            _ => work.run::<BATCH_LANES>(),
+            _ => work.run::<BATCH_LANES, Unfused>(),
         }
     }
 }
 
-/// Work done in batches of N lanes. `run` must be `#[inline(always)]`, so
-/// that it is compiled inside the target-feature function that calls it.
+/// Work done in batches of N lanes, with multiply-adds rounded as `A`
+/// rounds them. `run` must be `#[inline(always)]`, so that it is compiled
+/// inside the target-feature function that calls it.
 pub(crate) trait Batches {
-    fn run<const N: usize>(self);
+    fn run<const N: usize, A: Arithmetic>(self);
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 fn run_avx2(work: impl Batches) {
-    work.run::<BATCH_LANES>();
+    work.run::<BATCH_LANES, Fused>();
 }
 
+// AVX-512F implies FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_avx512(work: impl Batches) {
-    work.run::<BATCH_LANES>();
+    work.run::<BATCH_LANES, Fused>();
 }
 
 #[cfg(test)]

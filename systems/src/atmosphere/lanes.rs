@@ -5,6 +5,9 @@
 //! vector instructions; `exp` and `ln` are polynomial so that they
 //! vectorise too.
 //!
+//! Products and sums go through an [`Arithmetic`], which rounds `a * b + c`
+//! once where the instruction set has a fused multiply-add.
+//!
 //! Arrays are filled by [`each`], a plain indexed loop: `std::array::from_fn`
 //! goes through an iterator adaptor that LLVM leaves as an out-of-line call
 //! per lane, which keeps the batch from vectorising at all.
@@ -19,6 +22,41 @@ pub fn each<T: Copy + Default, const N: usize>(f: impl Fn(usize) -> T) -> [T; N]
         *slot = f(i);
     }
     out
+}
+
+/// How the batch code rounds `a * b + c`. The polynomials of `exp` and
+/// `ln` and the table's bilinear filter are chains of them, and one fused
+/// instruction a step halves their length. Where the instruction set has
+/// none, a fused multiply-add is a libm call per lane, so those batches
+/// round twice instead; every set's results are the same to a few ulp,
+/// and each set's are bit for bit the same from one batch to another.
+pub trait Arithmetic {
+    /// Whether `mul_add` rounds once.
+    const FUSED: bool;
+    fn mul_add(a: f32, b: f32, c: f32) -> f32;
+}
+
+/// One rounding: the AVX2 (with FMA) and AVX-512 batches.
+pub struct Fused;
+
+/// Two roundings: the portable batches, and the table build on every set,
+/// so that every CPU builds the same table.
+pub struct Unfused;
+
+impl Arithmetic for Fused {
+    const FUSED: bool = true;
+    #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        a.mul_add(b, c)
+    }
+}
+
+impl Arithmetic for Unfused {
+    const FUSED: bool = false;
+    #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        a * b + c
+    }
 }
 
 /// N f32 lanes.
@@ -76,13 +114,13 @@ impl<const N: usize> Lanes<N> {
     }
 
     #[inline(always)]
-    pub fn exp(self) -> Self {
-        self.map(exp)
+    pub fn exp<A: Arithmetic>(self) -> Self {
+        self.map(exp::<A>)
     }
 
     #[inline(always)]
-    pub fn ln(self) -> Self {
-        self.map(ln)
+    pub fn ln<A: Arithmetic>(self) -> Self {
+        self.map(ln::<A>)
     }
 
     #[inline(always)]
@@ -208,11 +246,11 @@ impl<const N: usize> Lanes3<N> {
     /// rather than a closure passed to a map, which LLVM would leave as an
     /// out-of-line call for the three components.
     #[inline(always)]
-    pub fn exp_neg(self) -> Self {
+    pub fn exp_neg<A: Arithmetic>(self) -> Self {
         Self {
-            x: (-self.x).exp(),
-            y: (-self.y).exp(),
-            z: (-self.z).exp(),
+            x: (-self.x).exp::<A>(),
+            y: (-self.y).exp::<A>(),
+            z: (-self.z).exp::<A>(),
         }
     }
 }
@@ -242,31 +280,40 @@ pub fn floor(x: f32) -> f32 {
 /// e^x for f32, within 2 ulp over the whole range; 0 below -87.3, where
 /// f32 would go denormal.
 #[inline(always)]
-pub fn exp(x: f32) -> f32 {
+pub fn exp<A: Arithmetic>(x: f32) -> f32 {
     const LOG2_E: f32 = std::f32::consts::LOG2_E;
     // ln 2 split so that n * LN2_HI is exact for the n that occur.
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
+    // Adding 1.5 * 2^23 rounds to a whole number, and leaves it in the low
+    // bits of the mantissa (see `floor`).
+    const ROUND: f32 = 12_582_912.0;
     let xc = x.clamp(-87.3, 88.0);
-    let n = floor(xc * LOG2_E + 0.5);
-    let r = xc - n * LN2_HI - n * LN2_LO;
+    let shifted = A::mul_add(xc, LOG2_E, ROUND);
+    let n = shifted - ROUND;
+    let r = A::mul_add(n, -LN2_LO, A::mul_add(n, -LN2_HI, xc));
     // Minimax polynomial for e^r on [-ln2/2, ln2/2] (Cephes expf).
-    let p = ((((1.987_569_1e-4 * r + 1.398_2e-3) * r + 8.333_452e-3) * r + 4.166_579_6e-2) * r
-        + 1.666_666_5e-1)
-        * r
-        + 0.5;
-    let e = p * r * r + r + 1.0;
-    // 2^n from the integer n + 127 in [1, 254], read off the mantissa of
-    // n + 127 + 2^23 (no float-to-integer cast, see `floor`).
-    let biased = (n + (127.0 + 8_388_608.0)).to_bits() & 0x007f_ffff;
-    let scale = f32::from_bits(biased << 23);
+    let p = [
+        1.398_2e-3,
+        8.333_452e-3,
+        4.166_579_6e-2,
+        1.666_666_5e-1,
+        0.5,
+    ]
+    .into_iter()
+    .fold(1.987_569_1e-4, |p, c| A::mul_add(p, r, c));
+    let e = A::mul_add(p * r, r, r) + 1.0;
+    // 2^n: n + 127 in [1, 254] shifted into the exponent field. The mantissa
+    // of `shifted` holds 2^22 + n, whose bits above the lowest nine the
+    // shift drops.
+    let scale = f32::from_bits(shifted.to_bits().wrapping_add(127) << 23);
     unless(x < -87.3, e * scale, 0.0)
 }
 
 /// ln x for positive normal f32, within 2 ulp; -inf for 0 and below, and
 /// for denormals, which never carry meaning here.
 #[inline(always)]
-pub fn ln(x: f32) -> f32 {
+pub fn ln<A: Arithmetic>(x: f32) -> f32 {
     const SQRT_HALF: f32 = std::f32::consts::FRAC_1_SQRT_2;
     let bits = x.max(f32::MIN_POSITIVE).to_bits();
     let exponent = ((bits >> 23) as i32 - 127) as f32;
@@ -278,21 +325,23 @@ pub fn ln(x: f32) -> f32 {
     let f = m - 1.0;
     // Cephes logf polynomial.
     let z = f * f;
-    let p = ((((((((7.037_683_6e-2 * f - 1.151_461e-1) * f + 1.167_699_9e-1) * f
-        - 1.242_014_1e-1)
-        * f
-        + 1.424_932_3e-1)
-        * f
-        - 1.666_805_8e-1)
-        * f
-        + 2.000_071_4e-1)
-        * f
-        - 2.499_999_4e-1)
-        * f
-        + 3.333_333e-1)
-        * f
-        * z;
-    let y = p - 0.5 * z + f + e * std::f32::consts::LN_2;
+    let p = [
+        -1.151_461e-1,
+        1.167_699_9e-1,
+        -1.242_014_1e-1,
+        1.424_932_3e-1,
+        -1.666_805_8e-1,
+        2.000_071_4e-1,
+        -2.499_999_4e-1,
+        3.333_333e-1,
+    ]
+    .into_iter()
+    .fold(7.037_683_6e-2, |p, c| A::mul_add(p, f, c));
+    let y = A::mul_add(
+        e,
+        std::f32::consts::LN_2,
+        A::mul_add(z, -0.5, p * f * z) + f,
+    );
     unless(x < f32::MIN_POSITIVE, y, f32::NEG_INFINITY)
 }
 
@@ -300,29 +349,47 @@ pub fn ln(x: f32) -> f32 {
 mod tests {
     use super::*;
 
-    #[test]
-    fn exp_matches_std_across_range() {
+    fn worst_exp_error<A: Arithmetic>() -> f32 {
         let mut worst = 0.0f32;
         for i in 0..200_000 {
             let x = -87.0 + 175.0 * i as f32 / 200_000.0;
-            let rel = (exp(x) - x.exp()).abs() / x.exp();
+            let rel = (exp::<A>(x) - x.exp()).abs() / x.exp();
             worst = worst.max(rel);
         }
-        assert!(worst < 3e-7, "worst relative error {worst}");
-        assert_eq!(exp(-100.0), 0.0);
-        assert_eq!(exp(0.0), 1.0);
+        assert_eq!(exp::<A>(-100.0), 0.0);
+        assert_eq!(exp::<A>(0.0), 1.0);
+        worst
+    }
+
+    fn worst_ln_error<A: Arithmetic>() -> f32 {
+        let mut worst = 0.0f32;
+        for i in 1..200_000 {
+            let x = 10f32.powf(-30.0 + 60.0 * i as f32 / 200_000.0);
+            let err = (ln::<A>(x) - x.ln()).abs() / x.ln().abs().max(1.0);
+            worst = worst.max(err);
+        }
+        assert_eq!(ln::<A>(0.0), f32::NEG_INFINITY);
+        assert_eq!(ln::<A>(1.0), 0.0);
+        worst
+    }
+
+    #[test]
+    fn exp_matches_std_across_range() {
+        for (arithmetic, worst) in [
+            ("fused", worst_exp_error::<Fused>()),
+            ("unfused", worst_exp_error::<Unfused>()),
+        ] {
+            assert!(worst < 3e-7, "{arithmetic}: worst relative error {worst}");
+        }
     }
 
     #[test]
     fn ln_matches_std_across_range() {
-        let mut worst = 0.0f32;
-        for i in 1..200_000 {
-            let x = 10f32.powf(-30.0 + 60.0 * i as f32 / 200_000.0);
-            let err = (ln(x) - x.ln()).abs() / x.ln().abs().max(1.0);
-            worst = worst.max(err);
+        for (arithmetic, worst) in [
+            ("fused", worst_ln_error::<Fused>()),
+            ("unfused", worst_ln_error::<Unfused>()),
+        ] {
+            assert!(worst < 3e-7, "{arithmetic}: worst error {worst}");
         }
-        assert!(worst < 3e-7, "worst error {worst}");
-        assert_eq!(ln(0.0), f32::NEG_INFINITY);
-        assert_eq!(ln(1.0), 0.0);
     }
 }

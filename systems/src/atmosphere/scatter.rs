@@ -23,7 +23,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet};
-use super::lanes::{Lanes, Lanes3, Mask, each};
+use super::lanes::{Arithmetic, Lanes, Lanes3, Mask, each};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
@@ -80,8 +80,19 @@ pub fn scatter(
     to_light: Vec3,
     samples: u32,
 ) -> Scattering {
-    let view = View::new(atmosphere, camera, to_light, samples);
-    view.scatter_lanes::<1>(table, &[vertex])[0]
+    // One vertex of a batch, so that it gets the same arithmetic as in
+    // `scatter_many`, to the bit.
+    let mut out = [Scattering::NONE];
+    scatter_many(
+        atmosphere,
+        table,
+        camera,
+        to_light,
+        samples,
+        &[vertex],
+        &mut out,
+    );
+    out[0]
 }
 
 /// [`scatter`] for every vertex, on all cores and in SIMD batches of
@@ -109,16 +120,21 @@ pub fn scatter_many(
     let view = View::new(atmosphere, camera, to_light, samples);
     // Read here: rayon's threads do not share this thread's limit.
     let instructions = InstructionSet::current();
+    let chunk = |out, vertices| {
+        instructions.run(ScatterChunk {
+            view: &view,
+            table,
+            vertices,
+            out,
+        })
+    };
+    if vertices.len() <= CHUNK {
+        // Nothing to share out, so no hop to another thread.
+        return chunk(out, vertices);
+    }
     out.par_chunks_mut(CHUNK)
         .zip(vertices.par_chunks(CHUNK))
-        .for_each(|(out, vertices)| {
-            instructions.run(ScatterChunk {
-                view: &view,
-                table,
-                vertices,
-                out,
-            })
-        });
+        .for_each(|(out, vertices)| chunk(out, vertices));
 }
 
 /// Consecutive vertices, coloured a batch at a time.
@@ -131,11 +147,11 @@ struct ScatterChunk<'a> {
 
 impl Batches for ScatterChunk<'_> {
     #[inline(always)]
-    fn run<const N: usize>(self) {
+    fn run<const N: usize, A: Arithmetic>(self) {
         for (out, vertices) in self.out.chunks_mut(N).zip(self.vertices.chunks(N)) {
             // A short last batch repeats its final vertex; the copies are dropped.
             let batch: [Vec3; N] = each(|i| vertices[i.min(vertices.len() - 1)]);
-            let result = self.view.scatter_lanes::<N>(self.table, &batch);
+            let result = self.view.scatter_lanes::<N, A>(self.table, &batch);
             out.copy_from_slice(&result[..out.len()]);
         }
     }
@@ -223,7 +239,7 @@ impl View {
     }
 
     #[inline(always)]
-    fn scatter_lanes<const N: usize>(
+    fn scatter_lanes<const N: usize, A: Arithmetic>(
         &self,
         table: &OpticalDepthTable,
         vertices: &[Vec3; N],
@@ -265,11 +281,11 @@ impl View {
         // From where a camera in space enters, the line runs out of the
         // atmosphere at once: nothing to look up.
         if !self.camera_in_space {
-            line.camera_lengths = line.lengths_at(table, t_camera, r_camera_end);
+            line.camera_lengths = line.lengths_at::<A>(table, t_camera, r_camera_end);
         }
         let vertex_depth =
-            self.depth_from_camera(&line, line.lengths_at(table, t_vertex, r_vertex_end));
-        let transmittance = vertex_depth.exp_neg();
+            self.depth_from_camera(&line, line.lengths_at::<A>(table, t_vertex, r_vertex_end));
+        let transmittance = vertex_depth.exp_neg::<A>();
 
         // The shadow: points of the line inside the planet's shadow cylinder
         // on the side away from the light.
@@ -352,7 +368,8 @@ impl View {
             let between: Mask<N> = each(|i| t_vertex.0[i] < t.0[i] && t.0[i] < t_camera.0[i]);
             *depth = if between.contains(&true) {
                 let r = line.radius_at(t);
-                let looked_up = mean(self.depth_from_camera(&line, line.lengths_at(table, t, r)));
+                let looked_up =
+                    mean(self.depth_from_camera(&line, line.lengths_at::<A>(table, t, r)));
                 Lanes::select(between, looked_up, known)
             } else {
                 known
@@ -399,7 +416,7 @@ impl View {
             } else {
                 (d_from, d_to)
             };
-            *piece = Piece::new(
+            *piece = Piece::new::<A>(
                 [from, to],
                 low_at_to,
                 &line,
@@ -439,7 +456,7 @@ impl View {
             };
             let u = Lanes(each(|l| rule(l).0));
             let weight = Lanes(each(|l| rule(l).1));
-            let (t, jacobian) = piece.at(u, tilted);
+            let (t, jacobian) = piece.at::<A>(u, tilted);
             let weight = weight * jacobian;
 
             let r = line.radius_at(t);
@@ -448,11 +465,11 @@ impl View {
             let height = table.height_lanes(r);
             let mu_light = point.dot(light) * height.inverse_radius;
             let [density_r, light_r, density_m, light_m] =
-                table.lookup_lanes(&height, mu_light, [0, 1, 2, 3]);
+                table.lookup_lanes::<N, 4, A>(&height, mu_light, [0, 1, 2, 3]);
             let tau = self
                 .optical_depth(light_r, light_m)
-                .add(self.depth_from_camera(&line, line.lengths(table, t, &height)));
-            let attenuation = tau.exp_neg();
+                .add(self.depth_from_camera(&line, line.lengths::<A>(table, t, &height)));
+            let attenuation = tau.exp_neg::<A>();
             // The seed's shadow skip is implicit: channels 0 and 2 are zero there.
             column_r = column_r.add(attenuation.scale(density_r * weight));
             column_m = column_m.add(attenuation.scale(density_m * weight));
@@ -497,15 +514,25 @@ impl<const N: usize> Line<N> {
     /// Rayleigh and Mie optical lengths (metres) from t, at `height`, to the
     /// top in the lookup direction.
     #[inline(always)]
-    fn lengths(&self, table: &OpticalDepthTable, t: Lanes<N>, height: &Height<N>) -> [Lanes<N>; 2] {
+    fn lengths<A: Arithmetic>(
+        &self,
+        table: &OpticalDepthTable,
+        t: Lanes<N>,
+        height: &Height<N>,
+    ) -> [Lanes<N>; 2] {
         let mu = self.sign * (self.along + t) * height.inverse_radius;
-        table.lookup_lanes(height, mu, [1, 3])
+        table.lookup_lanes::<N, 2, A>(height, mu, [1, 3])
     }
 
     /// [`Self::lengths`] from t, at radius `r` metres.
     #[inline(always)]
-    fn lengths_at(&self, table: &OpticalDepthTable, t: Lanes<N>, r: Lanes<N>) -> [Lanes<N>; 2] {
-        self.lengths(table, t, &table.height_lanes(r))
+    fn lengths_at<A: Arithmetic>(
+        &self,
+        table: &OpticalDepthTable,
+        t: Lanes<N>,
+        r: Lanes<N>,
+    ) -> [Lanes<N>; 2] {
+        self.lengths::<A>(table, t, &table.height_lanes(r))
     }
 }
 
@@ -594,7 +621,7 @@ impl<const N: usize> Piece<N> {
     /// measure `rho e^(-tau_cam)`. Thin, this is the density placement;
     /// thick, the nodes go where the camera can see.
     #[inline(always)]
-    fn new(
+    fn new<A: Arithmetic>(
         [from, to]: [Lanes<N>; 2],
         low_at_to: bool,
         line: &Line<N>,
@@ -636,16 +663,16 @@ impl<const N: usize> Piece<N> {
         } else {
             local
         };
-        let rest = (-length / scale).exp();
+        let rest = (-length / scale).exp::<A>();
         let span = -rest + 1.0;
         let density =
-            (-(r_low - planet_radius).max(Lanes::splat(0.0)) * (1.0 / scale_height)).exp();
+            (-(r_low - planet_radius).max(Lanes::splat(0.0)) * (1.0 / scale_height)).exp::<A>();
 
-        let tilt_span = -(-tilt).exp() + 1.0;
+        let tilt_span = -(-tilt).exp::<A>() + 1.0;
         let inverse_tilt = Lanes::select(flat, Lanes::splat(0.0), Lanes::splat(1.0) / tilt);
         let mean_attenuation = Lanes::select(flat, Lanes::splat(1.0), tilt_span * inverse_tilt);
         let bright = seen.low.min(seen.high);
-        let visible = (-(bright - seen.least).max(Lanes::splat(0.0))).exp();
+        let visible = (-(bright - seen.least).max(Lanes::splat(0.0))).exp::<A>();
         Self {
             low,
             sign,
@@ -663,13 +690,13 @@ impl<const N: usize> Piece<N> {
     /// holds about the same in-scatter (see [`Self::new`]). `tilted` is
     /// false when no piece of the batch is tilted, which skips the work.
     #[inline(always)]
-    fn at(&self, v: Lanes<N>, tilted: bool) -> (Lanes<N>, Lanes<N>) {
+    fn at<A: Arithmetic>(&self, v: Lanes<N>, tilted: bool) -> (Lanes<N>, Lanes<N>) {
         // u', the fraction of optical length from the bright end, and du'/dv.
         let (u, du) = if tilted {
             let flat = self.inverse_tilt.le(Lanes::splat(0.0));
             let dim = -(v * self.tilt_span) + 1.0;
             (
-                Lanes::select(flat, v, -dim.ln() * self.inverse_tilt),
+                Lanes::select(flat, v, -dim.ln::<A>() * self.inverse_tilt),
                 Lanes::select(
                     flat,
                     Lanes::splat(1.0),
@@ -684,7 +711,7 @@ impl<const N: usize> Piece<N> {
         // the high end.
         let from_low = self.bright_low;
         let q = self.rest + self.span * (from_low + u * (-(from_low * 2.0) + 1.0));
-        let t = self.low - self.sign * self.scale * q.ln();
+        let t = self.low - self.sign * self.scale * q.ln::<A>();
         (t, self.scale * self.span / q * du)
     }
 

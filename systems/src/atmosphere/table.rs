@@ -26,7 +26,7 @@ use std::f64::consts::PI;
 use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet};
-use super::lanes::{Lanes, each};
+use super::lanes::{Arithmetic, Lanes, Unfused, each};
 use super::parameters::{Atmosphere, AtmosphereError};
 use super::quadrature::gauss_legendre;
 
@@ -181,7 +181,8 @@ impl OpticalDepthTable {
     /// local vertical. Radii outside the shell are clamped to it.
     pub fn lookup(&self, radius: f32, cos_angle: f32) -> [f32; 4] {
         let height = self.height_lanes(Lanes([radius]));
-        let [a, b, c, d] = self.lookup_lanes::<1, 4>(&height, Lanes([cos_angle]), [0, 1, 2, 3]);
+        let [a, b, c, d] =
+            self.lookup_lanes::<1, 4, Unfused>(&height, Lanes([cos_angle]), [0, 1, 2, 3]);
         [a.0[0], b.0[0], c.0[0], d.0[0]]
     }
 
@@ -230,7 +231,7 @@ impl OpticalDepthTable {
     /// The chosen channels, bilinearly interpolated, for rays from N points
     /// whose directions have cosines `cos_angle` with the local vertical.
     #[inline(always)]
-    pub(crate) fn lookup_lanes<const N: usize, const C: usize>(
+    pub(crate) fn lookup_lanes<const N: usize, const C: usize, A: Arithmetic>(
         &self,
         height: &Height<N>,
         cos_angle: Lanes<N>,
@@ -250,7 +251,7 @@ impl OpticalDepthTable {
         });
         assert!(channels.iter().all(|&c| c < 4), "a texel has four channels");
         // SAFETY: column <= width - 2 and row <= height - 2 (above).
-        let filtered = unsafe { self.filter(&base, height.fx, fy) };
+        let filtered = unsafe { self.filter::<N, A>(&base, height.fx, fy) };
         let mut out = [Lanes::splat(0.0); C];
         for (out, &c) in out.iter_mut().zip(&channels) {
             *out = filtered[c];
@@ -270,7 +271,7 @@ impl OpticalDepthTable {
     /// Every `base[i]` is the first channel of a texel that is neither in
     /// the last row nor in the last column.
     #[inline(always)]
-    unsafe fn filter<const N: usize>(
+    unsafe fn filter<const N: usize, A: Arithmetic>(
         &self,
         base: &[i32; N],
         fx: Lanes<N>,
@@ -279,7 +280,10 @@ impl OpticalDepthTable {
         let stride = self.width * 4;
         let mut out = [Lanes::splat(0.0); 4];
         #[cfg(target_arch = "x86_64")]
-        if N.is_multiple_of(8) && std::is_x86_feature_detected!("avx2") {
+        if N.is_multiple_of(8)
+            && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("fma")
+        {
             let groups = base
                 .as_chunks::<8>()
                 .0
@@ -287,9 +291,15 @@ impl OpticalDepthTable {
                 .zip(fx.0.as_chunks::<8>().0)
                 .zip(fy.0.as_chunks::<8>().0);
             for (group, ((base, fx), fy)) in groups.enumerate() {
-                // SAFETY: AVX2 is present (above), and the caller's promise
-                // keeps every texel read inside the table.
-                let eight = unsafe { filter8_avx2(&self.texels, stride, base, fx, fy) };
+                // SAFETY: AVX2 and FMA are present (above), and the
+                // caller's promise keeps every texel read inside the table.
+                let eight = unsafe {
+                    if A::FUSED {
+                        filter8_avx2::<true>(&self.texels, stride, base, fx, fy)
+                    } else {
+                        filter8_avx2::<false>(&self.texels, stride, base, fx, fy)
+                    }
+                };
                 for (out, eight) in out.iter_mut().zip(&eight) {
                     out.0[group * 8..group * 8 + 8].copy_from_slice(eight);
                 }
@@ -304,9 +314,9 @@ impl OpticalDepthTable {
             let at = at as usize;
             let [a, b, d, e] = [at, at + 4, at + stride, at + stride + 4].map(texel);
             for c in 0..4 {
-                let left = a[c] + (d[c] - a[c]) * fy.0[lane];
-                let right = b[c] + (e[c] - b[c]) * fy.0[lane];
-                out[c].0[lane] = left + (right - left) * fx.0[lane];
+                let left = A::mul_add(d[c] - a[c], fy.0[lane], a[c]);
+                let right = A::mul_add(e[c] - b[c], fy.0[lane], b[c]);
+                out[c].0[lane] = A::mul_add(right - left, fx.0[lane], left);
             }
         }
         out
@@ -360,18 +370,19 @@ pub(crate) struct Height<const N: usize> {
 }
 
 /// [`OpticalDepthTable::filter`] for eight lanes in AVX2 registers, with
-/// the same arithmetic in the same order as its portable loop: per lane, one
+/// the same arithmetic in the same order as its portable loop, each
+/// multiply-add fused if `FUSED`: per lane, one
 /// 32-byte load holds a texel and its right neighbour, and rows then
 /// columns are interpolated four channels at a time; a transpose then makes
 /// the lanes channels.
 ///
 /// # Safety
-/// The CPU has AVX2, and every `base[i] + 8` and `base[i] + stride + 8`
+/// The CPU has AVX2 and FMA, and every `base[i] + 8` and `base[i] + stride + 8`
 /// is at most `texels.len()`.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 #[inline]
-unsafe fn filter8_avx2(
+unsafe fn filter8_avx2<const FUSED: bool>(
     texels: &[f32],
     stride: usize,
     base: &[i32; 8],
@@ -387,16 +398,20 @@ unsafe fn filter8_avx2(
             (_mm256_loadu_ps(at), _mm256_loadu_ps(at.add(stride)))
         };
         // [left | right]: a + (d - a) fy and b + (e - b) fy.
-        let sides = _mm256_add_ps(
-            top,
-            _mm256_mul_ps(_mm256_sub_ps(bottom, top), _mm256_set1_ps(fy[lane])),
-        );
+        let (rise, fy) = (_mm256_sub_ps(bottom, top), _mm256_set1_ps(fy[lane]));
+        let sides = if FUSED {
+            _mm256_fmadd_ps(rise, fy, top)
+        } else {
+            _mm256_add_ps(_mm256_mul_ps(rise, fy), top)
+        };
         let left = _mm256_castps256_ps128(sides);
         let right = _mm256_extractf128_ps::<1>(sides);
-        *texel = _mm_add_ps(
-            left,
-            _mm_mul_ps(_mm_sub_ps(right, left), _mm_set1_ps(fx[lane])),
-        );
+        let (across, fx) = (_mm_sub_ps(right, left), _mm_set1_ps(fx[lane]));
+        *texel = if FUSED {
+            _mm_fmadd_ps(across, fx, left)
+        } else {
+            _mm_add_ps(_mm_mul_ps(across, fx), left)
+        };
     }
     // Lanes i and i + 4 share a register, then a 4x4 transpose in each half.
     let pair = |i: usize| _mm256_set_m128(texel[i + 4], texel[i]);
@@ -463,7 +478,8 @@ struct BuildRow<'a> {
 
 impl Batches for BuildRow<'_> {
     #[inline(always)]
-    fn run<const N: usize>(self) {
+    /// Unfused on every set, whatever `A`: see [`Unfused`].
+    fn run<const N: usize, A: Arithmetic>(self) {
         let Self {
             shell,
             geometry,
@@ -638,14 +654,14 @@ impl Shell {
                     // corrected to first order: it would otherwise swamp
                     // ln q when d is small.
                     let q_error = -d - (q - 1.0);
-                    let x = from - k * (q.ln() + q_error * inv_q);
+                    let x = from - k * (q.ln::<Unfused>() + q_error * inv_q);
                     // r - R as (p - R) + x^2 / (r + p), free of the
                     // cancellation of r - R in f32.
                     let x2 = x * x;
                     let r = (perigee2 + x2).sqrt();
                     let height =
                         (perigee_height + x2 / (r + perigee_radius)).max(Lanes::splat(0.0));
-                    let density = (height * per_metre).exp();
+                    let density = (height * per_metre).exp::<Unfused>();
                     sum = sum + density * inv_q * w;
                 }
                 *length = *length + sum * k * span;
