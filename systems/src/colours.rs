@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use bevy_ecs::prelude::*;
-use glam::{DQuat, DVec3, Quat, Vec3};
+use glam::{DQuat, DVec3, Mat3, Vec3};
 use rayon::prelude::*;
 
 use crate::atmosphere::{Atmosphere, OpticalDepthTable, Scattering, scatter_many};
@@ -78,6 +78,14 @@ pub struct LightColours {
     pub revision: u64,
     /// The inputs the colours were computed from, to skip unchanged work.
     inputs: Option<ColourInputs>,
+    /// The vertices `scattering` and `sunlight` hold colours for; the rest
+    /// have none and full sunlight.
+    written: Vec<u32>,
+    /// The arrays written before `scattering` and `sunlight`, and the
+    /// vertices they hold colours for: see [`LightColours::write`].
+    spare_scattering: Arc<Vec<Scattering>>,
+    spare_sunlight: Arc<Vec<Vec3>>,
+    spare_written: Vec<u32>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,8 +100,10 @@ struct ColourInputs {
 struct Sight {
     /// Camera position in the body frame, metres.
     camera: Vec3,
-    /// Rotation from the body frame to camera space (looking down -z).
-    to_camera: Quat,
+    /// Rotation from the body frame to camera space (looking down -z): a
+    /// matrix, which turns the many vertices it is applied to in fewer
+    /// operations than a quaternion.
+    to_camera: Mat3,
     /// Inward unit normals of the frustum's four side planes, camera space.
     planes: [Vec3; 4],
 }
@@ -105,7 +115,7 @@ impl Sight {
         let tan_x = tan_y * viewport.aspect() as f32;
         Self {
             camera: (to_body * (camera.position - centre)).as_vec3(),
-            to_camera: (camera.orientation.inverse() * body_orientation).as_quat(),
+            to_camera: Mat3::from_quat((camera.orientation.inverse() * body_orientation).as_quat()),
             planes: [
                 Vec3::new(-1.0, 0.0, -tan_x).normalize(),
                 Vec3::new(1.0, 0.0, -tan_x).normalize(),
@@ -255,20 +265,16 @@ impl Job<'_> {
             &gathered,
             &mut out,
         );
-        let scattering = Arc::make_mut(&mut self.colours.scattering);
-        for (&i, s) in visible.iter().zip(&out) {
-            scattering[i as usize] = *s;
-        }
-        if self.shell.kind == ShellKind::Ground {
-            let sunlight = Arc::make_mut(&mut self.colours.sunlight);
-            sunlight.resize(positions.len(), Vec3::ONE);
-            for (&i, p) in visible.iter().zip(&gathered) {
-                sunlight[i as usize] =
-                    transmittance_toward(self.atmosphere, self.table, *p, to_light);
-            }
-        }
-        self.colours.revision = next_revision();
-        visible.len() as u64
+        let sunlight = (self.shell.kind == ShellKind::Ground).then(|| {
+            gathered
+                .iter()
+                .map(|&p| transmittance_toward(self.atmosphere, self.table, p, to_light))
+                .collect::<Vec<_>>()
+        });
+        let coloured = visible.len() as u64;
+        self.colours
+            .write(visible, &out, sunlight.as_deref(), positions.len());
+        coloured
     }
 }
 
@@ -293,16 +299,27 @@ fn visible_vertices(
         clearance * clearance
     };
     let camera_sq = camera.length_squared();
+    // The vertices of a shell lie on its sphere, so they share one margin.
+    let margin = 2.0 * edge_angle_rad * positions.first().map_or(0.0, |p| p.length());
     positions
         .iter()
         .enumerate()
         .filter(|&(_, &p)| {
             let d = p - camera;
-            // Closest approach of the segment to the centre, from the
-            // parameter t of the nearest point, clamped to the segment.
-            let t = (-camera.dot(d) / d.length_squared().max(f32::MIN_POSITIVE)).clamp(0.0, 1.0);
-            let closest_sq = camera_sq + t * (2.0 * camera.dot(d) + t * d.length_squared());
-            closest_sq >= clearance_sq && sight.sees(p, 2.0 * edge_angle_rad * p.length())
+            let length_sq = d.length_squared();
+            // Closest approach of the segment to the centre: the nearest
+            // point of its line lies `along / |d|^2` of the way from the
+            // camera, and the comparison is multiplied through by |d|^2, so
+            // that no vertex pays for a division.
+            let along = -camera.dot(d);
+            let clears = if along <= 0.0 {
+                camera_sq >= clearance_sq
+            } else if along >= length_sq {
+                p.length_squared() >= clearance_sq
+            } else {
+                camera_sq * length_sq - along * along >= clearance_sq * length_sq
+            };
+            clears && sight.sees(p, margin)
         })
         .map(|(i, _)| i as u32)
         .collect()
@@ -357,7 +374,67 @@ impl LightColours {
             sunlight: Arc::new(Vec::new()),
             revision: next_revision(),
             inputs: None,
+            written: Vec::new(),
+            spare_scattering: Arc::default(),
+            spare_sunlight: Arc::default(),
+            spare_written: Vec::new(),
         }
+    }
+
+    /// Makes `scattering`, and `sunlight` where given (ground shells), hold
+    /// the values at the vertices `indices` of `vertices`, and no colours
+    /// and full sunlight elsewhere.
+    ///
+    /// The last frame handed to the renderer holds the arrays of the last
+    /// write, so this one goes into those of the write before, which nothing
+    /// holds by now: only the vertices written then and now are touched,
+    /// where copying the held arrays would touch every one. An array that
+    /// is still held is copied first.
+    fn write(
+        &mut self,
+        indices: Vec<u32>,
+        scattering: &[Scattering],
+        sunlight: Option<&[Vec3]>,
+        vertices: usize,
+    ) {
+        std::mem::swap(&mut self.scattering, &mut self.spare_scattering);
+        std::mem::swap(&mut self.sunlight, &mut self.spare_sunlight);
+        let stale = std::mem::replace(
+            &mut self.spare_written,
+            std::mem::replace(&mut self.written, indices),
+        );
+        fill(
+            Arc::make_mut(&mut self.scattering),
+            vertices,
+            Scattering::NONE,
+            &stale,
+            &self.written,
+            scattering,
+        );
+        if let Some(sunlight) = sunlight {
+            let target = Arc::make_mut(&mut self.sunlight);
+            fill(target, vertices, Vec3::ONE, &stale, &self.written, sunlight);
+        }
+        self.revision = next_revision();
+    }
+}
+
+/// Sizes `target` to `vertices` entries, resets those at `stale` to `none`
+/// and sets those at `indices` to `values`.
+fn fill<T: Copy>(
+    target: &mut Vec<T>,
+    vertices: usize,
+    none: T,
+    stale: &[u32],
+    indices: &[u32],
+    values: &[T],
+) {
+    target.resize(vertices, none);
+    for &i in stale {
+        target[i as usize] = none;
+    }
+    for (&i, &value) in indices.iter().zip(values) {
+        target[i as usize] = value;
     }
 }
 

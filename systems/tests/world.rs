@@ -8,9 +8,9 @@ use bevy_ecs::prelude::*;
 use glam::{DVec3, Vec3};
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, scatter};
 use orrery_systems::body::{Orientation, WorldPosition};
-use orrery_systems::camera::{BodyView, Camera, CameraRig};
+use orrery_systems::camera::{BodyView, Camera, CameraRig, Viewport};
 use orrery_systems::clock::Clock;
-use orrery_systems::colours::{Shell, ShellKind, Shells, VertexColours};
+use orrery_systems::colours::{Shell, ShellKind, Shells, VertexColours, visible_vertex_indices};
 use orrery_systems::light::{LightSelection, LightSource};
 use orrery_systems::orbit::{Orbit, eccentric_anomaly};
 use orrery_systems::scene::Scene;
@@ -316,6 +316,74 @@ fn vertex_colours_equal_scatter_in_the_body_frame() {
             compared += 1;
         }
         assert!(compared > 20, "only {compared} vertices compared");
+    }
+}
+
+/// The colours are written into the arrays of the frame before last; after
+/// several moves, with every frame handed on as the renderer gets it, the
+/// vertices in view have this view's colours and no other vertex has any.
+#[test]
+fn after_several_moves_only_the_vertices_in_view_have_colours() {
+    let mut sim = simulation();
+    let mars = body(&mut sim, "Mars");
+    // The first frame is kept, as a slow renderer might, so that a later
+    // write finds its arrays still held and copies them.
+    let mut first = None;
+    for (altitude_m, longitude_rad) in [(4.0e6, 0.0), (9.0e6, 0.7), (2.5e6, -0.4), (6.0e6, 1.9)] {
+        let view = BodyView {
+            pitch_rad: -1.2,
+            longitude_rad,
+            ..BodyView::orbit(mars, altitude_m)
+        };
+        sim.world.insert_resource(CameraRig::Body(view));
+        sim.update(0.0);
+        first.get_or_insert_with(|| sim.frame().clone());
+    }
+    let LightSelection::Star(sun) = *sim.world.resource::<LightSelection>() else {
+        panic!("one star selected")
+    };
+    let (camera, to_light) = body_frame(&sim, mars, sun);
+    let atmosphere = *sim.world.get::<Atmosphere>(mars).unwrap();
+    let table = sim.world.get::<OpticalDepthTable>(mars).unwrap().clone();
+    let centre = position(&sim, mars);
+    let orientation = sim.world.get::<Orientation>(mars).unwrap().0;
+    let shells = *sim.world.get::<Shells>(mars).unwrap();
+    for shell_entity in [shells.ground, shells.sky.unwrap()] {
+        let shell = sim.world.get::<Shell>(shell_entity).unwrap().clone();
+        let visible = visible_vertex_indices(
+            &shell,
+            &atmosphere,
+            sim.world.resource::<Camera>(),
+            sim.world.resource::<Viewport>(),
+            centre,
+            orientation,
+        );
+        assert!(
+            visible.len() > 20,
+            "{:?}: {} in view",
+            shell.kind,
+            visible.len()
+        );
+        let light = &sim.world.get::<VertexColours>(shell_entity).unwrap().lights[0];
+        let mut in_view = vec![false; shell.mesh.positions.len()];
+        for &i in &visible {
+            in_view[i as usize] = true;
+        }
+        for (i, &vertex) in shell.mesh.positions.iter().enumerate() {
+            let expected = if in_view[i] {
+                scatter(&atmosphere, &table, camera, vertex, to_light, 4)
+            } else {
+                orrery_systems::atmosphere::Scattering::NONE
+            };
+            assert_eq!(
+                light.scattering[i], expected,
+                "vertex {i} of the {:?} shell",
+                shell.kind
+            );
+            if shell.kind == ShellKind::Ground && !in_view[i] {
+                assert_eq!(light.sunlight[i], Vec3::ONE, "vertex {i}");
+            }
+        }
     }
 }
 
