@@ -8,7 +8,9 @@ use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3, Mat3, Vec3};
 use rayon::prelude::*;
 
-use crate::atmosphere::{Atmosphere, OpticalDepthTable, Scattering, scatter_many};
+use crate::atmosphere::{
+    Atmosphere, OpticalDepthTable, Scattering, scatter_many, transmittance_many,
+};
 use crate::body::{Light, Orientation, WorldPosition};
 use crate::camera::{Camera, Viewport, sphere_visible};
 use crate::frame::ShellMesh;
@@ -266,10 +268,15 @@ impl Job<'_> {
             &mut out,
         );
         let sunlight = (self.shell.kind == ShellKind::Ground).then(|| {
-            gathered
-                .iter()
-                .map(|&p| transmittance_toward(self.atmosphere, self.table, p, to_light))
-                .collect::<Vec<_>>()
+            let mut sunlight = vec![Vec3::ZERO; gathered.len()];
+            transmittance_many(
+                self.atmosphere,
+                self.table,
+                to_light,
+                &gathered,
+                &mut sunlight,
+            );
+            sunlight
         });
         let coloured = visible.len() as u64;
         self.colours
@@ -343,25 +350,6 @@ pub fn visible_vertex_indices(
         atmosphere.planet_radius,
         shell.edge_angle_rad,
     )
-}
-
-/// Transmittance from the ground point `point` (body-frame metres) toward
-/// the light, zero when the planet is in the way.
-pub fn transmittance_toward(
-    atmosphere: &Atmosphere,
-    table: &OpticalDepthTable,
-    point: Vec3,
-    to_light: Vec3,
-) -> Vec3 {
-    let radius = point.length();
-    let cos = point.dot(to_light) / radius.max(f32::MIN_POSITIVE);
-    let [density, rayleigh_depth, _, mie_depth] = table.lookup(radius, cos);
-    if density <= 0.0 {
-        return Vec3::ZERO;
-    }
-    let tau =
-        atmosphere.rayleigh_scattering * rayleigh_depth + atmosphere.mie_extinction * mie_depth;
-    (-tau).exp()
 }
 
 impl LightColours {

@@ -5,6 +5,7 @@ use glam::Vec3;
 use orrery_systems::atmosphere::accuracy::{ErrorStats, presets, scatter_errors, standard_views};
 use orrery_systems::atmosphere::{
     Atmosphere, InstructionSet, OpticalDepthTable, Scattering, TableLayout, mie_phase,
+    transmittance_many,
     rayleigh_phase, scatter, scatter_many, scatter_reference, scatter_reference_at,
 };
 use proptest::prelude::*;
@@ -402,4 +403,61 @@ proptest! {
         }
         prop_assert!(s.transmittance.cmple(Vec3::ONE).all(), "{:?}", s);
     }
+}
+
+/// The light's transmittance to ground points against a 10,000-step integral
+/// of the same model along the ray to the top, from the zenith to near the
+/// horizon; and zero for points whose ray meets the planet.
+#[test]
+fn transmittance_many_matches_an_integral_toward_the_light() {
+    let atmosphere = Atmosphere::earth();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let (ground, top) = (
+        atmosphere.planet_radius as f64,
+        atmosphere.top_radius as f64,
+    );
+    let to_light = Vec3::Z;
+    // 1,500 points, zenith angles 0 to 120 degrees: several chunks and batches.
+    let angles: Vec<f64> = (0..1500)
+        .map(|i| (i as f64 * 120.0 / 1499.0).to_radians())
+        .collect();
+    let points: Vec<Vec3> = angles
+        .iter()
+        .map(|a| (glam::DVec3::new(a.sin(), 0.0, a.cos()) * ground).as_vec3())
+        .collect();
+    let mut out = vec![Vec3::splat(-1.0); points.len()];
+    transmittance_many(&atmosphere, &table, to_light, &points, &mut out);
+    let mut compared = 0;
+    for ((&angle, point), got) in angles.iter().zip(&points).zip(&out) {
+        let degrees = angle.to_degrees();
+        if degrees > 90.5 {
+            assert_eq!(*got, Vec3::ZERO, "{degrees} degrees");
+            continue;
+        }
+        if degrees > 88.0 {
+            continue;
+        }
+        // Along +z from the point to the top sphere, midpoint rule in f64.
+        let p = point.as_dvec3();
+        let s_top = -p.z + (p.z * p.z - p.length_squared() + top * top).sqrt();
+        let steps = 10_000;
+        let ds = s_top / steps as f64;
+        let (mut rayleigh, mut mie) = (0.0, 0.0);
+        for k in 0..steps {
+            let h = (p + glam::DVec3::Z * ((k as f64 + 0.5) * ds)).length() - ground;
+            rayleigh += (-h / atmosphere.rayleigh_scale_height as f64).exp() * ds;
+            mie += (-h / atmosphere.mie_scale_height as f64).exp() * ds;
+        }
+        let depth = atmosphere.rayleigh_scattering.as_dvec3() * rayleigh
+            + atmosphere.mie_extinction.as_dvec3() * mie;
+        let got_depth = got.as_dvec3().to_array().map(|t| -t.ln());
+        for (got, want) in got_depth.into_iter().zip(depth.to_array()) {
+            assert!(
+                (got - want).abs() <= 0.01 * want,
+                "{degrees} degrees: optical depth {got}, integral {want}"
+            );
+        }
+        compared += 1;
+    }
+    assert!(compared > 1000);
 }

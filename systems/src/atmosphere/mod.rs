@@ -15,5 +15,5 @@ pub use instructions::{BATCH_LANES, InstructionSet};
 pub use parameters::{Atmosphere, AtmosphereError};
 pub use phase::{mie_phase, rayleigh_phase};
 pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};
-pub use scatter::{DEFAULT_SAMPLES, Scattering, scatter, scatter_many};
+pub use scatter::{DEFAULT_SAMPLES, Scattering, scatter, scatter_many, transmittance_many};
 pub use table::{OpticalDepthTable, TableLayout};

@@ -115,26 +115,124 @@ pub fn scatter_many(
         out.len(),
         "scatter_many needs one output per vertex"
     );
-    // Large enough to amortise rayon's scheduling, small enough to balance.
-    const CHUNK: usize = 1024;
     let view = View::new(atmosphere, camera, to_light, samples);
-    // Read here: rayon's threads do not share this thread's limit.
-    let instructions = InstructionSet::current();
-    let chunk = |out, vertices| {
+    on_all_cores(vertices, out, |instructions, vertices, out| {
         instructions.run(ScatterChunk {
             view: &view,
             table,
             vertices,
             out,
         })
-    };
-    if vertices.len() <= CHUNK {
+    });
+}
+
+/// The transmittance (RGB in [0, 1]) from each of `points` (metres from
+/// the body's centre) toward the light along the unit vector `to_light`,
+/// zero where the planet is in the way: for a ground point, the share of
+/// the light that reaches it. On all cores and in SIMD batches, as
+/// [`scatter_many`]; `out[i]` receives the result for `points[i]`.
+///
+/// # Panics
+/// If `out` and `points` differ in length.
+pub fn transmittance_many(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    to_light: Vec3,
+    points: &[Vec3],
+    out: &mut [Vec3],
+) {
+    assert_eq!(
+        points.len(),
+        out.len(),
+        "transmittance_many needs one output per point"
+    );
+    on_all_cores(points, out, |instructions, points, out| {
+        instructions.run(TransmittanceChunk {
+            atmosphere,
+            table,
+            to_light: to_light.normalize_or_zero(),
+            points,
+            out,
+        })
+    });
+}
+
+/// Runs `work` over matching chunks of `inputs` and `out` on all cores,
+/// with the instruction set of the calling thread.
+fn on_all_cores<I: Sync, O: Send>(
+    inputs: &[I],
+    out: &mut [O],
+    work: impl Fn(InstructionSet, &[I], &mut [O]) + Sync,
+) {
+    // Large enough to amortise rayon's scheduling, small enough to balance.
+    const CHUNK: usize = 1024;
+    // Read here: rayon's threads do not share this thread's limit.
+    let instructions = InstructionSet::current();
+    if inputs.len() <= CHUNK {
         // Nothing to share out, so no hop to another thread.
-        return chunk(out, vertices);
+        return work(instructions, inputs, out);
     }
     out.par_chunks_mut(CHUNK)
-        .zip(vertices.par_chunks(CHUNK))
-        .for_each(|(out, vertices)| chunk(out, vertices));
+        .zip(inputs.par_chunks(CHUNK))
+        .for_each(|(out, inputs)| work(instructions, inputs, out));
+}
+
+/// Consecutive points, their transmittance toward the light a batch at a
+/// time.
+struct TransmittanceChunk<'a> {
+    atmosphere: &'a Atmosphere,
+    table: &'a OpticalDepthTable,
+    /// unit vector, or zero for no light
+    to_light: Vec3,
+    points: &'a [Vec3],
+    out: &'a mut [Vec3],
+}
+
+impl Batches for TransmittanceChunk<'_> {
+    #[inline(always)]
+    fn run<const N: usize, A: Arithmetic>(self) {
+        let lit = self.to_light != Vec3::ZERO;
+        for (out, points) in self.out.chunks_mut(N).zip(self.points.chunks(N)) {
+            // A short last batch repeats its final point; the copies are dropped.
+            let point = Lanes3::from_vec3s(&each(|i| points[i.min(points.len() - 1)]));
+            let radius = point.dot(point).sqrt();
+            let height = self.table.height_lanes(radius);
+            let cos = point.dot(Lanes3::splat(self.to_light))
+                / radius.max(Lanes::splat(f32::MIN_POSITIVE));
+            let [density, rayleigh, _, mie] =
+                self.table
+                    .lookup_lanes::<N, 4, A>(&height, cos, [0, 1, 2, 3]);
+            let coefficients = [
+                self.atmosphere.rayleigh_scattering,
+                self.atmosphere.mie_extinction,
+            ];
+            let transmittance = optical_depth(coefficients, rayleigh, mie).exp_neg::<A>();
+            for (l, out) in out.iter_mut().enumerate() {
+                // Channel 0 is zero where the ray meets the planet.
+                *out = if lit && density.0[l] > 0.0 {
+                    transmittance.lane(l)
+                } else {
+                    Vec3::ZERO
+                };
+            }
+        }
+    }
+}
+
+/// Optical depth (dimensionless, RGB) of the given Rayleigh and Mie optical
+/// lengths (metres), for scattering and extinction coefficients `br` and
+/// `bm` (1/m, RGB).
+#[inline(always)]
+fn optical_depth<const N: usize>(
+    [br, bm]: [Vec3; 2],
+    rayleigh: Lanes<N>,
+    mie: Lanes<N>,
+) -> Lanes3<N> {
+    Lanes3 {
+        x: rayleigh * br.x + mie * bm.x,
+        y: rayleigh * br.y + mie * bm.y,
+        z: rayleigh * br.z + mie * bm.z,
+    }
 }
 
 /// Consecutive vertices, coloured a batch at a time.
@@ -213,12 +311,11 @@ impl View {
     /// optical lengths (metres).
     #[inline(always)]
     fn optical_depth<const N: usize>(&self, rayleigh: Lanes<N>, mie: Lanes<N>) -> Lanes3<N> {
-        let [br, bm] = [self.rayleigh_scattering, self.mie_extinction];
-        Lanes3 {
-            x: rayleigh * br.x + mie * bm.x,
-            y: rayleigh * br.y + mie * bm.y,
-            z: rayleigh * br.z + mie * bm.z,
-        }
+        optical_depth(
+            [self.rayleigh_scattering, self.mie_extinction],
+            rayleigh,
+            mie,
+        )
     }
 
     /// Optical depth (dimensionless, RGB) from the camera end of the line to
