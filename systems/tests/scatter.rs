@@ -5,8 +5,8 @@ use glam::Vec3;
 use orrery_systems::atmosphere::accuracy::{ErrorStats, presets, scatter_errors, standard_views};
 use orrery_systems::atmosphere::{
     Atmosphere, InstructionSet, OpticalDepthTable, Scattering, TableLayout, mie_phase,
-    transmittance_many,
     rayleigh_phase, scatter, scatter_many, scatter_reference, scatter_reference_at,
+    transmittance_many,
 };
 use proptest::prelude::*;
 
