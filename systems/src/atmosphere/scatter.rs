@@ -146,11 +146,13 @@ pub fn transmittance_many(
         out.len(),
         "transmittance_many needs one output per point"
     );
+    let to_light = to_light.normalize_or_zero();
+    let coefficients = [atmosphere.rayleigh_scattering, atmosphere.mie_extinction];
     on_all_cores(points, out, |instructions, points, out| {
         instructions.run(TransmittanceChunk {
-            atmosphere,
+            coefficients,
             table,
-            to_light: to_light.normalize_or_zero(),
+            to_light,
             points,
             out,
         })
@@ -180,7 +182,8 @@ fn on_all_cores<I: Sync, O: Send>(
 /// Consecutive points, their transmittance toward the light a batch at a
 /// time.
 struct TransmittanceChunk<'a> {
-    atmosphere: &'a Atmosphere,
+    /// Rayleigh scattering and Mie extinction at the ground, 1/m, RGB
+    coefficients: [Vec3; 2],
     table: &'a OpticalDepthTable,
     /// unit vector, or zero for no light
     to_light: Vec3,
@@ -197,16 +200,11 @@ impl Batches for TransmittanceChunk<'_> {
             let point = Lanes3::from_vec3s(&each(|i| points[i.min(points.len() - 1)]));
             let radius = point.dot(point).sqrt();
             let height = self.table.height_lanes(radius);
-            let cos = point.dot(Lanes3::splat(self.to_light))
-                / radius.max(Lanes::splat(f32::MIN_POSITIVE));
+            let cos = point.dot(Lanes3::splat(self.to_light)) * height.inverse_radius;
             let [density, rayleigh, _, mie] =
                 self.table
                     .lookup_lanes::<N, 4, A>(&height, cos, [0, 1, 2, 3]);
-            let coefficients = [
-                self.atmosphere.rayleigh_scattering,
-                self.atmosphere.mie_extinction,
-            ];
-            let transmittance = optical_depth(coefficients, rayleigh, mie).exp_neg::<A>();
+            let transmittance = optical_depth(self.coefficients, rayleigh, mie).exp_neg::<A>();
             for (l, out) in out.iter_mut().enumerate() {
                 // Channel 0 is zero where the ray meets the planet.
                 *out = if lit && density.0[l] > 0.0 {
