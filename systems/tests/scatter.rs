@@ -169,9 +169,9 @@ fn uniform_layout_is_worse_near_the_horizon_of_a_thin_atmosphere() {
 }
 
 /// On every instruction set a vertex gets the same colours, to the bit,
-/// whatever batch it shares; and the sets agree with each other to within
-/// rounding (the AVX2 and AVX-512 batches fuse their multiply-adds, the
-/// portable ones do not).
+/// whatever batch it shares; the AVX2 and AVX-512 batches, which both fuse
+/// their multiply-adds, agree to the bit; and they agree with the portable
+/// ones, which do not, to within rounding.
 #[test]
 fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
     let atmosphere = Atmosphere::earth();
@@ -199,6 +199,7 @@ fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
         .collect();
     for samples in [1, 3, 4, 16] {
         let mut portable = Vec::new();
+        let mut fused: Option<Vec<Scattering>> = None;
         for &set in &supported {
             let mut out = vec![Scattering::NONE; vertices.len()];
             set.limit(|| {
@@ -220,12 +221,20 @@ fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
                 portable = out;
                 continue;
             }
+            if let Some(fused) = &fused {
+                for ((vertex, wide), narrow) in vertices.iter().zip(&out).zip(fused) {
+                    assert_eq!(wide, narrow, "{set:?} against Avx2 at vertex {vertex}");
+                }
+            }
+            fused.get_or_insert_with(|| out.clone());
             for ((vertex, fast), plain) in vertices.iter().zip(&out).zip(&portable) {
                 let quantities = |s: &Scattering| [s.rayleigh, s.mie, s.transmittance];
                 for (fast, plain) in quantities(fast).into_iter().zip(quantities(plain)) {
+                    // A rounding apart moves a node by about 1e-7 of its
+                    // distance, and a grazing segment's density with it.
                     let difference = (fast - plain).abs().max_element();
                     assert!(
-                        difference <= 1e-5 * plain.abs().max_element() + 1e-12,
+                        difference <= 5e-5 * plain.abs().max_element() + 1e-12,
                         "{set:?} against Portable at vertex {vertex}, {samples} samples: \
                          {fast} and {plain}"
                     );
@@ -311,6 +320,50 @@ fn a_camera_below_the_ground_is_clamped_to_it() {
     );
     assert_eq!(below, on);
     assert!(on.rayleigh.z > 0.0);
+}
+
+/// Behind a chord of the planet whose optical depth reaches 30, a vertex
+/// is seen as the ground in front of it: the same in-scatter, with no
+/// light of its own coming through; in `scatter` and the reference alike.
+#[test]
+fn the_far_side_of_an_opaque_chord_is_cut() {
+    let light = Vec3::new(0.6, 0.0, 0.8);
+    let atmosphere = Atmosphere::earth();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let ground = atmosphere.planet_radius;
+    let camera = Vec3::new(0.0, 1.0, 3.0).normalize() * 3.0 * ground;
+    // The far side of the ground and of the sky shell.
+    let hidden = [
+        Vec3::new(0.3, -0.2, -1.0).normalize() * ground,
+        Vec3::new(-0.2, -0.5, -1.0).normalize() * atmosphere.top_radius,
+    ];
+    for vertex in hidden {
+        // Where the segment leaves the ground toward the camera, in f64.
+        let (v, c) = (vertex.as_dvec3(), camera.as_dvec3());
+        let w = (c - v).normalize();
+        let along = v.dot(w);
+        let disc = along * along - v.length_squared() + (ground as f64).powi(2);
+        let chord = 2.0 * disc.max(0.0).sqrt();
+        let least = (atmosphere.rayleigh_scattering + atmosphere.mie_extinction).min_element();
+        assert!(
+            chord * least as f64 > 30.0,
+            "{vertex} is not behind an opaque chord"
+        );
+        let front = (v + w * (-along + disc.sqrt())).as_vec3();
+        let what = format!("vertex {vertex}");
+
+        let seen = scatter(&atmosphere, &table, camera, vertex, light, 4);
+        let in_front = scatter(&atmosphere, &table, camera, front, light, 4);
+        assert_eq!(seen.transmittance, Vec3::ZERO, "{what}");
+        assert!(in_front.transmittance.min_element() > 0.1, "{what}");
+        assert_close(seen.rayleigh, in_front.rayleigh, 1e-3, &what);
+        assert_close(seen.mie, in_front.mie, 1e-3, &what);
+
+        let reference = scatter_reference(&atmosphere, camera, vertex, light);
+        assert_eq!(reference.transmittance, Vec3::ZERO, "reference, {what}");
+        assert_close(seen.rayleigh, reference.rayleigh, 0.03, &what);
+        assert_close(seen.mie, reference.mie, 0.03, &what);
+    }
 }
 
 #[test]

@@ -11,7 +11,7 @@
 //! Every set does the same operations in the same order; the AVX2 and
 //! AVX-512 batches fuse their multiply-adds and the portable ones do not
 //! (see [`Arithmetic`]), so those two agree with each other to the bit and
-//! with the portable batches to about 1e-5: a rounding apart in the
+//! with the portable batches to a few parts in 1e5: a rounding apart in the
 //! logarithms that place the nodes moves the nodes a little.
 
 use std::cell::Cell;

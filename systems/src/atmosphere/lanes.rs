@@ -28,8 +28,8 @@ pub fn each<T: Copy + Default, const N: usize>(f: impl Fn(usize) -> T) -> [T; N]
 /// `ln` and the table's bilinear filter are chains of them, and one fused
 /// instruction a step halves their length. Where the instruction set has
 /// none, a fused multiply-add is a libm call per lane, so those batches
-/// round twice instead. The vertex colours of the two kinds agree to about
-/// 1e-5, and each set's are bit for bit the same from one batch to another.
+/// round twice instead. The vertex colours of the two kinds agree to a few
+/// parts in 1e5, and each set's are bit for bit the same from one batch to another.
 pub trait Arithmetic {
     /// Whether `mul_add` rounds once.
     const FUSED: bool;

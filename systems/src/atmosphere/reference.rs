@@ -6,7 +6,7 @@
 use glam::{DVec3, Vec3};
 
 use super::parameters::Atmosphere;
-use super::scatter::Scattering;
+use super::scatter::{OPAQUE_DEPTH, Scattering};
 
 /// Outer intervals per monotonic, evenly lit stretch of the view segment; it
 /// and the inner resolution derived from it converge the result to 1e-4.
@@ -54,6 +54,23 @@ pub fn scatter_reference_at(
     let Some((t_vertex, t_camera)) = model.inside_top(vertex, w, distance) else {
         return Scattering::NONE;
     };
+    // Behind an opaque chord of the planet the segment starts where it
+    // leaves the ground, and the vertex is hidden (see `OPAQUE_DEPTH`).
+    let out_of_ground = model.opaque_chord_end(vertex, w, t_camera);
+    let t_vertex = out_of_ground.map_or(t_vertex, |t| t.max(t_vertex));
+    let transmittance = |depth: DVec3| {
+        if out_of_ground.is_some() {
+            Vec3::ZERO
+        } else {
+            (-depth).exp().as_vec3()
+        }
+    };
+    if t_vertex >= t_camera {
+        return Scattering {
+            transmittance: transmittance(DVec3::ZERO),
+            ..Scattering::NONE
+        };
+    }
 
     // Stretches: split where the height turns (the perigee) and where the
     // light is cut off (the shadow's boundary).
@@ -130,7 +147,7 @@ pub fn scatter_reference_at(
     Scattering {
         rayleigh: (model.rayleigh * rayleigh).as_vec3(),
         mie: (model.mie * mie).as_vec3(),
-        transmittance: (-model.depth(depth_r, depth_m)).exp().as_vec3(),
+        transmittance: transmittance(model.depth(depth_r, depth_m)),
     }
 }
 
@@ -213,6 +230,20 @@ impl Model {
         let t_vertex = (-along - disc.sqrt()).max(0.0);
         let t_camera = (-along + disc.sqrt()).min(distance);
         (t_camera > t_vertex).then_some((t_vertex, t_camera))
+    }
+
+    /// Where `vertex + t w` leaves the ground toward the camera, if it runs
+    /// through a chord of the planet, between the vertex and `t_camera`,
+    /// whose optical depth at the ground's density reaches `OPAQUE_DEPTH`
+    /// in every channel.
+    fn opaque_chord_end(&self, vertex: DVec3, w: DVec3, t_camera: f64) -> Option<f64> {
+        let along = vertex.dot(w);
+        let disc = along * along - vertex.length_squared() + self.planet_radius.powi(2);
+        let root = disc.max(0.0).sqrt();
+        let (t_in, t_out) = (-along - root, -along + root);
+        let chord = t_out.min(t_camera) - t_in.max(0.0);
+        let least = (self.rayleigh + self.mie_extinction).min_element();
+        (disc > 0.0 && chord * least > f64::from(OPAQUE_DEPTH)).then_some(t_out.min(t_camera))
     }
 
     /// Rayleigh and Mie optical lengths (metres) between `t0` and `t1` on

@@ -18,6 +18,14 @@
 //!   the integrand they sample is nearly flat; where the camera's optical
 //!   depth across a piece is large (Venus, Titan), a second substitution
 //!   tilts them toward the end the camera sees, evenly in `rho e^(-tau_cam)`.
+//!
+//! Where the segment runs through the planet (the vertex is behind it) the
+//! model carries on at the ground's density, as the table does, so that
+//! colours stay continuous across the horizon. Where that chord is opaque
+//! (see [`OPAQUE_DEPTH`]) the ground hides what is behind it: the segment
+//! starts where it leaves the ground, so that its nodes all go where the
+//! light can reach the camera, and the transmittance is 0. The reference
+//! does the same.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -31,6 +39,12 @@ use super::table::{Height, OpticalDepthTable};
 
 /// The seed's sample count along the view ray.
 pub const DEFAULT_SAMPLES: u32 = 4;
+
+/// Optical depth, in every RGB channel at the ground's density, of a chord
+/// through the planet that hides everything behind it and its own inside:
+/// light from beyond it is dimmed by e^-30, 1e-13. Near the horizon chords
+/// are short and stay in the segment, as the table's rays do.
+pub(crate) const OPAQUE_DEPTH: f32 = 30.0;
 
 /// Sample counts outside this range are clamped into it.
 pub const SAMPLE_RANGE: std::ops::RangeInclusive<u32> = 1..=quadrature::MAX_RULE as u32;
@@ -72,6 +86,9 @@ impl Scattering {
 /// Scattering at `vertex` seen from `camera`, both in metres relative to the
 /// body's centre, with `to_light` a unit vector toward the light and
 /// `samples` nodes along the view segment (clamped to [`SAMPLE_RANGE`]).
+/// Behind an opaque chord of the planet (see the module documentation) a
+/// vertex has no transmittance, and the in-scatter of the segment from
+/// where it leaves the ground.
 pub fn scatter(
     atmosphere: &Atmosphere,
     table: &OpticalDepthTable,
@@ -265,6 +282,10 @@ struct View {
     nodes: usize,
     /// metres
     planet_radius: f32,
+    /// metres: the length of a chord through the planet, at the ground's
+    /// density, that is opaque (see [`OPAQUE_DEPTH`]); infinite without
+    /// extinction
+    opaque_chord: f32,
     /// metres
     top_radius: f32,
     /// metres: the scale height of the nodes' density placement, see
@@ -296,6 +317,8 @@ impl View {
             lit: light != Vec3::ZERO,
             nodes: samples.clamp(*SAMPLE_RANGE.start(), *SAMPLE_RANGE.end()) as usize,
             planet_radius: ground,
+            opaque_chord: OPAQUE_DEPTH
+                / (atmosphere.rayleigh_scattering + atmosphere.mie_extinction).min_element(),
             top_radius: atmosphere.top_radius,
             placement_height: placement_height(atmosphere),
             rayleigh_scattering: atmosphere.rayleigh_scattering,
@@ -354,8 +377,21 @@ impl View {
         let top = self.top_radius;
         let disc = along * along - vertex2 + top * top;
         let root = disc.max(Lanes::splat(0.0)).sqrt();
-        let t_vertex = (-along - root).max(Lanes::splat(0.0));
         let t_camera = (-along + root).min(distance);
+        // Where the segment runs through an opaque chord of the planet, it
+        // starts where it leaves the ground, and the vertex is hidden.
+        let ground = self.planet_radius;
+        let ground_disc = along * along - vertex2 + ground * ground;
+        let ground_root = ground_disc.max(Lanes::splat(0.0)).sqrt();
+        let (t_in, t_out) = (-along - ground_root, -along + ground_root);
+        let chord = t_out.min(t_camera) - t_in.max(Lanes::splat(0.0));
+        let hidden: Mask<N> =
+            each(|i| self.valid && ground_disc.0[i] > 0.0 && chord.0[i] > self.opaque_chord);
+        let t_vertex = Lanes::select(
+            hidden,
+            t_out.min(t_camera),
+            (-along - root).max(Lanes::splat(0.0)),
+        );
         let inside: [bool; N] = each(|i| {
             self.valid && distance.0[i] > 0.0 && disc.0[i] > 0.0 && t_camera.0[i] > t_vertex.0[i]
         });
@@ -572,12 +608,15 @@ impl View {
 
         let lit = if self.lit { 1.0 } else { 0.0 };
         let mut out = [Scattering::NONE; N];
-        for (l, out) in out.iter_mut().enumerate().filter(|(l, _)| inside[*l]) {
-            *out = Scattering {
-                rayleigh: self.rayleigh_scattering * column_r.lane(l) * lit,
-                mie: self.mie_scattering * column_m.lane(l) * lit,
-                transmittance: transmittance.lane(l),
-            };
+        for (l, out) in out.iter_mut().enumerate() {
+            if inside[l] {
+                out.rayleigh = self.rayleigh_scattering * column_r.lane(l) * lit;
+                out.mie = self.mie_scattering * column_m.lane(l) * lit;
+                out.transmittance = transmittance.lane(l);
+            }
+            if hidden[l] {
+                out.transmittance = Vec3::ZERO;
+            }
         }
         out
     }
