@@ -57,17 +57,12 @@ pub fn scatter_reference_at(
     // Behind an opaque chord of the planet the segment starts where it
     // leaves the ground, and the vertex is hidden (see `OPAQUE_DEPTH`).
     let out_of_ground = model.opaque_chord_end(vertex, w, t_camera);
+    let hidden = out_of_ground.is_some();
     let t_vertex = out_of_ground.map_or(t_vertex, |t| t.max(t_vertex));
-    let transmittance = |depth: DVec3| {
-        if out_of_ground.is_some() {
-            Vec3::ZERO
-        } else {
-            (-depth).exp().as_vec3()
-        }
-    };
     if t_vertex >= t_camera {
+        // Only a hidden vertex gets here: the chord reaches the camera's end.
         return Scattering {
-            transmittance: transmittance(DVec3::ZERO),
+            transmittance: Vec3::ZERO,
             ..Scattering::NONE
         };
     }
@@ -147,7 +142,11 @@ pub fn scatter_reference_at(
     Scattering {
         rayleigh: (model.rayleigh * rayleigh).as_vec3(),
         mie: (model.mie * mie).as_vec3(),
-        transmittance: transmittance(model.depth(depth_r, depth_m)),
+        transmittance: if hidden {
+            Vec3::ZERO
+        } else {
+            (-model.depth(depth_r, depth_m)).exp().as_vec3()
+        },
     }
 }
 

@@ -372,38 +372,29 @@ impl View {
         let w = to_camera.scale(Lanes::splat(1.0) / distance.max(Lanes::splat(f32::MIN_POSITIVE)));
         let vertex2 = vertex.dot(vertex);
         let along = vertex.dot(w);
-
-        // Part of the segment inside the top sphere.
-        let top = self.top_radius;
-        let disc = along * along - vertex2 + top * top;
-        let root = disc.max(Lanes::splat(0.0)).sqrt();
-        let t_camera = (-along + root).min(distance);
-        // Where the segment runs through an opaque chord of the planet, it
-        // starts where it leaves the ground, and the vertex is hidden.
-        let ground = self.planet_radius;
-        let ground_disc = along * along - vertex2 + ground * ground;
-        let ground_root = ground_disc.max(Lanes::splat(0.0)).sqrt();
-        let (t_in, t_out) = (-along - ground_root, -along + ground_root);
-        let chord = t_out.min(t_camera) - t_in.max(Lanes::splat(0.0));
-        let hidden: Mask<N> =
-            each(|i| self.valid && ground_disc.0[i] > 0.0 && chord.0[i] > self.opaque_chord);
-        let t_vertex = Lanes::select(
-            hidden,
-            t_out.min(t_camera),
-            (-along - root).max(Lanes::splat(0.0)),
-        );
-        let inside: [bool; N] = each(|i| {
-            self.valid && distance.0[i] > 0.0 && disc.0[i] > 0.0 && t_camera.0[i] > t_vertex.0[i]
-        });
-
-        // Look up toward the higher end, so the line runs on to the top
-        // without meeting the planet; a camera in space counts as higher.
         let mut line = Line {
             vertex2,
             along,
             sign: Lanes::splat(1.0),
             camera_lengths: [Lanes::splat(0.0); 2],
         };
+
+        // Part of the segment inside the top sphere.
+        let (disc, top_near, top_far) = line.crossings(self.top_radius);
+        let t_camera = top_far.min(distance);
+        // Where the segment runs through an opaque chord of the planet, it
+        // starts where it leaves the ground, and the vertex is hidden.
+        let (ground_disc, t_in, t_out) = line.crossings(self.planet_radius);
+        let chord = t_out.min(t_camera) - t_in.max(Lanes::splat(0.0));
+        let hidden: Mask<N> =
+            each(|i| self.valid && ground_disc.0[i] > 0.0 && chord.0[i] > self.opaque_chord);
+        let t_vertex = Lanes::select(hidden, t_out.min(t_camera), top_near.max(Lanes::splat(0.0)));
+        let inside: [bool; N] = each(|i| {
+            self.valid && distance.0[i] > 0.0 && disc.0[i] > 0.0 && t_camera.0[i] > t_vertex.0[i]
+        });
+
+        // Look up toward the higher end, so the line runs on to the top
+        // without meeting the planet; a camera in space counts as higher.
         let r_camera_end = line.radius_at(t_camera);
         let r_vertex_end = line.radius_at(t_vertex);
         let toward_camera: [bool; N] =
@@ -637,6 +628,16 @@ struct Line<const N: usize> {
 }
 
 impl<const N: usize> Line<N> {
+    /// Where the line meets the sphere of `radius` metres: the
+    /// discriminant (m^2, positive where it does) and the nearer and
+    /// farther t, metres.
+    #[inline(always)]
+    fn crossings(&self, radius: f32) -> (Lanes<N>, Lanes<N>, Lanes<N>) {
+        let disc = self.along * self.along - self.vertex2 + radius * radius;
+        let root = disc.max(Lanes::splat(0.0)).sqrt();
+        (disc, -self.along - root, -self.along + root)
+    }
+
     /// Radius at t, metres.
     #[inline(always)]
     fn radius_at(&self, t: Lanes<N>) -> Lanes<N> {
