@@ -251,34 +251,31 @@ impl OpticalDepthTable {
         });
         assert!(channels.iter().all(|&c| c < 4), "a texel has four channels");
         // SAFETY: column <= width - 2 and row <= height - 2 (above).
-        let filtered = unsafe { self.filter::<N, A>(&base, height.fx, fy) };
-        let mut out = [Lanes::splat(0.0); C];
-        for (out, &c) in out.iter_mut().zip(&channels) {
-            *out = filtered[c];
-        }
-        out
+        unsafe { self.filter::<N, C, A>(&base, height.fx, fy, channels) }
     }
 
-    /// All four channels, bilinearly filtered between the texel at each
+    /// The chosen channels, bilinearly filtered between the texel at each
     /// lane's `base` index, the one right of it and the two below them, at
     /// fractions `fx` across and `fy` down.
     ///
     /// A texel's four channels are adjacent, so they are read a texel at a
     /// time and filtered together, then turned into lanes; gathering channel
     /// by channel would cost a scalar load per corner, channel and lane.
+    /// Only the chosen channels are written out of the registers.
     ///
     /// # Safety
     /// Every `base[i]` is the first channel of a texel that is neither in
     /// the last row nor in the last column.
     #[inline(always)]
-    unsafe fn filter<const N: usize, A: Arithmetic>(
+    unsafe fn filter<const N: usize, const C: usize, A: Arithmetic>(
         &self,
         base: &[i32; N],
         fx: Lanes<N>,
         fy: Lanes<N>,
-    ) -> [Lanes<N>; 4] {
+        channels: [usize; C],
+    ) -> [Lanes<N>; C] {
         let stride = self.width * 4;
-        let mut out = [Lanes::splat(0.0); 4];
+        let mut out = [Lanes::splat(0.0); C];
         #[cfg(target_arch = "x86_64")]
         if N.is_multiple_of(8)
             && std::is_x86_feature_detected!("avx2")
@@ -300,8 +297,8 @@ impl OpticalDepthTable {
                         filter8_avx2::<false>(&self.texels, stride, base, fx, fy)
                     }
                 };
-                for (out, eight) in out.iter_mut().zip(&eight) {
-                    out.0[group * 8..group * 8 + 8].copy_from_slice(eight);
+                for (out, &c) in out.iter_mut().zip(&channels) {
+                    out.0[group * 8..group * 8 + 8].copy_from_slice(&eight[c]);
                 }
             }
             return out;
@@ -313,10 +310,10 @@ impl OpticalDepthTable {
         for (lane, &at) in base.iter().enumerate() {
             let at = at as usize;
             let [a, b, d, e] = [at, at + 4, at + stride, at + stride + 4].map(texel);
-            for c in 0..4 {
+            for (out, &c) in out.iter_mut().zip(&channels) {
                 let left = A::mul_add(d[c] - a[c], fy.0[lane], a[c]);
                 let right = A::mul_add(e[c] - b[c], fy.0[lane], b[c]);
-                out[c].0[lane] = A::mul_add(right - left, fx.0[lane], left);
+                out.0[lane] = A::mul_add(right - left, fx.0[lane], left);
             }
         }
         out
