@@ -66,6 +66,27 @@ pub struct Lanes<const N: usize>(pub [f32; N]);
 /// A per-lane condition.
 pub type Mask<const N: usize> = [bool; N];
 
+/// Whether any lane of `mask` is set. A plain loop: `contains` and
+/// `Iterator::any` stay out-of-line calls that scan a byte at a time.
+#[inline(always)]
+pub fn any<const N: usize>(mask: &Mask<N>) -> bool {
+    let mut set = false;
+    for &lane in mask {
+        set |= lane;
+    }
+    set
+}
+
+/// Whether every lane of `mask` is set; see [`any`].
+#[inline(always)]
+pub fn all<const N: usize>(mask: &Mask<N>) -> bool {
+    let mut set = true;
+    for &lane in mask {
+        set &= lane;
+    }
+    set
+}
+
 impl<const N: usize> Lanes<N> {
     #[inline(always)]
     pub fn splat(x: f32) -> Self {
@@ -221,6 +242,26 @@ impl<const N: usize> Lanes3<N> {
             x: self.x * s,
             y: self.y * s,
             z: self.z * s,
+        }
+    }
+
+    /// Each component times the same component of `v`.
+    #[inline(always)]
+    pub fn times(self, v: glam::Vec3) -> Self {
+        Self {
+            x: self.x * v.x,
+            y: self.y * v.y,
+            z: self.z * v.z,
+        }
+    }
+
+    /// `a` where the mask is set, else `b`.
+    #[inline(always)]
+    pub fn select(mask: Mask<N>, a: Self, b: Self) -> Self {
+        Self {
+            x: Lanes::select(mask, a.x, b.x),
+            y: Lanes::select(mask, a.y, b.y),
+            z: Lanes::select(mask, a.z, b.z),
         }
     }
 

@@ -31,7 +31,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet};
-use super::lanes::{Arithmetic, Lanes, Lanes3, Mask, each};
+use super::lanes::{Arithmetic, Lanes, Lanes3, Mask, all, any, each};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
@@ -264,8 +264,7 @@ impl Batches for ScatterChunk<'_> {
         for (out, vertices) in self.out.chunks_mut(N).zip(self.vertices.chunks(N)) {
             // A short last batch repeats its final vertex; the copies are dropped.
             let batch: [Vec3; N] = each(|i| vertices[i.min(vertices.len() - 1)]);
-            let result = self.view.scatter_lanes::<N, A>(self.table, &batch);
-            out.copy_from_slice(&result[..out.len()]);
+            self.view.scatter_lanes::<N, A>(self.table, &batch, out);
         }
     }
 }
@@ -356,12 +355,14 @@ impl View {
         )
     }
 
+    /// Colours `vertices` into `out`, which takes the first `out.len()`.
     #[inline(always)]
     fn scatter_lanes<const N: usize, A: Arithmetic>(
         &self,
         table: &OpticalDepthTable,
         vertices: &[Vec3; N],
-    ) -> [Scattering; N] {
+        out: &mut [Scattering],
+    ) {
         let vertex = Lanes3::from_vec3s(vertices);
         let camera = Lanes3::splat(self.camera);
         let light = Lanes3::splat(self.to_light);
@@ -387,10 +388,10 @@ impl View {
         let (ground_disc, t_in, t_out) = line.crossings(self.planet_radius);
         let chord = t_out.min(t_camera) - t_in.max(Lanes::splat(0.0));
         let hidden: Mask<N> =
-            each(|i| self.valid && ground_disc.0[i] > 0.0 && chord.0[i] > self.opaque_chord);
+            each(|i| self.valid & (ground_disc.0[i] > 0.0) & (chord.0[i] > self.opaque_chord));
         let t_vertex = Lanes::select(hidden, t_out.min(t_camera), top_near.max(Lanes::splat(0.0)));
         let inside: [bool; N] = each(|i| {
-            self.valid && distance.0[i] > 0.0 && disc.0[i] > 0.0 && t_camera.0[i] > t_vertex.0[i]
+            self.valid & (distance.0[i] > 0.0) & (disc.0[i] > 0.0) & (t_camera.0[i] > t_vertex.0[i])
         });
 
         // Look up toward the higher end, so the line runs on to the top
@@ -398,7 +399,7 @@ impl View {
         let r_camera_end = line.radius_at(t_camera);
         let r_vertex_end = line.radius_at(t_vertex);
         let toward_camera: [bool; N] =
-            each(|i| self.camera_in_space || r_camera_end.0[i] > r_vertex_end.0[i]);
+            each(|i| self.camera_in_space | (r_camera_end.0[i] > r_vertex_end.0[i]));
         line.sign = Lanes::select(toward_camera, Lanes::splat(1.0), Lanes::splat(-1.0));
         // From where a camera in space enters, the line runs out of the
         // atmosphere at once: nothing to look up.
@@ -487,8 +488,8 @@ impl View {
             // exactly what a lookup there gives; a batch whose points all
             // are (no perigee inside, no shadow) saves the lookup.
             let known = Lanes::select(t.le(t_vertex), at_vertex, at_camera);
-            let between: Mask<N> = each(|i| t_vertex.0[i] < t.0[i] && t.0[i] < t_camera.0[i]);
-            *depth = if between.contains(&true) {
+            let between: Mask<N> = each(|i| (t_vertex.0[i] < t.0[i]) & (t.0[i] < t_camera.0[i]));
+            *depth = if any(&between) {
                 let r = line.radius_at(t);
                 let looked_up =
                     mean(self.depth_from_camera(&line, line.lengths_at::<A>(table, t, r)));
@@ -530,7 +531,7 @@ impl View {
         for ((piece, &(from, to, low_at_to)), &(d_from, d_to)) in
             pieces.iter_mut().zip(&ends).zip(&depths)
         {
-            if !to.le(from).contains(&false) {
+            if all(&to.le(from)) {
                 continue;
             }
             let (low, high) = if low_at_to {
@@ -548,9 +549,10 @@ impl View {
             );
         }
         let counts = allocate_nodes(&pieces, self.nodes);
-        let tilted = pieces
-            .iter()
-            .any(|piece| piece.inverse_tilt.0.iter().any(|&inverse| inverse > 0.0));
+        let mut tilted = false;
+        for piece in &pieces {
+            tilted |= any(&Lanes::splat(0.0).lt(piece.inverse_tilt));
+        }
         let rules = quadrature::rules();
 
         let zero = Lanes::splat(0.0);
@@ -597,19 +599,25 @@ impl View {
             column_m = column_m.add(attenuation.scale(density_m * weight));
         }
 
-        let lit = if self.lit { 1.0 } else { 0.0 };
-        let mut out = [Scattering::NONE; N];
+        // Whole lanes first, so that only the stores go a vertex at a time.
+        let lit = Lanes::splat(if self.lit { 1.0 } else { 0.0 });
+        let none = Lanes3::splat(Vec3::ZERO);
+        let rayleigh = column_r.times(self.rayleigh_scattering).scale(lit);
+        let rayleigh = Lanes3::select(inside, rayleigh, none);
+        let mie = column_m.times(self.mie_scattering).scale(lit);
+        let mie = Lanes3::select(inside, mie, none);
+        let transmittance = Lanes3::select(
+            hidden,
+            none,
+            Lanes3::select(inside, transmittance, Lanes3::splat(Vec3::ONE)),
+        );
         for (l, out) in out.iter_mut().enumerate() {
-            if inside[l] {
-                out.rayleigh = self.rayleigh_scattering * column_r.lane(l) * lit;
-                out.mie = self.mie_scattering * column_m.lane(l) * lit;
-                out.transmittance = transmittance.lane(l);
-            }
-            if hidden[l] {
-                out.transmittance = Vec3::ZERO;
-            }
+            *out = Scattering {
+                rayleigh: rayleigh.lane(l),
+                mie: mie.lane(l),
+                transmittance: transmittance.lane(l),
+            };
         }
-        out
     }
 }
 
@@ -789,7 +797,7 @@ impl<const N: usize> Piece<N> {
         // keeps the local one, and so does a batch with no piece deep
         // enough to fit, which skips the work.
         let thin = tilt.lt(Lanes::splat(MIN_FITTED_TILT));
-        let scale = if thin.contains(&false) {
+        let scale = if !all(&thin) {
             let rise = (line.radius_at(low + sign * length) - r_low).max(Lanes::splat(0.0));
             let fitted =
                 (length * scale_height / rise.max(Lanes::splat(f32::MIN_POSITIVE))).min(local);
@@ -924,25 +932,23 @@ fn placement_height(atmosphere: &Atmosphere) -> f32 {
 #[inline(always)]
 fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lanes<N>; 4] {
     let k = nodes as f32;
-    let weights: [Lanes<N>; 4] = each(|i| {
-        let p = pieces[i];
-        Lanes::select(
-            p.span.le(Lanes::splat(0.0)),
-            Lanes::splat(0.0),
+    let zero = Lanes::splat(0.0);
+    // Plain loops rather than `each` or `fold` with a closure: LLVM leaves
+    // closures this large as calls, compiled without the batch's vector
+    // instructions.
+    let mut weights = [zero; 4];
+    let mut occupied = zero;
+    let mut total = zero;
+    for (w, p) in weights.iter_mut().zip(pieces) {
+        *w = Lanes::select(
+            p.span.le(zero),
+            zero,
             p.weight.clamp(f32::MIN_POSITIVE, f32::MAX),
-        )
-    });
-    let occupied = weights.iter().fold(Lanes::splat(0.0), |n, w| {
-        n + Lanes::select(
-            Lanes::splat(0.0).lt(*w),
-            Lanes::splat(1.0),
-            Lanes::splat(0.0),
-        )
-    });
-    let total = weights
-        .iter()
-        .fold(Lanes::splat(0.0), |sum, w| sum + *w)
-        .max(Lanes::splat(f32::MIN_POSITIVE));
+        );
+        occupied = occupied + Lanes::select(zero.lt(*w), Lanes::splat(1.0), zero);
+        total = total + *w;
+    }
+    let total = total.max(Lanes::splat(f32::MIN_POSITIVE));
     let inverse_total = Lanes::splat(1.0) / total;
     let spare = (-occupied + k).max(Lanes::splat(0.0));
     let enough = occupied.le(Lanes::splat(k));
@@ -953,12 +959,13 @@ fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lane
         heaviest = Lanes::select(heavier, Lanes::splat(p as f32), heaviest);
         heaviest_weight = heaviest_weight.max(*w);
     }
-    let mut counts: [Lanes<N>; 4] = each(|i| {
-        let w = weights[i];
+    let mut counts = [zero; 4];
+    let mut given = zero;
+    for (count, &w) in counts.iter_mut().zip(&weights) {
         let share = (spare * w * inverse_total).floor() + 1.0;
-        Lanes::select(Lanes::splat(0.0).lt(w), share, Lanes::splat(0.0))
-    });
-    let given = counts.iter().fold(Lanes::splat(0.0), |sum, c| sum + *c);
+        *count = Lanes::select(zero.lt(w), share, zero);
+        given = given + *count;
+    }
     for (p, count) in counts.iter_mut().enumerate() {
         let is_heaviest = heaviest.map(|h| if h == p as f32 { 1.0 } else { 0.0 });
         let fair = *count + is_heaviest * (-given + k);
