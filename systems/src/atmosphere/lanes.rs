@@ -159,6 +159,57 @@ impl<const N: usize> Lanes<N> {
     pub fn select(mask: Mask<N>, a: Self, b: Self) -> Self {
         Self(each(|i| if mask[i] { a.0[i] } else { b.0[i] }))
     }
+
+    /// `table[index]` in every lane, for whole-number indices, clamped to
+    /// [0, 15]. With AVX2, eight lanes at a time from two in-register
+    /// permutes: a load a lane, as in a gather, costs several times more.
+    #[inline(always)]
+    pub fn pick(table: &[f32; 16], index: Self) -> Self {
+        let index = index.clamp(0.0, 15.0);
+        #[cfg(target_arch = "x86_64")]
+        if N.is_multiple_of(8) && std::is_x86_feature_detected!("avx2") {
+            let mut out = Self::splat(0.0);
+            for (out, index) in out
+                .0
+                .as_chunks_mut::<8>()
+                .0
+                .iter_mut()
+                .zip(index.0.as_chunks::<8>().0)
+            {
+                // SAFETY: AVX2 is present (above).
+                *out = unsafe { pick8_avx2(table, index) };
+            }
+            return out;
+        }
+        // SAFETY: the index is a whole number in [0, 15] (above), which
+        // converts exactly.
+        Self(each(|i| {
+            table[unsafe { index.0[i].to_int_unchecked::<u32>() } as usize]
+        }))
+    }
+}
+
+/// [`Lanes::pick`] for eight lanes whose indices are whole numbers in [0, 15].
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn pick8_avx2(table: &[f32; 16], index: &[f32; 8]) -> [f32; 8] {
+    use std::arch::x86_64::*;
+    let mut out = [0.0f32; 8];
+    // SAFETY: every pointer covers eight f32 of its array.
+    unsafe {
+        let index = _mm256_cvttps_epi32(_mm256_loadu_ps(index.as_ptr()));
+        // The permutes read the low three bits of each index; bit 3, moved
+        // to the sign, chooses the half.
+        let low = _mm256_permutevar8x32_ps(_mm256_loadu_ps(table.as_ptr()), index);
+        let high = _mm256_permutevar8x32_ps(_mm256_loadu_ps(table.as_ptr().add(8)), index);
+        let upper = _mm256_castsi256_ps(_mm256_slli_epi32::<28>(index));
+        _mm256_storeu_ps(out.as_mut_ptr(), _mm256_blendv_ps(low, high, upper));
+    }
+    out
 }
 
 impl<const N: usize> Default for Lanes<N> {

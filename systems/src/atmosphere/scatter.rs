@@ -298,7 +298,13 @@ struct View {
     mie_extinction: Vec3,
     /// false for a non-finite camera: every vertex gets [`Scattering::NONE`]
     valid: bool,
+    /// the nodes and the weights of the rules up to [`PICKED_RULES`]
+    /// points, the first entries of [`quadrature::rules`]
+    picked_rules: [[f32; 16]; 2],
 }
+
+/// The largest rule whose entries fit the 16 that [`Lanes::pick`] reads.
+const PICKED_RULES: usize = 5;
 
 impl View {
     fn new(atmosphere: &Atmosphere, camera: Vec3, to_light: Vec3, samples: u32) -> Self {
@@ -324,6 +330,10 @@ impl View {
             mie_scattering: atmosphere.mie_scattering,
             mie_extinction: atmosphere.mie_extinction,
             valid: camera.is_finite(),
+            picked_rules: {
+                let rules = quadrature::rules();
+                [each(|i| rules[i].0), each(|i| rules[i].1)]
+            },
         }
     }
 
@@ -573,13 +583,17 @@ impl View {
                 next = next + counts[p];
             }
             let index = rule_index(count, Lanes::splat(node) - start);
-            let rule = |l: usize| {
-                // SAFETY: `rule_index` returns a whole number in
-                // [0, rules.len() - 1], which converts exactly.
-                unsafe { *rules.get_unchecked(index.0[l].to_int_unchecked::<i32>() as usize) }
+            let (u, weight) = if self.nodes <= PICKED_RULES {
+                let [u, weight] = &self.picked_rules;
+                (Lanes::pick(u, index), Lanes::pick(weight, index))
+            } else {
+                let rule = |l: usize| {
+                    // SAFETY: `rule_index` returns a whole number in
+                    // [0, rules.len() - 1], which converts exactly.
+                    unsafe { *rules.get_unchecked(index.0[l].to_int_unchecked::<i32>() as usize) }
+                };
+                (Lanes(each(|l| rule(l).0)), Lanes(each(|l| rule(l).1)))
             };
-            let u = Lanes(each(|l| rule(l).0));
-            let weight = Lanes(each(|l| rule(l).1));
             let (t, jacobian) = piece.at::<A>(u, tilted);
             let weight = weight * jacobian;
 
@@ -951,7 +965,10 @@ fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lane
     let total = total.max(Lanes::splat(f32::MIN_POSITIVE));
     let inverse_total = Lanes::splat(1.0) / total;
     let spare = (-occupied + k).max(Lanes::splat(0.0));
+    // With a node for every piece this holds in every lane, and the select
+    // below, which LLVM leaves as a branch a lane, is not needed.
     let enough = occupied.le(Lanes::splat(k));
+    let short = nodes < pieces.len();
     let mut heaviest = Lanes::splat(0.0);
     let mut heaviest_weight = weights[0];
     for (p, w) in weights.iter().enumerate().skip(1) {
@@ -969,7 +986,11 @@ fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lane
     for (p, count) in counts.iter_mut().enumerate() {
         let is_heaviest = heaviest.map(|h| if h == p as f32 { 1.0 } else { 0.0 });
         let fair = *count + is_heaviest * (-given + k);
-        *count = Lanes::select(enough, fair, is_heaviest * k);
+        *count = if short {
+            Lanes::select(enough, fair, is_heaviest * k)
+        } else {
+            fair
+        };
     }
     counts
 }
