@@ -945,30 +945,42 @@ fn placement_height(atmosphere: &Atmosphere) -> f32 {
 /// the heaviest piece gets them all.
 #[inline(always)]
 fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lanes<N>; 4] {
+    // A lane at a time, in one loop that LLVM vectorises across the lanes.
+    // Written as whole-lane operations over the four pieces, the SLP
+    // vectoriser packs the pieces instead, and goes a lane at a time.
+    let mut counts = [Lanes::splat(0.0); 4];
+    for l in 0..N {
+        let mut spans = [Lanes([0.0]); 4];
+        let mut weights = spans;
+        for ((span, weight), piece) in spans.iter_mut().zip(&mut weights).zip(pieces) {
+            *span = Lanes([piece.span.0[l]]);
+            *weight = Lanes([piece.weight.0[l]]);
+        }
+        let lane = allocate_lane(spans, weights, nodes);
+        for (count, lane) in counts.iter_mut().zip(lane) {
+            count.0[l] = lane.0[0];
+        }
+    }
+    counts
+}
+
+/// [`allocate_nodes`] for one lane, from its pieces' spans and weights.
+#[inline(always)]
+fn allocate_lane(spans: [Lanes<1>; 4], weights: [Lanes<1>; 4], nodes: usize) -> [Lanes<1>; 4] {
     let k = nodes as f32;
     let zero = Lanes::splat(0.0);
-    // Plain loops rather than `each` or `fold` with a closure: LLVM leaves
-    // closures this large as calls, compiled without the batch's vector
-    // instructions.
-    let mut weights = [zero; 4];
     let mut occupied = zero;
     let mut total = zero;
-    for (w, p) in weights.iter_mut().zip(pieces) {
-        *w = Lanes::select(
-            p.span.le(zero),
-            zero,
-            p.weight.clamp(f32::MIN_POSITIVE, f32::MAX),
-        );
+    let mut weights = weights;
+    for (w, span) in weights.iter_mut().zip(spans) {
+        *w = Lanes::select(span.le(zero), zero, w.clamp(f32::MIN_POSITIVE, f32::MAX));
         occupied = occupied + Lanes::select(zero.lt(*w), Lanes::splat(1.0), zero);
         total = total + *w;
     }
     let total = total.max(Lanes::splat(f32::MIN_POSITIVE));
     let inverse_total = Lanes::splat(1.0) / total;
     let spare = (-occupied + k).max(Lanes::splat(0.0));
-    // With a node for every piece this holds in every lane, and the select
-    // below, which LLVM leaves as a branch a lane, is not needed.
     let enough = occupied.le(Lanes::splat(k));
-    let short = nodes < pieces.len();
     let mut heaviest = Lanes::splat(0.0);
     let mut heaviest_weight = weights[0];
     for (p, w) in weights.iter().enumerate().skip(1) {
@@ -986,11 +998,7 @@ fn allocate_nodes<const N: usize>(pieces: &[Piece<N>; 4], nodes: usize) -> [Lane
     for (p, count) in counts.iter_mut().enumerate() {
         let is_heaviest = heaviest.map(|h| if h == p as f32 { 1.0 } else { 0.0 });
         let fair = *count + is_heaviest * (-given + k);
-        *count = if short {
-            Lanes::select(enough, fair, is_heaviest * k)
-        } else {
-            fair
-        };
+        *count = Lanes::select(enough, fair, is_heaviest * k);
     }
     counts
 }
