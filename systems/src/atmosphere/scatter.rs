@@ -263,7 +263,10 @@ impl Batches for ScatterChunk<'_> {
     fn run<const N: usize, A: Arithmetic>(self) {
         for (out, vertices) in self.out.chunks_mut(N).zip(self.vertices.chunks(N)) {
             // A short last batch repeats its final vertex; the copies are dropped.
-            let batch: [Vec3; N] = each(|i| vertices[i.min(vertices.len() - 1)]);
+            let batch: [Vec3; N] = match vertices.try_into() {
+                Ok(&full) => full,
+                Err(_) => each(|i| vertices[i.min(vertices.len() - 1)]),
+            };
             self.view.scatter_lanes::<N, A>(self.table, &batch, out);
         }
     }
