@@ -189,6 +189,81 @@ impl<const N: usize> Lanes<N> {
     }
 }
 
+/// Writes lane i of nine channels as `rows[i]`, for every row (at most N).
+///
+/// With AVX, eight rows at a time: their first eight channels by an 8x8
+/// transpose in registers and one store a row, instead of a load and a
+/// store a value.
+#[inline(always)]
+pub fn store_rows<const N: usize>(channels: &[Lanes<N>; 9], rows: &mut [[f32; 9]]) {
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx") {
+        let (groups, _) = rows.as_chunks_mut::<8>();
+        for (group, rows) in groups.iter_mut().enumerate() {
+            // SAFETY: AVX is present (above), and the group's lanes are
+            // among the first `rows.len()`, at most N.
+            unsafe { store8_avx(channels, group * 8, rows) };
+        }
+        done = groups.len() * 8;
+    }
+    for (l, row) in rows.iter_mut().enumerate().skip(done) {
+        *row = channels.map(|channel| channel.0[l]);
+    }
+}
+
+/// [`store_rows`] for the eight lanes from `first`.
+///
+/// # Safety
+/// The CPU has AVX, and `first + 8` is at most N.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn store8_avx<const N: usize>(
+    channels: &[Lanes<N>; 9],
+    first: usize,
+    rows: &mut [[f32; 9]; 8],
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller keeps every read inside the channels' lanes.
+    let r = |c: usize| unsafe { _mm256_loadu_ps(channels[c].0.as_ptr().add(first)) };
+    // Pairs of channels interleaved, then quarters of four channels, each
+    // with lane q in its low half and lane q + 4 in its high half.
+    let (pair, quarter) = (
+        |c: usize, high: bool| {
+            if high {
+                _mm256_unpackhi_ps(r(c), r(c + 1))
+            } else {
+                _mm256_unpacklo_ps(r(c), r(c + 1))
+            }
+        },
+        |p: [__m256; 2], q: usize| match q {
+            0 => _mm256_shuffle_ps::<0x44>(p[0], p[1]),
+            _ => _mm256_shuffle_ps::<0xee>(p[0], p[1]),
+        },
+    );
+    let [low, high] = [false, true].map(|high| [0, 2, 4, 6].map(|c| pair(c, high)));
+    let quarters = [0, 4].map(|c| {
+        [
+            quarter([low[c / 2], low[c / 2 + 1]], 0),
+            quarter([low[c / 2], low[c / 2 + 1]], 1),
+            quarter([high[c / 2], high[c / 2 + 1]], 0),
+            quarter([high[c / 2], high[c / 2 + 1]], 1),
+        ]
+    });
+    for (i, row) in rows.iter_mut().enumerate() {
+        let (front, back) = (quarters[0][i % 4], quarters[1][i % 4]);
+        let lane = if i < 4 {
+            _mm256_permute2f128_ps::<0x20>(front, back)
+        } else {
+            _mm256_permute2f128_ps::<0x31>(front, back)
+        };
+        // SAFETY: a row holds nine f32, of which this writes the first eight.
+        unsafe { _mm256_storeu_ps(row.as_mut_ptr(), lane) };
+        row[8] = channels[8].0[first + i];
+    }
+}
+
 /// [`Lanes::pick`] for eight lanes whose indices are whole numbers in [0, 15].
 ///
 /// # Safety

@@ -31,7 +31,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet};
-use super::lanes::{Arithmetic, Lanes, Lanes3, Mask, all, any, each};
+use super::lanes::{Arithmetic, Lanes, Lanes3, Mask, all, any, each, store_rows};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
@@ -616,7 +616,6 @@ impl View {
             column_m = column_m.add(attenuation.scale(density_m * weight));
         }
 
-        // Whole lanes first, so that only the stores go a vertex at a time.
         let lit = Lanes::splat(if self.lit { 1.0 } else { 0.0 });
         let none = Lanes3::splat(Vec3::ZERO);
         let rayleigh = column_r.times(self.rayleigh_scattering).scale(lit);
@@ -628,13 +627,19 @@ impl View {
             none,
             Lanes3::select(inside, transmittance, Lanes3::splat(Vec3::ONE)),
         );
-        for (l, out) in out.iter_mut().enumerate() {
-            *out = Scattering {
-                rayleigh: rayleigh.lane(l),
-                mie: mie.lane(l),
-                transmittance: transmittance.lane(l),
-            };
-        }
+        // `Scattering` is these nine f32 in this order (`repr(C)`).
+        let channels = [
+            rayleigh.x,
+            rayleigh.y,
+            rayleigh.z,
+            mie.x,
+            mie.y,
+            mie.z,
+            transmittance.x,
+            transmittance.y,
+            transmittance.z,
+        ];
+        store_rows(&channels, bytemuck::cast_slice_mut::<_, [f32; 9]>(out));
     }
 }
 
@@ -828,9 +833,18 @@ impl<const N: usize> Piece<N> {
         let density =
             (-(r_low - planet_radius).max(Lanes::splat(0.0)) * (1.0 / scale_height)).exp::<A>();
 
-        let tilt_span = -(-tilt).exp::<A>() + 1.0;
-        let inverse_tilt = Lanes::select(flat, Lanes::splat(0.0), Lanes::splat(1.0) / tilt);
-        let mean_attenuation = Lanes::select(flat, Lanes::splat(1.0), tilt_span * inverse_tilt);
+        // Untilted lanes never read `tilt_span`, so a batch with none skips it.
+        let (tilt_span, inverse_tilt, mean_attenuation) = if all(&flat) {
+            (Lanes::splat(0.0), Lanes::splat(0.0), Lanes::splat(1.0))
+        } else {
+            let tilt_span = -(-tilt).exp::<A>() + 1.0;
+            let inverse_tilt = Lanes::select(flat, Lanes::splat(0.0), Lanes::splat(1.0) / tilt);
+            (
+                tilt_span,
+                inverse_tilt,
+                Lanes::select(flat, Lanes::splat(1.0), tilt_span * inverse_tilt),
+            )
+        };
         let bright = seen.low.min(seen.high);
         let visible = (-(bright - seen.least).max(Lanes::splat(0.0))).exp::<A>();
         Self {
