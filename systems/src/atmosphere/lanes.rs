@@ -559,4 +559,41 @@ mod tests {
             assert!(worst < 3e-7, "{arithmetic}: worst error {worst}");
         }
     }
+
+    #[test]
+    fn pick_reads_the_table_at_each_lane_and_clamps() {
+        let table: [f32; 16] = each(|i| 100.0 + i as f32);
+        // Every index, in an order that differs from lane to lane, then
+        // indices outside [0, 15] and NaN, which clamp.
+        let index = Lanes::<32>(each(|i| match i {
+            0..16 => ((i * 7) % 16) as f32,
+            16 => -3.0,
+            17 => 40.0,
+            18 => f32::NAN,
+            _ => (i % 16) as f32,
+        }));
+        let picked = Lanes::pick(&table, index);
+        for (lane, (&got, &at)) in picked.0.iter().zip(&index.0).enumerate() {
+            let expected = table[if at.is_nan() {
+                0.0
+            } else {
+                at.clamp(0.0, 15.0)
+            } as usize];
+            assert_eq!(got, expected, "lane {lane}, index {at}");
+        }
+    }
+
+    #[test]
+    fn store_rows_writes_each_lane_as_a_row() {
+        let channels: [Lanes<32>; 9] = each(|c| Lanes(each(|l| (l * 10 + c) as f32)));
+        // Whole groups of eight rows, and a short tail after them.
+        for rows in [32, 13, 5] {
+            let mut out = vec![[-1.0f32; 9]; rows];
+            store_rows(&channels, &mut out);
+            for (l, row) in out.iter().enumerate() {
+                let expected: [f32; 9] = each(|c| (l * 10 + c) as f32);
+                assert_eq!(*row, expected, "{rows} rows, row {l}");
+            }
+        }
+    }
 }
