@@ -368,7 +368,8 @@ impl View {
         )
     }
 
-    /// Colours `vertices` into `out`, which takes the first `out.len()`.
+    /// Colours `vertices` into `out`, which holds at most N: a short last
+    /// batch keeps only its first `out.len()` lanes.
     #[inline(always)]
     fn scatter_lanes<const N: usize, A: Arithmetic>(
         &self,
@@ -400,6 +401,8 @@ impl View {
         // starts where it leaves the ground, and the vertex is hidden.
         let (ground_disc, t_in, t_out) = line.crossings(self.planet_radius);
         let chord = t_out.min(t_camera) - t_in.max(Lanes::splat(0.0));
+        // Masks join with `&` and `|`: LLVM keeps the short circuits of `&&`
+        // and `||` as a branch a lane.
         let hidden: Mask<N> =
             each(|i| self.valid & (ground_disc.0[i] > 0.0) & (chord.0[i] > self.opaque_chord));
         let t_vertex = Lanes::select(hidden, t_out.min(t_camera), top_near.max(Lanes::splat(0.0)));
