@@ -227,28 +227,17 @@ unsafe fn store8_avx<const N: usize>(
     use std::arch::x86_64::*;
     // SAFETY: the caller keeps every read inside the channels' lanes.
     let r = |c: usize| unsafe { _mm256_loadu_ps(channels[c].0.as_ptr().add(first)) };
-    // Pairs of channels interleaved, then quarters of four channels, each
-    // with lane q in its low half and lane q + 4 in its high half.
-    let (pair, quarter) = (
-        |c: usize, high: bool| {
-            if high {
-                _mm256_unpackhi_ps(r(c), r(c + 1))
-            } else {
-                _mm256_unpacklo_ps(r(c), r(c + 1))
-            }
-        },
-        |p: [__m256; 2], q: usize| match q {
-            0 => _mm256_shuffle_ps::<0x44>(p[0], p[1]),
-            _ => _mm256_shuffle_ps::<0xee>(p[0], p[1]),
-        },
-    );
-    let [low, high] = [false, true].map(|high| [0, 2, 4, 6].map(|c| pair(c, high)));
-    let quarters = [0, 4].map(|c| {
+    // Pairs of channels interleaved, then quarters of four channels: in
+    // `quarters[h][q]`, channels 4h to 4h + 3 of lane q in the low half
+    // and of lane q + 4 in the high half.
+    let low = [0, 2, 4, 6].map(|c| _mm256_unpacklo_ps(r(c), r(c + 1)));
+    let high = [0, 2, 4, 6].map(|c| _mm256_unpackhi_ps(r(c), r(c + 1)));
+    let quarters = [0, 2].map(|p| {
         [
-            quarter([low[c / 2], low[c / 2 + 1]], 0),
-            quarter([low[c / 2], low[c / 2 + 1]], 1),
-            quarter([high[c / 2], high[c / 2 + 1]], 0),
-            quarter([high[c / 2], high[c / 2 + 1]], 1),
+            _mm256_shuffle_ps::<0x44>(low[p], low[p + 1]),
+            _mm256_shuffle_ps::<0xee>(low[p], low[p + 1]),
+            _mm256_shuffle_ps::<0x44>(high[p], high[p + 1]),
+            _mm256_shuffle_ps::<0xee>(high[p], high[p + 1]),
         ]
     });
     for (i, row) in rows.iter_mut().enumerate() {

@@ -619,12 +619,11 @@ impl View {
             column_m = column_m.add(attenuation.scale(density_m * weight));
         }
 
-        let lit = Lanes::splat(if self.lit { 1.0 } else { 0.0 });
+        // Without a light there is no in-scatter.
+        let scattered: Mask<N> = each(|i| inside[i] & self.lit);
         let none = Lanes3::splat(Vec3::ZERO);
-        let rayleigh = column_r.times(self.rayleigh_scattering).scale(lit);
-        let rayleigh = Lanes3::select(inside, rayleigh, none);
-        let mie = column_m.times(self.mie_scattering).scale(lit);
-        let mie = Lanes3::select(inside, mie, none);
+        let rayleigh = Lanes3::select(scattered, column_r.times(self.rayleigh_scattering), none);
+        let mie = Lanes3::select(scattered, column_m.times(self.mie_scattering), none);
         let transmittance = Lanes3::select(
             hidden,
             none,
