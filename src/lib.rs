@@ -1,17 +1,12 @@
-//! Orrery's drawing: device acquisition, the render system, offscreen
-//! rendering, the window and the egui panels. The simulation lives in `orrery-systems`;
-//! the renderer reads only its frame data, and the UI only reads and edits
-//! the world.
+//! Orrery's drawing: the window, the egui panels, compare mode, device
+//! acquisition, the render system and offscreen rendering. The simulation
+//! lives in `orrery-systems`; the renderer reads only its frame data, and
+//! the UI only reads and edits the world.
 
-pub mod app;
-pub mod compare_panel;
-pub mod compare_view;
+pub mod assets;
+pub mod compare;
 pub mod gpu;
-pub mod headless;
-pub mod input;
-pub mod overlay;
+pub mod offscreen;
 pub mod render;
-pub mod screenshot;
-pub mod split_view;
-pub mod table_image;
 pub mod ui;
+pub mod window;

@@ -6,14 +6,15 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use bevy_ecs::world::World;
-use orrery::app::{self, AppError, WindowStatus};
-use orrery::compare_panel::{CompareState, LoadedScene};
+use orrery::assets::{DEFAULT_SCENE, DEFAULT_VIEW};
+use orrery::compare::{CompareState, LoadedScene};
 use orrery::gpu::{self, Gpu};
-use orrery::headless::Headless;
-use orrery::overlay;
-use orrery::screenshot;
-use orrery::table_image;
+use orrery::offscreen::Headless;
+use orrery::offscreen::screenshot;
+use orrery::ui::overlay;
+use orrery::ui::table_image;
 use orrery::ui::{self, AppInfo};
+use orrery::window::{self, AppError};
 use orrery_systems::atmosphere::OpticalDepthTable;
 use orrery_systems::scene::{Scene, SceneError};
 use orrery_systems::simulation::Simulation;
@@ -68,7 +69,7 @@ fn run(command: Command) -> Result<(), Failure> {
 fn render(options: &RenderOptions) -> Result<(), Failure> {
     let scene = match &options.scene {
         Some(path) => Scene::load(path),
-        None => Scene::parse(app::DEFAULT_SCENE.0, app::DEFAULT_SCENE.1),
+        None => Scene::parse(DEFAULT_SCENE.0, DEFAULT_SCENE.1),
     }
     .map_err(|e| Failure::Run(e.to_string()))?;
     let view = ViewSpec::load(&options.view).map_err(|e| Failure::Run(e.to_string()))?;
@@ -121,18 +122,18 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
     let file_error = |e: SceneError| Failure::Run(e.to_string());
     let scene = match &options.scene {
         Some(path) => Scene::load(path),
-        None => Scene::parse(app::DEFAULT_SCENE.0, app::DEFAULT_SCENE.1),
+        None => Scene::parse(DEFAULT_SCENE.0, DEFAULT_SCENE.1),
     }
     .map_err(file_error)?;
     let view = match &options.view {
         Some(path) => ViewSpec::load(path),
-        None => ViewSpec::parse(app::DEFAULT_VIEW.0, app::DEFAULT_VIEW.1),
+        None => ViewSpec::parse(DEFAULT_VIEW.0, DEFAULT_VIEW.1),
     }
     .map_err(file_error)?;
     let mut sim = Simulation::with_default_meshes(&scene);
     view.apply(&mut sim)
         .map_err(|e| Failure::Run(format!("cannot apply the view: {e}")))?;
-    let app_options = app::Options {
+    let app_options = window::Options {
         frames: options.frames,
         screenshot: options.screenshot.clone(),
     };
@@ -145,16 +146,10 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         ..AppInfo::default()
     });
     let panels = |ctx: &egui::Context, world: &mut World| {
-        // The panels' stats come from what the window measures.
-        if let Some(status) = world.get_resource::<WindowStatus>().cloned() {
-            let mut info = world.resource_mut::<AppInfo>();
-            info.fps = status.frames_per_second;
-            info.adapter = status.adapter;
-        }
         overlay::show(ctx, world);
         ui::show(ctx, world);
     };
-    app::run(sim, app_options, panels).map_err(|error| match error {
+    window::run(sim, app_options, panels).map_err(|error| match error {
         AppError::DeviceLost(_) => Failure::DeviceLost(error.to_string()),
         _ => Failure::Run(error.to_string()),
     })

@@ -5,10 +5,10 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use orrery::compare_view::MethodComparison;
+use orrery::compare::method::MethodComparison;
+use orrery::compare::split::{self, SEPARATOR_PX, SplitRenderer};
 use orrery::gpu::{self, Gpu};
-use orrery::headless::{self, FORMAT, Image};
-use orrery::split_view::{self, SEPARATOR_PX, SplitRenderer};
+use orrery::offscreen::{self, FORMAT, Image};
 use orrery_systems::camera::Viewport;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
@@ -61,15 +61,15 @@ fn mean(image: &Image, rect: orrery::render::PixelRect) -> [f64; 3] {
 fn viewports_show_their_own_atmospheres_side_by_side() {
     let mut comparison = comparison(&["Earth", "Mars"], 3);
     let size = (2 * SIZE.0 + SEPARATOR_PX, SIZE.1);
-    comparison.update(0.0, &split_view::viewport_sizes(&comparison, size));
+    comparison.update(0.0, &split::viewport_sizes(&comparison, size));
     let gpu = Gpu::new(gpu::instance(), None).unwrap_or_else(|e| panic!("{e}"));
     let mut split = SplitRenderer::new(FORMAT);
-    let image = headless::capture(&gpu, size, |gpu, encoder, view| {
+    let image = offscreen::capture(&gpu, size, |gpu, encoder, view| {
         split.encode(&gpu.device, &gpu.queue, encoder, &comparison, view, size)?;
         Ok(())
     })
     .unwrap_or_else(|e| panic!("{e}"));
-    let rects = split_view::split(2, size);
+    let rects = split::split(2, size);
     assert_eq!((rects[0].width, rects[1].width), (SIZE.0, SIZE.0));
     let (earth, mars) = (mean(&image, rects[0]), mean(&image, rects[1]));
     // The separator between them is one dark grey, drawn by neither.

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use bevy_ecs::world::World;
-use orrery::compare_panel::{CompareState, LoadedScene, show};
+use orrery::compare::{CompareState, LoadedScene, show};
 use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::Camera;
 use orrery_systems::light::LightSelection;

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use bevy_ecs::entity::Entity;
 use glam::{DVec3, Mat4, Quat, Vec3};
 use orrery::gpu::{self, Gpu};
-use orrery::headless::{Headless, Image};
+use orrery::offscreen::{Headless, Image};
 use orrery::render::RenderError;
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, Scattering, scatter};
 use orrery_systems::frame::{
@@ -358,7 +358,7 @@ fn colours_that_do_not_match_the_mesh_are_an_error() {
     let light = &mut frame.bodies[0].lights[0];
     light.ground = Arc::new(light.ground[1..].to_vec());
     match headless.render(&frame, WIDTH, HEIGHT) {
-        Err(orrery::headless::HeadlessError::Render(RenderError::Frame(message))) => {
+        Err(orrery::offscreen::HeadlessError::Render(RenderError::Frame(message))) => {
             assert!(message.contains("ground"), "{message}");
         }
         other => panic!("expected a frame error, got {other:?}"),

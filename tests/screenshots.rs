@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 
 use orrery::gpu::{self, Gpu};
-use orrery::headless::{Headless, Image};
-use orrery::screenshot::render_view;
+use orrery::offscreen::screenshot::render_view;
+use orrery::offscreen::{Headless, Image};
 use orrery_systems::scene::Scene;
 use orrery_systems::view::ViewSpec;
 

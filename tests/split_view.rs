@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
+use orrery::compare::split::{self, SEPARATOR_PX, label, split};
 use orrery::render::PixelRect;
-use orrery::split_view::{self, SEPARATOR_PX, label, split};
 use orrery_systems::atmosphere::Atmosphere;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
@@ -147,7 +147,7 @@ fn each_label_is_drawn_over_its_own_viewport() {
         choice("Titan", None),
     ]);
     let ctx = egui::Context::default();
-    ctx.set_fonts(orrery::app::fonts());
+    ctx.set_fonts(orrery::ui::fonts());
     // Every character of the labels (β, ·) must be in the shipped fonts.
     ctx.set_missing_glyph_policy(egui::MissingGlyphPolicy::Panic);
     let screen = egui::vec2(1280.0, 720.0);
@@ -156,10 +156,10 @@ fn each_label_is_drawn_over_its_own_viewport() {
         ..Default::default()
     };
     // An area measures itself in its first frame.
-    ctx.run_ui(input(), |ctx| split_view::show_labels(ctx, &comparison))
+    ctx.run_ui(input(), |ctx| split::show_labels(ctx, &comparison))
         .textures_delta
         .clear();
-    let mut output = ctx.run_ui(input(), |ctx| split_view::show_labels(ctx, &comparison));
+    let mut output = ctx.run_ui(input(), |ctx| split::show_labels(ctx, &comparison));
     output.textures_delta.clear();
     let rects = split(3, (1280, 720));
     for (viewport, rect) in comparison.viewports.iter().zip(&rects) {

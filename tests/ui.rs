@@ -160,7 +160,7 @@ impl Harness {
     fn update_comparison(&mut self) {
         self.sim
             .world
-            .resource_mut::<orrery::compare_panel::CompareState>()
+            .resource_mut::<orrery::compare::CompareState>()
             .active()
             .expect("shown while the window is open")
             .update(DT, &[]);
@@ -568,7 +568,7 @@ fn follow_off_leaves_the_camera_where_it_is_and_on_picks_the_body_up() {
 /// Light elevation and pitch (degrees) of each compare viewport's camera,
 /// relative to its own body.
 fn compare_conditions(h: &Harness) -> Vec<(f64, f64)> {
-    use orrery::compare_panel::CompareState;
+    use orrery::compare::CompareState;
     use orrery_systems::body::WorldPosition;
     let state = h.sim.world.resource::<CompareState>();
     let comparison = state.comparison.as_ref().expect("a comparison");
@@ -594,7 +594,7 @@ fn compare_conditions(h: &Harness) -> Vec<(f64, f64)> {
 
 #[test]
 fn compare_controls_apply_live_and_hide_the_main_panels() {
-    use orrery::compare_panel::{CompareState, LoadedScene};
+    use orrery::compare::{CompareState, LoadedScene};
     let mut h = Harness::new(Path::new(SCENE));
     let scene = Scene::load(Path::new(SCENE)).unwrap();
     h.sim.world.insert_resource(LoadedScene(scene));
@@ -637,7 +637,7 @@ fn compare_controls_apply_live_and_hide_the_main_panels() {
 
 #[test]
 fn a_compare_variant_is_edited_live_and_reset() {
-    use orrery::compare_panel::{CompareState, LoadedScene};
+    use orrery::compare::{CompareState, LoadedScene};
     let mut h = Harness::new(Path::new(SCENE));
     h.sim
         .world
@@ -682,7 +682,7 @@ fn a_compare_variant_is_edited_live_and_reset() {
     }
     // The label names the variant.
     let viewport = &state.comparison.as_ref().unwrap().viewports[1];
-    assert!(orrery::split_view::label(viewport)[0].contains("variant"));
+    assert!(orrery::compare::split::label(viewport)[0].contains("variant"));
 
     h.click("Reset");
     h.update_comparison();

@@ -8,22 +8,26 @@ mod editor;
 pub mod help;
 mod labels;
 mod light;
+pub mod overlay;
+pub mod sliders;
 mod stats;
+pub mod table_image;
 mod time;
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 
 pub use editor::EditorState;
-pub(crate) use editor::atmosphere_sliders;
 
-use crate::compare_panel::{self, CompareState};
+use crate::compare::{self, CompareState};
 pub use labels::project;
 
-/// What the window knows and the panels show. The window inserts and
-/// updates it; without it the panels say "unknown" and cannot save.
+/// What the window knows and the panels show: the window keeps the frame
+/// rate and the adapter up to date, and whoever loads the scene sets its
+/// path. Without it the panels say "unknown" and cannot save.
 #[derive(Resource, Clone, Debug, Default, PartialEq)]
 pub struct AppInfo {
     /// Frames per second, averaged by the window.
@@ -93,7 +97,7 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         }
         stats::window(ctx, world, &mut state.stats_open);
         help::window(ctx, &mut state.help_open);
-        compare_panel::show(ctx, world);
+        compare::show(ctx, world);
     });
 }
 
@@ -134,4 +138,28 @@ fn focus(world: &World) -> Option<Entity> {
     world
         .get_resource::<orrery_systems::camera::Camera>()
         .and_then(|c| c.focus)
+}
+
+/// egui's usual fonts: Ubuntu Light for text, Hack for code.
+pub fn fonts() -> egui::FontDefinitions {
+    let mut fonts = egui::FontDefinitions::empty();
+    for (name, bytes) in [
+        ("Ubuntu-Light", epaint_default_fonts::UBUNTU_LIGHT),
+        ("Hack", epaint_default_fonts::HACK_REGULAR),
+    ] {
+        fonts.font_data.insert(
+            name.to_owned(),
+            Arc::new(egui::FontData::from_static(bytes)),
+        );
+    }
+    let family = |names: &[&str]| names.iter().map(|&name| name.to_owned()).collect();
+    fonts.families.insert(
+        egui::FontFamily::Proportional,
+        family(&["Ubuntu-Light", "Hack"]),
+    );
+    fonts.families.insert(
+        egui::FontFamily::Monospace,
+        family(&["Hack", "Ubuntu-Light"]),
+    );
+    fonts
 }

@@ -1,105 +1,20 @@
-//! The compare window: two to four atmospheres side by side under the same
-//! view, and the table method beside the brute-force reference.
-//!
-//! Its state is the [`CompareState`] resource. While the window is open
-//! with a comparison built, the window's 3D view is split into the
-//! comparison's viewports ([`crate::split_view`]); the controls here and a
-//! drag in any viewport change the shared view live.
+//! The compare window: which bodies and variants, the shared view's
+//! controls, the variant editor, and the table method beside the reference.
 
 use bevy_ecs::prelude::*;
 use orrery_systems::atmosphere::Atmosphere;
-use orrery_systems::compare::{
-    ALTITUDE_RANGE_M, Comparison, MAX_VIEWPORTS, SameView, ViewportChoice,
-};
+use orrery_systems::compare::{ALTITUDE_RANGE_M, Comparison, MAX_VIEWPORTS, ViewportChoice};
 use orrery_systems::scene::Scene;
 
-use crate::compare_view::MethodComparison;
-use crate::headless::Image;
-use crate::split_view;
-use crate::ui::atmosphere_sliders;
-
-/// The scene the window opened, from which compare mode builds its
-/// viewports.
-#[derive(Resource, Clone)]
-pub struct LoadedScene(pub Scene);
-
-/// Compare mode's state.
-#[derive(Resource)]
-pub struct CompareState {
-    pub open: bool,
-    /// Bodies and variants chosen, in viewport order.
-    pub choices: Vec<ViewportChoice>,
-    /// The conditions the next comparison is built under; once one is
-    /// built, a copy of its own, which the controls and drags change.
-    pub same_view: SameView,
-    /// The viewport whose variant the variant editor is editing.
-    pub editing: Option<usize>,
-    pub comparison: Option<Comparison>,
-    /// Why the last change could not be made.
-    pub error: Option<String>,
-    pub method: Option<MethodComparison>,
-    /// The method comparison's table, reference and heatmap pictures.
-    method_textures: Vec<(&'static str, egui::TextureHandle)>,
-}
-
-impl Default for CompareState {
-    fn default() -> Self {
-        Self::with_bodies(&["Earth", "Mars", "Titan"])
-    }
-}
+use super::method::MethodComparison;
+use super::split;
+use super::{CompareState, LoadedScene};
+use crate::offscreen::Image;
+use crate::ui::sliders::atmosphere_sliders;
 
 /// Width of the method comparison's pictures, pixels; their height
 /// follows the first viewport's aspect.
 const METHOD_PICTURE_WIDTH_PX: u32 = 400;
-/// Mesh resolution of the viewports: the window's.
-const SUBDIVISIONS: u32 = orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
-
-impl CompareState {
-    /// Closed, with a viewport for each of `bodies` under the default
-    /// view, not yet built.
-    pub fn with_bodies(bodies: &[&str]) -> Self {
-        Self {
-            open: false,
-            choices: bodies
-                .iter()
-                .map(|b| ViewportChoice {
-                    body: b.to_string(),
-                    variant: None,
-                })
-                .collect(),
-            same_view: SameView::default(),
-            editing: None,
-            comparison: None,
-            error: None,
-            method: None,
-            method_textures: Vec::new(),
-        }
-    }
-
-    /// Builds the viewports from the choices and the shared view; keeps the
-    /// previous comparison and says why when that fails.
-    pub fn apply(&mut self, scene: &Scene) {
-        match Comparison::new(scene, &self.choices, self.same_view, SUBDIVISIONS) {
-            Ok(comparison) => {
-                self.comparison = Some(comparison);
-                self.method = None;
-                self.error = None;
-            }
-            Err(error) => self.error = Some(error),
-        }
-    }
-
-    /// The comparison the window splits its view into: the built one,
-    /// while the compare window is open.
-    pub fn shown(&self) -> Option<&Comparison> {
-        self.comparison.as_ref().filter(|_| self.open)
-    }
-
-    /// [`CompareState::shown`], to change.
-    pub fn active(&mut self) -> Option<&mut Comparison> {
-        self.comparison.as_mut().filter(|_| self.open)
-    }
-}
 
 /// The atmosphere viewport `index` shows or will show: its variant, or its
 /// body's own; `None` for an airless body.
@@ -123,7 +38,7 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
     }
     let state = &mut *state;
     if let Some(comparison) = &state.comparison {
-        split_view::show_labels(ctx, comparison);
+        split::show_labels(ctx, comparison);
     }
     let mut open = true;
     egui::Window::new("Compare atmospheres")

@@ -7,7 +7,7 @@ use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
 use orrery_systems::view::ViewSpec;
 
-use crate::headless::{Headless, Image};
+use super::{Headless, Image};
 
 /// Renders `view` of `scene` at `width` × `height` pixels with meshes of
 /// `subdivisions` (the window's default is [`DEFAULT_SUBDIVISIONS`]).

@@ -3,13 +3,13 @@
 //! heatmap between them. These are offscreen pictures, shown in the
 //! compare window, drawn on a device of their own since the UI that shows
 //! them has no hold on the window's; the viewports themselves are drawn
-//! into the window by [`crate::split_view`].
+//! into the window by [`crate::compare::split`].
 
 use orrery_systems::body::srgb_to_linear;
 use orrery_systems::compare::{Comparison, ReferenceJob, SameView};
 
 use crate::gpu::{self, Gpu};
-use crate::headless::{self, FORMAT, Image};
+use crate::offscreen::{self, FORMAT, Image};
 use crate::render::Renderer;
 
 /// The table method, the reference and their difference for one viewport.
@@ -66,10 +66,10 @@ impl MethodComparison {
             .first()
             .ok_or("no viewport to compare")?;
         let frame = viewport.sim.frame();
-        let table = headless::render_frame(&self.gpu, &mut self.table, frame, size)
+        let table = offscreen::render_frame(&self.gpu, &mut self.table, frame, size)
             .map_err(|e| e.to_string())?;
         let reference =
-            headless::render_frame(&self.gpu, &mut self.reference, &self.job.frame(frame), size)
+            offscreen::render_frame(&self.gpu, &mut self.reference, &self.job.frame(frame), size)
                 .map_err(|e| e.to_string())?;
         self.heatmap = Some(Heatmap::between(&table, &reference));
         self.table_image = Some(table);

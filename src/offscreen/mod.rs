@@ -1,4 +1,7 @@
-//! Offscreen rendering to RGBA8 bytes and PNG files, with no window.
+//! Offscreen rendering to RGBA8 bytes and PNG files, with no window: the
+//! frames themselves here, and whole views of a scene in [`screenshot`].
+
+pub mod screenshot;
 
 use std::fmt;
 use std::fs::File;

@@ -5,18 +5,18 @@ use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use orrery_systems::camera::CameraRig;
 
-use crate::app::WindowStatus;
-use crate::compare_panel::CompareState;
-use crate::input::{COMPARE_HINT, CONTROLS_HINT};
+use super::AppInfo;
+use crate::compare::CompareState;
+use crate::window::input::{COMPARE_HINT, CONTROLS_HINT};
 
-/// Builds the overlay from the world; a UI hook for [`crate::app::run`].
+/// Builds the overlay from the world; a UI hook for [`crate::window::run`].
 pub fn show(ctx: &egui::Context, world: &mut World) {
     let place = camera_place(world);
     let comparing = world
         .get_resource::<CompareState>()
         .and_then(CompareState::shown)
         .is_some();
-    let Some(status) = world.get_resource::<WindowStatus>() else {
+    let Some(status) = world.get_resource::<AppInfo>() else {
         return;
     };
     egui::Area::new(egui::Id::unique("status"))
@@ -24,7 +24,7 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         .interactable(false)
         .show(ctx, |ui| {
             egui::Frame::popup(ui.style()).show(ui, |ui| {
-                ui.label(format!("{:.0} frames/s", status.frames_per_second));
+                ui.label(format!("{:.0} frames/s", status.fps));
                 ui.label(&status.adapter);
                 ui.label(place);
                 ui.weak(if comparing {
@@ -71,7 +71,7 @@ mod tests {
     fn draw(world: &mut World) -> String {
         let ctx = egui::Context::default();
         // Every character of the overlay must be in the shipped fonts.
-        ctx.set_fonts(crate::app::fonts());
+        ctx.set_fonts(crate::ui::fonts());
         ctx.set_missing_glyph_policy(egui::MissingGlyphPolicy::Panic);
         // The first frame loads the fonts and sizes the areas; the second
         // is what a user sees.
@@ -99,9 +99,10 @@ mod tests {
         let mut world = World::new();
         let earth = world.spawn(Name::new("Earth")).id();
         world.insert_resource(CameraRig::Body(BodyView::orbit(earth, 1e7)));
-        world.insert_resource(WindowStatus {
+        world.insert_resource(AppInfo {
             adapter: "llvmpipe (Vulkan, Cpu)".into(),
-            frames_per_second: 59.6,
+            fps: 59.6,
+            scene_path: None,
         });
         let text = draw(&mut world);
         for expected in ["60 frames/s", "llvmpipe (Vulkan, Cpu)", "at Earth", "F1"] {

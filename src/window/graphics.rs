@@ -1,0 +1,412 @@
+//! The window's surface and everything drawn into it: the device, the
+//! renderers, and egui's input state and renderer.
+
+use std::sync::{Arc, Mutex};
+
+use bevy_ecs::world::World;
+use orrery_systems::compare::Comparison;
+use orrery_systems::frame::FrameData;
+use winit::dpi::PhysicalSize;
+use winit::event_loop::ActiveEventLoop;
+use winit::window::Window;
+
+use super::error::{AppError, no_display};
+use crate::compare::split::SplitRenderer;
+use crate::gpu::Gpu;
+use crate::offscreen::{Image, Readback};
+use crate::render::{PixelRect, Renderer};
+
+/// The window and everything drawn into it.
+pub(super) struct Graphics {
+    surface: wgpu::Surface<'static>,
+    pub(super) config: wgpu::SurfaceConfiguration,
+    pub(super) window: Arc<Window>,
+    pub(super) gpu: Gpu,
+    renderer: Renderer,
+    /// Compare mode's viewports' renderers.
+    split: SplitRenderer,
+    /// Whether the surface's textures can be copied from, for a
+    /// screenshot; if not, its frame is drawn again into one that can.
+    surface_copies: bool,
+    pub(super) egui: egui_winit::State,
+    egui_renderer: egui_wgpu::Renderer,
+    /// Set from wgpu's callbacks, which may run on any thread: a lost
+    /// device or an error that escaped every error scope.
+    alarm: Arc<Mutex<Option<AppError>>>,
+}
+
+impl Graphics {
+    /// Opens the window; `screenshot` says whether a frame will be read
+    /// back from it.
+    pub(super) fn new(event_loop: &ActiveEventLoop, screenshot: bool) -> Result<Self, AppError> {
+        let attributes = Window::default_attributes()
+            .with_title("Orrery")
+            .with_inner_size(PhysicalSize::new(1280, 720));
+        let window = Arc::new(
+            event_loop
+                .create_window(attributes)
+                .map_err(|e| no_display(&e))?,
+        );
+        // The display handle lets backends that need one for presenting
+        // (GL on Wayland) use this window's display.
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(
+                Box::new(event_loop.owned_display_handle()),
+            ));
+        let surface = instance
+            .create_surface(window.clone())
+            .map_err(|e| AppError::Surface(e.to_string()))?;
+        let gpu = Gpu::new(instance, Some(&surface)).map_err(AppError::Gpu)?;
+        let capabilities = surface.get_capabilities(&gpu.adapter);
+        let format = choose_format(&capabilities.formats).ok_or_else(|| {
+            AppError::Surface(format!("{} offers no surface format", gpu.describe()))
+        })?;
+        let size = window.inner_size();
+        // Copying from the surface can cost a driver its framebuffer
+        // compression, so it is asked for only for a screenshot; where it
+        // is not offered, the screenshot's frame is drawn twice.
+        let surface_copies =
+            screenshot && capabilities.usages.contains(wgpu::TextureUsages::COPY_SRC);
+        let usage = if surface_copies {
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC
+        } else {
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+        };
+        let config = wgpu::SurfaceConfiguration {
+            usage,
+            format,
+            width: size.width,
+            height: size.height,
+            // Every adapter supports FIFO, and it spares the CPU from
+            // drawing frames the screen never shows.
+            present_mode: wgpu::PresentMode::AutoVsync,
+            desired_maximum_frame_latency: 2,
+            alpha_mode: capabilities
+                .alpha_modes
+                .first()
+                .copied()
+                .unwrap_or(wgpu::CompositeAlphaMode::Auto),
+            view_formats: Vec::new(),
+            // Plain sRGB: the tone map writes display values, not HDR.
+            color_space: wgpu::SurfaceColorSpace::Auto,
+        };
+
+        let alarm = Arc::new(Mutex::new(None));
+        let lost = alarm.clone();
+        gpu.device.set_device_lost_callback(move |reason, message| {
+            // Dropping the device on exit reports `Destroyed`; only a loss
+            // while running is an error.
+            if reason != wgpu::DeviceLostReason::Destroyed {
+                raise(
+                    &lost,
+                    AppError::DeviceLost(format!("{reason:?}: {message}")),
+                );
+            }
+        });
+        let uncaptured = alarm.clone();
+        gpu.device.on_uncaptured_error(Arc::new(move |error| {
+            raise(&uncaptured, AppError::Wgpu(error.to_string()));
+        }));
+
+        let renderer = Renderer::new(&gpu.device, format).map_err(AppError::Render)?;
+        let egui_ctx = egui::Context::default();
+        egui_ctx.set_fonts(crate::ui::fonts());
+        let max_texture_side = gpu.device.limits().max_texture_dimension_2d as usize;
+        let egui = egui_winit::State::new(
+            egui_ctx,
+            egui::ViewportId::ROOT,
+            event_loop,
+            Some(window.scale_factor() as f32),
+            window.theme(),
+            Some(max_texture_side),
+        );
+        let egui_renderer =
+            egui_wgpu::Renderer::new(&gpu.device, format, egui_wgpu::RendererOptions::default());
+        let graphics = Self {
+            surface,
+            config,
+            window,
+            gpu,
+            renderer,
+            split: SplitRenderer::new(format),
+            surface_copies,
+            egui,
+            egui_renderer,
+            alarm,
+        };
+        graphics.configure();
+        Ok(graphics)
+    }
+
+    /// Applies the configuration, unless the window is minimised: a
+    /// surface cannot have a zero side.
+    fn configure(&self) {
+        if self.config.width > 0 && self.config.height > 0 {
+            self.surface.configure(&self.gpu.device, &self.config);
+        }
+    }
+
+    pub(super) fn resize(&mut self, size: PhysicalSize<u32>) {
+        // A window larger than the adapter's textures shows the frame
+        // stretched rather than failing.
+        let limit = self.gpu.device.limits().max_texture_dimension_2d;
+        self.config.width = size.width.min(limit);
+        self.config.height = size.height.min(limit);
+        self.configure();
+    }
+
+    /// The surface's size in pixels; a side is 0 while minimised.
+    pub(super) fn size(&self) -> (u32, u32) {
+        (self.config.width, self.config.height)
+    }
+
+    /// Runs the UI's pass over `world` and uploads the textures it made.
+    pub(super) fn run_ui(
+        &mut self,
+        ui: &mut impl FnMut(&egui::Context, &mut World),
+        world: &mut World,
+    ) -> UiFrame {
+        let raw_input = self.egui.take_egui_input(&self.window);
+        let output = self
+            .egui
+            .egui_ctx()
+            .run_pass(raw_input, |ctx| ui(ctx, world));
+        self.egui
+            .handle_platform_output(&self.window, output.platform_output);
+        let primitives = self
+            .egui
+            .egui_ctx()
+            .tessellate(output.shapes, output.pixels_per_point);
+        let mut textures = output.textures_delta;
+        // Texture updates go in even if the frame is then skipped: egui
+        // sends each only once.
+        for (id, deltas) in textures.set.drain() {
+            for delta in &deltas {
+                self.egui_renderer
+                    .update_texture(&self.gpu.device, &self.gpu.queue, id, delta);
+            }
+        }
+        UiFrame {
+            primitives,
+            screen: egui_wgpu::ScreenDescriptor {
+                size_in_pixels: [self.config.width, self.config.height],
+                pixels_per_point: output.pixels_per_point,
+            },
+            freed: textures.free.drain().collect(),
+        }
+    }
+
+    /// Lets go of the textures the UI no longer uses, once its frame is
+    /// drawn.
+    pub(super) fn free_textures(&mut self, ui: UiFrame) {
+        for id in &ui.freed {
+            self.egui_renderer.free_texture(id);
+        }
+    }
+
+    /// Draws `picture` and the UI over it into the window and presents
+    /// them, reading the frame back when `capture` is set.
+    pub(super) fn draw(
+        &mut self,
+        picture: Picture<'_>,
+        ui: &UiFrame,
+        capture: bool,
+    ) -> Result<Drawn, AppError> {
+        let (primitives, screen) = (ui.primitives.as_slice(), &ui.screen);
+        let texture = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(texture) => texture,
+            wgpu::CurrentSurfaceTexture::Suboptimal(texture) => {
+                // Still drawable; the new configuration applies from the
+                // next frame.
+                self.configure();
+                texture
+            }
+            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
+                return Ok(Drawn::Skipped);
+            }
+            wgpu::CurrentSurfaceTexture::Outdated => {
+                self.configure();
+                return Ok(Drawn::Skipped);
+            }
+            wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface = self
+                    .gpu
+                    .instance
+                    .create_surface(self.window.clone())
+                    .map_err(|e| AppError::Surface(e.to_string()))?;
+                self.configure();
+                return Ok(Drawn::Skipped);
+            }
+            wgpu::CurrentSurfaceTexture::Validation => {
+                return Err(AppError::Surface("the window's surface was refused".into()));
+            }
+        };
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        let view = texture.texture.create_view(&Default::default());
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("window frame"),
+        });
+        let callbacks =
+            self.egui_renderer
+                .update_buffers(device, queue, &mut encoder, primitives, screen);
+        self.encode(&mut encoder, picture, &view, primitives, screen)?;
+        let readback = if capture {
+            Some(self.record_readback(
+                &mut encoder,
+                &texture.texture,
+                picture,
+                primitives,
+                screen,
+            )?)
+        } else {
+            None
+        };
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        queue.submit(callbacks.into_iter().chain([encoder.finish()]));
+        self.window.pre_present_notify();
+        queue.present(texture);
+        let image = readback
+            .map(|readback| readback.finish(device))
+            .transpose()
+            .map_err(|e| AppError::Screenshot(e.to_string()))?;
+        Ok(Drawn::Presented(image))
+    }
+
+    /// Records `picture` and then the UI over it into `view`, a view of a
+    /// texture the size and format of the surface's.
+    fn encode(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        picture: Picture<'_>,
+        view: &wgpu::TextureView,
+        primitives: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) -> Result<(), AppError> {
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        let size = (self.config.width, self.config.height);
+        match picture {
+            Picture::Main(frame) => {
+                self.renderer
+                    .encode(device, queue, encoder, frame, view, PixelRect::whole(size))
+            }
+            Picture::Split(comparison) => self
+                .split
+                .encode(device, queue, encoder, comparison, view, size),
+        }
+        .map_err(AppError::Render)?;
+        let mut pass = encoder
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("egui"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        // Over the scene just drawn.
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                ..Default::default()
+            })
+            .forget_lifetime();
+        self.egui_renderer.render(&mut pass, primitives, screen);
+        Ok(())
+    }
+
+    /// Records the copy of the frame in `surface` to the CPU; where the
+    /// surface cannot be copied from, the frame is drawn a second time,
+    /// identically, into a texture that can.
+    fn record_readback(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        surface: &wgpu::Texture,
+        picture: Picture<'_>,
+        primitives: &[egui::ClippedPrimitive],
+        screen: &egui_wgpu::ScreenDescriptor,
+    ) -> Result<Readback, AppError> {
+        let device = &self.gpu.device;
+        let screenshot_error =
+            |e: crate::offscreen::HeadlessError| AppError::Screenshot(e.to_string());
+        if self.surface_copies {
+            return Readback::record(device, encoder, surface).map_err(screenshot_error);
+        }
+        let copy = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("screenshot"),
+            size: surface.size(),
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: self.config.format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = copy.create_view(&Default::default());
+        self.encode(encoder, picture, &view, primitives, screen)?;
+        Readback::record(&self.gpu.device, encoder, &copy).map_err(screenshot_error)
+    }
+
+    /// The first error a wgpu callback raised, if any.
+    pub(super) fn take_alarm(&self) -> Option<AppError> {
+        self.alarm.lock().ok()?.take()
+    }
+}
+
+/// What the UI drew this frame, ready to draw over the picture.
+pub(super) struct UiFrame {
+    primitives: Vec<egui::ClippedPrimitive>,
+    screen: egui_wgpu::ScreenDescriptor,
+    /// Textures to free once the frame is drawn.
+    freed: Vec<egui::TextureId>,
+}
+
+/// What the window shows.
+#[derive(Clone, Copy)]
+pub(super) enum Picture<'a> {
+    /// The main 3D view.
+    Main(&'a FrameData),
+    /// Compare mode's viewports, side by side.
+    Split(&'a Comparison),
+}
+
+/// What [`Graphics::draw`] did.
+pub(super) enum Drawn {
+    /// The surface gave no texture this time; the frame should be tried
+    /// again.
+    Skipped,
+    /// The frame is on screen, and read back if that was asked for.
+    Presented(Option<Image>),
+}
+
+/// Keeps the first error raised; later ones are usually its consequences.
+fn raise(alarm: &Mutex<Option<AppError>>, error: AppError) {
+    if let Ok(mut slot) = alarm.lock() {
+        slot.get_or_insert(error);
+    }
+}
+
+/// An sRGB format if the surface offers one, else its first: the renderer
+/// encodes sRGB itself for linear formats, but a hardware encoding is free.
+fn choose_format(formats: &[wgpu::TextureFormat]) -> Option<wgpu::TextureFormat> {
+    formats
+        .iter()
+        .copied()
+        .find(wgpu::TextureFormat::is_srgb)
+        .or_else(|| formats.first().copied())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wgpu::TextureFormat::{Bgra8Unorm, Bgra8UnormSrgb, Rgba16Float};
+
+    #[test]
+    fn srgb_surface_formats_come_first() {
+        assert_eq!(
+            choose_format(&[Bgra8Unorm, Rgba16Float, Bgra8UnormSrgb]),
+            Some(Bgra8UnormSrgb)
+        );
+        assert_eq!(choose_format(&[Rgba16Float, Bgra8Unorm]), Some(Rgba16Float));
+        assert_eq!(choose_format(&[]), None);
+    }
+}

@@ -1,0 +1,391 @@
+//! The window: a winit event loop that feeds input to the simulation, draws
+//! its frames with the renderer, and puts an egui UI on top.
+//!
+//! Each redraw runs input, one simulation update, the UI, the scene and
+//! the UI's drawing, in that order, so the UI always shows the frame it is
+//! drawn over. In compare mode the update and the scene are those of the
+//! comparison's viewports, split across the window, and the main view
+//! waits.
+
+mod error;
+mod graphics;
+pub mod input;
+
+use std::io::{self, Write};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use bevy_ecs::prelude::*;
+use orrery_systems::camera::{Camera, CameraInput, CameraRig, Viewport};
+use orrery_systems::compare::Comparison;
+use orrery_systems::simulation::Simulation;
+use winit::application::ApplicationHandler;
+use winit::event::{KeyEvent, StartCause, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
+use winit::keyboard::PhysicalKey;
+use winit::window::WindowId;
+
+use error::no_display;
+pub use error::{AppError, HEADLESS_COMMAND};
+use graphics::{Drawn, Graphics, Picture};
+use input::{InputState, KeyAction};
+
+use crate::compare::CompareState;
+use crate::compare::split;
+use crate::offscreen::Image;
+use crate::ui::AppInfo;
+
+/// How the window runs.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Options {
+    /// Close after drawing this many frames (for tests and timing).
+    pub frames: Option<u64>,
+    /// Where to save the last of those frames as a PNG, as the window
+    /// showed it, UI and all.
+    pub screenshot: Option<PathBuf>,
+}
+
+/// Opens the window on `sim` and runs until it is closed, Esc is pressed or
+/// `options.frames` frames are drawn. `ui` builds the egui UI every frame
+/// from the world, which holds the window's [`AppInfo`];
+/// [`crate::ui::overlay::show`] is the basic one.
+pub fn run(
+    mut sim: Simulation,
+    options: Options,
+    ui: impl FnMut(&egui::Context, &mut World),
+) -> Result<(), AppError> {
+    let event_loop = EventLoop::new().map_err(|e| no_display(&e))?;
+    sim.world.init_resource::<AppInfo>();
+    let mut app = App {
+        sim,
+        options,
+        ui,
+        graphics: None,
+        input: InputState::default(),
+        frame_rate: FrameRate::default(),
+        last_frame: None,
+        first_frame: None,
+        frames_drawn: 0,
+        result: Ok(()),
+    };
+    event_loop
+        .run_app(&mut app)
+        .map_err(|e| AppError::EventLoop(e.to_string()))?;
+    app.result?;
+    if let (Some(frames), Some(start)) = (app.options.frames, app.first_frame) {
+        let seconds = start.elapsed().as_secs_f64();
+        // A report for whoever asked for a fixed number of frames; a closed
+        // standard output loses nothing else.
+        let _ = writeln!(
+            io::stdout(),
+            "drew {frames} frames in {seconds:.2} s ({:.1} frames/s)",
+            app.frames_drawn as f64 / seconds.max(1e-9)
+        );
+    }
+    Ok(())
+}
+
+struct App<U> {
+    sim: Simulation,
+    options: Options,
+    ui: U,
+    /// Made when the event loop first resumes, as winit requires.
+    graphics: Option<Graphics>,
+    input: InputState,
+    frame_rate: FrameRate,
+    last_frame: Option<Instant>,
+    first_frame: Option<Instant>,
+    frames_drawn: u64,
+    result: Result<(), AppError>,
+}
+
+/// Frames per second, counted over spans of about half a second so that
+/// the figure is steady enough to read.
+#[derive(Clone, Copy, Debug, Default)]
+struct FrameRate {
+    frames: u32,
+    elapsed_s: f64,
+}
+
+impl FrameRate {
+    const SPAN_S: f64 = 0.5;
+
+    /// Counts a frame that took `delta_s`; at the end of each span, the
+    /// rate over it.
+    fn tick(&mut self, delta_s: f64) -> Option<f64> {
+        self.frames += 1;
+        self.elapsed_s += delta_s.max(0.0);
+        if self.elapsed_s < Self::SPAN_S {
+            return None;
+        }
+        let rate = f64::from(self.frames) / self.elapsed_s;
+        *self = Self::default();
+        Some(rate)
+    }
+}
+
+/// How long a window whose frame could not be shown (occluded, or its
+/// surface timed out) waits before drawing again.
+const SKIPPED_RETRY: Duration = Duration::from_millis(100);
+
+/// Compare mode's comparison, while the window shows it split.
+fn shown_comparison(world: &World) -> Option<&Comparison> {
+    world.get_resource::<CompareState>()?.shown()
+}
+
+fn shown_comparison_mut(world: &mut World) -> Option<&mut Comparison> {
+    world
+        .get_resource_mut::<CompareState>()?
+        .into_inner()
+        .active()
+}
+
+/// Writes the window's frame to `path`. The window is opaque, whatever
+/// alpha the UI left in the surface.
+fn save_screenshot(mut image: Image, path: &std::path::Path) -> Result<(), AppError> {
+    for pixel in image.rgba.chunks_exact_mut(4) {
+        pixel[3] = u8::MAX;
+    }
+    image
+        .write_png(path)
+        .map_err(|e| AppError::Screenshot(e.to_string()))
+}
+
+/// Takes the camera off its body, where it is, so that the flight keys
+/// move it.
+fn detach_camera(world: &mut World) {
+    let camera = *world.resource::<Camera>();
+    world.insert_resource(CameraRig::Absolute {
+        position_m: camera.position,
+        orientation: camera.orientation,
+    });
+}
+
+impl<U: FnMut(&egui::Context, &mut World)> App<U> {
+    /// Stops the event loop with `error`, or with the error a wgpu callback
+    /// raised first, which is the cause of whatever failed after it.
+    fn fail(&mut self, event_loop: &ActiveEventLoop, error: AppError) {
+        let alarm = self.graphics.as_ref().and_then(Graphics::take_alarm);
+        self.result = Err(alarm.unwrap_or(error));
+        event_loop.exit();
+    }
+
+    fn key(&mut self, event_loop: &ActiveEventLoop, event: &KeyEvent, consumed: bool) {
+        // Releases always reach the camera, so that a key egui took the
+        // focus from is not held for ever.
+        let PhysicalKey::Code(code) = event.physical_key else {
+            return;
+        };
+        if consumed && event.state.is_pressed() {
+            return;
+        }
+        match self.input.key(code, event.state, event.repeat) {
+            Some(KeyAction::Quit) => event_loop.exit(),
+            Some(KeyAction::FreeFlight) => detach_camera(&mut self.sim.world),
+            None => {}
+        }
+    }
+
+    fn redraw(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(graphics) = &mut self.graphics else {
+            return;
+        };
+        if let Some(error) = graphics.take_alarm() {
+            return self.fail(event_loop, error);
+        }
+        let size = graphics.size();
+        if size.0 == 0 || size.1 == 0 {
+            // Minimised: nothing to draw, and the `Resized` that restores
+            // the window asks for the next frame. The clock stops meanwhile
+            // rather than leaping forward on restore.
+            self.last_frame = None;
+            return;
+        }
+        let delta_s = self.tick();
+        self.step_world(delta_s, size);
+        let Some(graphics) = &mut self.graphics else {
+            return;
+        };
+        let ui = graphics.run_ui(&mut self.ui, &mut self.sim.world);
+        let picture = match shown_comparison(&self.sim.world) {
+            Some(comparison) => Picture::Split(comparison),
+            None => Picture::Main(self.sim.frame()),
+        };
+        let last = self
+            .options
+            .frames
+            .is_some_and(|n| self.frames_drawn + 1 >= n);
+        let capture = last && self.options.screenshot.is_some();
+        let drawn = graphics.draw(picture, &ui, capture);
+        graphics.free_textures(ui);
+        self.finish_frame(event_loop, drawn);
+    }
+
+    /// The time since the last frame, seconds, and the frame rate's count.
+    fn tick(&mut self) -> f64 {
+        let now = Instant::now();
+        let delta_s = self
+            .last_frame
+            .map_or(0.0, |last| (now - last).as_secs_f64());
+        self.last_frame = Some(now);
+        self.first_frame.get_or_insert(now);
+        if let Some(rate) = self.frame_rate.tick(delta_s) {
+            self.sim.world.resource_mut::<AppInfo>().fps = rate;
+        }
+        delta_s
+    }
+
+    /// Hands this frame's input to what the window shows, the comparison's
+    /// viewports or the main view, and advances it by `delta_s`.
+    fn step_world(&mut self, delta_s: f64, (width, height): (u32, u32)) {
+        let mut input = self.input.take();
+        let world = &mut self.sim.world;
+        if let Some(comparison) = shown_comparison_mut(world) {
+            // A drag in any viewport turns them all and the wheel moves them
+            // all up or down; the main view, hidden, stands still meanwhile.
+            comparison.turn(std::mem::take(&mut input.drag_px));
+            comparison.zoom(std::mem::take(&mut input.zoom_steps));
+            let sizes = split::viewport_sizes(comparison, (width, height));
+            comparison.update(delta_s, &sizes);
+        } else {
+            *world.resource_mut::<CameraInput>() = input;
+            world.insert_resource(Viewport {
+                width_px: width,
+                height_px: height,
+            });
+            self.sim.update(delta_s);
+        }
+    }
+
+    /// Saves the screenshot a presented frame carries, retries a skipped
+    /// one shortly, and asks for the next frame or stops after the last.
+    fn finish_frame(&mut self, event_loop: &ActiveEventLoop, drawn: Result<Drawn, AppError>) {
+        match drawn {
+            Ok(Drawn::Presented(image)) => {
+                if let (Some(image), Some(path)) = (image, &self.options.screenshot)
+                    && let Err(error) = save_screenshot(image, path)
+                {
+                    return self.fail(event_loop, error);
+                }
+            }
+            Ok(Drawn::Skipped) => {
+                // Off screen (occluded) or not ready: try again shortly
+                // rather than at once, which would spin a core on frames
+                // nobody sees.
+                event_loop.set_control_flow(ControlFlow::WaitUntil(Instant::now() + SKIPPED_RETRY));
+                return;
+            }
+            Err(error) => return self.fail(event_loop, error),
+        }
+        self.frames_drawn += 1;
+        if self.options.frames.is_some_and(|n| self.frames_drawn >= n) {
+            event_loop.exit();
+        } else if let Some(graphics) = &self.graphics {
+            graphics.window.request_redraw();
+        }
+    }
+}
+
+impl<U: FnMut(&egui::Context, &mut World)> ApplicationHandler for App<U> {
+    fn new_events(&mut self, event_loop: &ActiveEventLoop, cause: StartCause) {
+        // The wait after a skipped frame is over.
+        if let StartCause::ResumeTimeReached { .. } = cause {
+            event_loop.set_control_flow(ControlFlow::Wait);
+            if let Some(graphics) = &self.graphics {
+                graphics.window.request_redraw();
+            }
+        }
+    }
+
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.graphics.is_some() {
+            return;
+        }
+        match Graphics::new(event_loop, self.options.screenshot.is_some()) {
+            Ok(graphics) => {
+                let adapter = graphics.gpu.describe();
+                // A status line for the terminal; a closed standard output
+                // must not stop the window.
+                let _ = writeln!(
+                    io::stdout(),
+                    "orrery: drawing with {adapter}, surface {:?}",
+                    graphics.config.format
+                );
+                self.sim.world.resource_mut::<AppInfo>().adapter = adapter;
+                graphics.window.request_redraw();
+                self.graphics = Some(graphics);
+            }
+            Err(error) => self.fail(event_loop, error),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
+        let Some(graphics) = &mut self.graphics else {
+            return;
+        };
+        let consumed = graphics
+            .egui
+            .on_window_event(&graphics.window, &event)
+            .consumed;
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                graphics.resize(size);
+                graphics.window.request_redraw();
+            }
+            WindowEvent::Focused(false) => self.input.release_all(),
+            WindowEvent::Occluded(false) => graphics.window.request_redraw(),
+            WindowEvent::KeyboardInput { event, .. } => self.key(event_loop, &event, consumed),
+            // As with keys, a release always gets through.
+            WindowEvent::MouseInput { state, button, .. } if !consumed || !state.is_pressed() => {
+                self.input.mouse_button(button, state);
+            }
+            // Followed even over the UI, so that the next drag starts from
+            // where the cursor really is.
+            WindowEvent::CursorMoved { position, .. } => self.input.cursor_moved(position),
+            WindowEvent::CursorLeft { .. } => self.input.cursor_left(),
+            WindowEvent::MouseWheel { delta, .. } if !consumed => {
+                self.input.wheel(delta, graphics.window.scale_factor());
+            }
+            WindowEvent::RedrawRequested => self.redraw(event_loop),
+            _ => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_rate_over_half_seconds() {
+        let mut rate = FrameRate::default();
+        // 1/64 s adds up to half a second exactly.
+        for _ in 0..31 {
+            assert_eq!(rate.tick(1.0 / 64.0), None);
+        }
+        assert_eq!(rate.tick(1.0 / 64.0), Some(64.0));
+        // A long stall is reported at once, and negative time is ignored.
+        assert_eq!(rate.tick(-1.0), None);
+        assert_eq!(rate.tick(2.0), Some(1.0));
+    }
+
+    #[test]
+    fn detaching_keeps_the_camera_where_it_is() {
+        let mut world = World::new();
+        let camera = Camera {
+            position: glam::DVec3::new(1.0, 2.0, 3.0),
+            ..Camera::default()
+        };
+        world.insert_resource(camera);
+        world.insert_resource(CameraRig::default());
+        detach_camera(&mut world);
+        assert_eq!(
+            *world.resource::<CameraRig>(),
+            CameraRig::Absolute {
+                position_m: camera.position,
+                orientation: camera.orientation,
+            }
+        );
+    }
+}
