@@ -1,6 +1,7 @@
 // Per-body and per-light constants and the phase functions, shared by the
 // ground and sky shaders. Keep `Body` in sync with `BodyUniform` and `Light`
-// with `LightUniform` in systems/src/frame.rs, and the phase functions with
+// with `LightUniform` in systems/src/frame.rs (src/render/layout.rs checks
+// that they agree), and the phase functions with
 // systems/src/atmosphere/phase.rs.
 
 struct Body {

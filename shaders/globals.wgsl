@@ -1,5 +1,6 @@
 // Frame constants shared by the scene shaders; prepended to them by
-// src/render/shader.rs. Keep in sync with `Globals` in src/render/mod.rs.
+// src/render/shader.rs. Keep in sync with `Globals` in src/render/mod.rs;
+// src/render/layout.rs checks that they agree.
 
 struct Globals {
     // Camera-relative world (metres, world axes) to clip space: reversed-Z

@@ -1,5 +1,7 @@
 // Stars (src/render/star.rs): one camera-facing quad per star, wide enough
-// for its glow, shaded per pixel from the angle to the star's centre.
+// for its glow, shaded per pixel from the angle to the star's centre. Keep
+// `StarIn` in sync with `StarDraw` in systems/src/frame.rs;
+// src/render/layout.rs checks that they agree.
 
 struct StarIn {
     // Centre relative to the camera (m), world axes; w is the radius (m).

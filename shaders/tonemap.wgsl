@@ -1,5 +1,6 @@
 // Tone map (src/render/tonemap.rs): HDR radiance to the output, 1 - exp(-k L).
-// Keep `Tonemap` in sync with `TonemapUniform` in src/render/tonemap.rs.
+// Keep `Tonemap` in sync with `TonemapUniform` in src/render/tonemap.rs;
+// src/render/layout.rs checks that they agree.
 
 struct Tonemap {
     // Exposure k, dimensionless.
@@ -8,7 +9,7 @@ struct Tonemap {
     encode_srgb: u32,
     // Top-left corner of the output rectangle, pixels: the HDR texture
     // covers only that rectangle.
-    origin: vec2<u32>,
+    origin_px: vec2<u32>,
 }
 
 @group(0) @binding(0) var<uniform> tonemap: Tonemap;
@@ -27,7 +28,7 @@ fn srgb(linear: vec3<f32>) -> vec3<f32> {
 
 @fragment
 fn fs_main(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
-    let radiance = max(textureLoad(hdr, vec2<i32>(position.xy) - vec2<i32>(tonemap.origin), 0).rgb, vec3<f32>(0.0));
+    let radiance = max(textureLoad(hdr, vec2<i32>(position.xy) - vec2<i32>(tonemap.origin_px), 0).rgb, vec3<f32>(0.0));
     var mapped = 1.0 - exp(-tonemap.exposure * radiance);
     if tonemap.encode_srgb == 1u {
         mapped = srgb(mapped);

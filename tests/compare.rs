@@ -5,10 +5,11 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use orrery::compare::method::MethodComparison;
-use orrery::compare::split::{self, SEPARATOR_PX, SplitRenderer};
+use orrery::compare::method::{MethodComparison, MethodViews};
+use orrery::compare::split::{self, SEPARATOR_PX, SplitViews};
 use orrery::gpu::{self, Gpu};
 use orrery::offscreen::{self, FORMAT, Image};
+use orrery::render::Pipelines;
 use orrery_systems::camera::Viewport;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
@@ -43,6 +44,12 @@ fn comparison(bodies: &[&str], subdivisions: u32) -> Comparison {
     comparison
 }
 
+/// Pipelines for offscreen pictures on a device of their own.
+fn pipelines() -> Pipelines {
+    let gpu = Gpu::new(gpu::instance(), None).unwrap_or_else(|e| panic!("{e}"));
+    Pipelines::new(&gpu.device, &gpu.queue, &[FORMAT]).unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// Mean sRGB value of the pixels of `image` in `rect`.
 fn mean(image: &Image, rect: orrery::render::PixelRect) -> [f64; 3] {
     let mut sum = [0.0; 3];
@@ -62,10 +69,10 @@ fn viewports_show_their_own_atmospheres_side_by_side() {
     let mut comparison = comparison(&["Earth", "Mars"], 3);
     let size = (2 * SIZE.0 + SEPARATOR_PX, SIZE.1);
     comparison.update(0.0, &split::viewport_sizes(&comparison, size));
-    let gpu = Gpu::new(gpu::instance(), None).unwrap_or_else(|e| panic!("{e}"));
-    let mut split = SplitRenderer::new(FORMAT);
-    let image = offscreen::capture(&gpu, size, |gpu, encoder, view| {
-        split.encode(&gpu.device, &gpu.queue, encoder, &comparison, view, size)?;
+    let pipelines = pipelines();
+    let mut split = SplitViews::new(FORMAT);
+    let image = offscreen::capture(&pipelines, size, |encoder, target| {
+        split.encode(&pipelines, encoder, &comparison, target, size)?;
         Ok(())
     })
     .unwrap_or_else(|e| panic!("{e}"));
@@ -118,7 +125,7 @@ fn method_error(body: &str, samples: u32) -> f64 {
         std::thread::sleep(Duration::from_millis(50));
     }
     method
-        .draw(&comparison, SIZE)
+        .draw(&pipelines(), &mut MethodViews::default(), &comparison, SIZE)
         .unwrap_or_else(|e| panic!("{e}"));
     let heatmap = method.heatmap.as_ref().unwrap();
     let (table, reference) = (

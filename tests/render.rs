@@ -10,7 +10,7 @@ use bevy_ecs::entity::Entity;
 use glam::{DVec3, Mat4, Quat, Vec3};
 use orrery::gpu::{self, Gpu};
 use orrery::offscreen::{Headless, Image};
-use orrery::render::RenderError;
+use orrery::render::{ColourKind, FrameProblem, RenderError};
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, Scattering, scatter};
 use orrery_systems::frame::{
     BodyDraw, BodyLight, BodyUniform, CameraData, FrameData, LightUniform, ShellMesh, StarDraw,
@@ -358,8 +358,19 @@ fn colours_that_do_not_match_the_mesh_are_an_error() {
     let light = &mut frame.bodies[0].lights[0];
     light.ground = Arc::new(light.ground[1..].to_vec());
     match headless.render(&frame, WIDTH, HEIGHT) {
-        Err(orrery::offscreen::HeadlessError::Render(RenderError::Frame(message))) => {
+        Err(orrery::offscreen::HeadlessError::Render(RenderError::Frame(error))) => {
+            let message = error.to_string();
             assert!(message.contains("ground"), "{message}");
+            assert!(
+                matches!(
+                    error.problem,
+                    FrameProblem::ColourCount {
+                        colours: ColourKind::Ground,
+                        ..
+                    }
+                ),
+                "{error:?}"
+            );
         }
         other => panic!("expected a frame error, got {other:?}"),
     }

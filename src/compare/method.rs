@@ -1,28 +1,28 @@
 //! Compare mode's method comparison: the table method's picture of the
 //! first viewport beside the brute-force reference's, with an error
 //! heatmap between them. These are offscreen pictures, shown in the
-//! compare window, drawn on a device of their own since the UI that shows
-//! them has no hold on the window's; the viewports themselves are drawn
-//! into the window by [`crate::compare::split`].
+//! compare window and drawn by the window on its own device
+//! ([`MethodViews`]); the viewports themselves are drawn into the window
+//! by [`crate::compare::split`].
+
+use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use orrery_systems::body::srgb_to_linear;
 use orrery_systems::compare::{Comparison, ReferenceJob, SameView};
 
-use crate::gpu::{self, Gpu};
-use crate::offscreen::{self, FORMAT, Image};
-use crate::render::Renderer;
+use crate::offscreen::{self, FORMAT, HeadlessError, Image};
+use crate::render::{Pipelines, RenderError, View};
 
-/// The table method, the reference and their difference for one viewport.
+/// The table method, the reference and their difference for one viewport:
+/// the pictures as images, with no hold on a device.
 pub struct MethodComparison {
     pub job: ReferenceJob,
     /// The conditions the reference was started under; it says nothing
     /// about any other view.
     pub same_view: SameView,
-    /// One device draws both pictures, each with a renderer of its own so
-    /// that neither uploads the other's colours.
-    gpu: Gpu,
-    table: Renderer,
-    reference: Renderer,
+    /// Tells this comparison's views from those of one before it.
+    id: u64,
     /// Progress of the reference when the pictures were last drawn.
     drawn_at: Option<f64>,
     pub table_image: Option<Image>,
@@ -30,22 +30,64 @@ pub struct MethodComparison {
     pub heatmap: Option<Heatmap>,
 }
 
+/// Why a method comparison could not start or draw.
+#[derive(Debug)]
+pub enum MethodError {
+    /// The comparison has no viewport.
+    NoViewport,
+    /// The first viewport's body has no atmosphere, so no reference.
+    Airless { body: String },
+    /// A picture could not be drawn or read back.
+    Picture(HeadlessError),
+}
+
+impl fmt::Display for MethodError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NoViewport => write!(f, "no viewport to compare"),
+            Self::Airless { .. } => write!(f, "the viewport's body has no atmosphere to compare"),
+            Self::Picture(error) => error.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for MethodError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Picture(error) => error.source(),
+            Self::NoViewport | Self::Airless { .. } => None,
+        }
+    }
+}
+
+impl From<HeadlessError> for MethodError {
+    fn from(error: HeadlessError) -> Self {
+        Self::Picture(error)
+    }
+}
+
+impl From<RenderError> for MethodError {
+    fn from(error: RenderError) -> Self {
+        Self::Picture(error.into())
+    }
+}
+
+static NEXT_ID: AtomicU64 = AtomicU64::new(0);
+
 impl MethodComparison {
     /// Starts the reference for the first viewport of `comparison`.
-    pub fn start(comparison: &Comparison) -> Result<Self, String> {
+    pub fn start(comparison: &Comparison) -> Result<Self, MethodError> {
         let viewport = comparison
             .viewports
             .first()
-            .ok_or("no viewport to compare")?;
-        let job = ReferenceJob::start(&viewport.sim)
-            .ok_or("the viewport's body has no atmosphere to compare")?;
-        let gpu = Gpu::new(gpu::instance(), None).map_err(|e| e.to_string())?;
+            .ok_or(MethodError::NoViewport)?;
+        let job = ReferenceJob::start(&viewport.sim).ok_or_else(|| MethodError::Airless {
+            body: viewport.choice.body.clone(),
+        })?;
         Ok(Self {
             job,
             same_view: comparison.same_view,
-            table: Renderer::new(&gpu.device, FORMAT).map_err(|e| e.to_string())?,
-            reference: Renderer::new(&gpu.device, FORMAT).map_err(|e| e.to_string())?,
-            gpu,
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             drawn_at: None,
             table_image: None,
             reference_image: None,
@@ -53,10 +95,16 @@ impl MethodComparison {
         })
     }
 
-    /// Redraws the pictures when the reference has moved on since the last
-    /// time, and says whether it did; cheap otherwise. `comparison` must be
-    /// the one it started from.
-    pub fn draw(&mut self, comparison: &Comparison, size: (u32, u32)) -> Result<bool, String> {
+    /// Redraws the pictures with `views` on `pipelines`' device when the
+    /// reference has moved on since the last time, and says whether it
+    /// did; cheap otherwise. `comparison` must be the one it started from.
+    pub fn draw(
+        &mut self,
+        pipelines: &Pipelines,
+        views: &mut MethodViews,
+        comparison: &Comparison,
+        size: (u32, u32),
+    ) -> Result<bool, MethodError> {
         let progress = self.job.progress();
         if self.drawn_at == Some(progress) {
             return Ok(false);
@@ -64,19 +112,67 @@ impl MethodComparison {
         let viewport = comparison
             .viewports
             .first()
-            .ok_or("no viewport to compare")?;
+            .ok_or(MethodError::NoViewport)?;
         let frame = viewport.sim.frame();
-        let table = offscreen::render_frame(&self.gpu, &mut self.table, frame, size)
-            .map_err(|e| e.to_string())?;
+        let (table_view, reference_view) = views.of(pipelines, self.id)?;
+        let table = offscreen::render_frame(pipelines, table_view, frame, size)?;
         let reference =
-            offscreen::render_frame(&self.gpu, &mut self.reference, &self.job.frame(frame), size)
-                .map_err(|e| e.to_string())?;
+            offscreen::render_frame(pipelines, reference_view, &self.job.frame(frame), size)?;
         self.heatmap = Some(Heatmap::between(&table, &reference));
         self.table_image = Some(table);
         self.reference_image = Some(reference);
         self.drawn_at = Some(progress);
         Ok(true)
     }
+}
+
+/// The GPU side of the method comparison: a view for each picture, so that
+/// neither uploads the other's colours, on the pipelines of the device
+/// that draws them. They serve one [`MethodComparison`] at a time, since
+/// they cache its world's buffers by entity.
+#[derive(Default)]
+pub struct MethodViews {
+    /// The comparison they were made for, and the table's and the
+    /// reference's views.
+    views: Option<(u64, View, View)>,
+}
+
+impl MethodViews {
+    /// The views for the comparison `id`, made afresh for a new one.
+    fn of(
+        &mut self,
+        pipelines: &Pipelines,
+        id: u64,
+    ) -> Result<(&mut View, &mut View), RenderError> {
+        let views = match self.views.take() {
+            Some(views) if views.0 == id => views,
+            _ => (
+                id,
+                View::new(pipelines, FORMAT)?,
+                View::new(pipelines, FORMAT)?,
+            ),
+        };
+        let (_, table, reference) = self.views.insert(views);
+        Ok((table, reference))
+    }
+}
+
+/// Width of the method comparison's pictures, pixels; their height
+/// follows the first viewport's aspect.
+const METHOD_PICTURE_WIDTH_PX: u32 = 400;
+
+/// The method comparison's pictures' size: [`METHOD_PICTURE_WIDTH_PX`]
+/// wide, at the first viewport's aspect.
+pub fn picture_size(comparison: &Comparison) -> (u32, u32) {
+    let viewport = comparison
+        .viewports
+        .first()
+        .map_or_else(orrery_systems::camera::Viewport::default, |v| {
+            *v.sim.world.resource::<orrery_systems::camera::Viewport>()
+        });
+    let height = u64::from(METHOD_PICTURE_WIDTH_PX) * u64::from(viewport.height_px)
+        / u64::from(viewport.width_px.max(1));
+    (METHOD_PICTURE_WIDTH_PX, (height as u32).max(1))
 }
 
 /// Where and how much the table method's picture differs from the

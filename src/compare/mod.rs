@@ -16,7 +16,8 @@ use bevy_ecs::prelude::*;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
 
-use method::MethodComparison;
+use crate::render::Pipelines;
+use method::{MethodComparison, MethodViews};
 pub use panel::show;
 
 /// The scene the window opened, from which compare mode builds its
@@ -39,6 +40,9 @@ pub struct CompareState {
     /// Why the last change could not be made.
     pub error: Option<String>,
     pub method: Option<MethodComparison>,
+    /// Whether the method comparison's pictures are new since the panel
+    /// last made textures of them.
+    method_redrawn: bool,
     /// The method comparison's table, reference and heatmap pictures.
     pub(super) method_textures: Vec<(&'static str, egui::TextureHandle)>,
 }
@@ -70,6 +74,7 @@ impl CompareState {
             comparison: None,
             error: None,
             method: None,
+            method_redrawn: false,
             method_textures: Vec::new(),
         }
     }
@@ -91,6 +96,30 @@ impl CompareState {
     /// while the compare window is open.
     pub fn shown(&self) -> Option<&Comparison> {
         self.comparison.as_ref().filter(|_| self.open)
+    }
+
+    /// Redraws the method comparison's pictures with `views` on
+    /// `pipelines`' device when its reference has moved on, while the view
+    /// is the one the reference was started for; a failure becomes the
+    /// error shown.
+    pub fn draw_method(&mut self, pipelines: &Pipelines, views: &mut MethodViews) {
+        let (Some(comparison), Some(method)) = (&self.comparison, &mut self.method) else {
+            return;
+        };
+        // The panel shows the pictures only while open, and drops a
+        // comparison whose view has changed.
+        if !self.open || method.same_view != comparison.same_view {
+            return;
+        }
+        match method.draw(
+            pipelines,
+            views,
+            comparison,
+            method::picture_size(comparison),
+        ) {
+            Ok(redrawn) => self.method_redrawn |= redrawn,
+            Err(error) => self.error = Some(error.to_string()),
+        }
     }
 
     /// [`CompareState::shown`], to change.

@@ -3,18 +3,14 @@
 
 use bevy_ecs::prelude::*;
 use orrery_systems::atmosphere::Atmosphere;
-use orrery_systems::compare::{ALTITUDE_RANGE_M, Comparison, MAX_VIEWPORTS, ViewportChoice};
+use orrery_systems::compare::{ALTITUDE_RANGE_M, MAX_VIEWPORTS, ViewportChoice};
 use orrery_systems::scene::Scene;
 
-use super::method::MethodComparison;
+use super::method::{self, MethodComparison};
 use super::split;
 use super::{CompareState, LoadedScene};
 use crate::offscreen::Image;
 use crate::ui::sliders::atmosphere_sliders;
-
-/// Width of the method comparison's pictures, pixels; their height
-/// follows the first viewport's aspect.
-const METHOD_PICTURE_WIDTH_PX: u32 = 400;
 
 /// The atmosphere viewport `index` shows or will show: its variant, or its
 /// body's own; `None` for an airless body.
@@ -195,7 +191,7 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
         {
             match MethodComparison::start(comparison) {
                 Ok(method) => state.method = Some(method),
-                Err(error) => state.error = Some(error),
+                Err(error) => state.error = Some(error.to_string()),
             }
         }
     });
@@ -281,28 +277,25 @@ fn method(ui: &mut egui::Ui, state: &mut CompareState) {
         egui::ProgressBar::new(method.job.progress() as f32)
             .text(format!("reference {:.0} %", method.job.progress() * 100.0)),
     );
-    let size = method_picture_size(comparison);
-    match method.draw(comparison, size) {
-        Ok(true) => {
-            let images = [
-                ("table method", method.table_image.as_ref()),
-                ("reference", method.reference_image.as_ref()),
-                ("error", method.heatmap.as_ref().map(|h| &h.image)),
-            ];
-            state.method_textures = images
-                .into_iter()
-                .filter_map(|(name, image)| {
-                    let texture = ui.ctx().load_texture(
-                        format!("method {name}"),
-                        colour_image(image?),
-                        egui::TextureOptions::LINEAR,
-                    );
-                    Some((name, texture))
-                })
-                .collect();
-        }
-        Ok(false) => {}
-        Err(error) => state.error = Some(error),
+    let size = method::picture_size(comparison);
+    // The window draws the pictures, on its device, before the UI runs.
+    if std::mem::take(&mut state.method_redrawn) {
+        let images = [
+            ("table method", method.table_image.as_ref()),
+            ("reference", method.reference_image.as_ref()),
+            ("error", method.heatmap.as_ref().map(|h| &h.image)),
+        ];
+        state.method_textures = images
+            .into_iter()
+            .filter_map(|(name, image)| {
+                let texture = ui.ctx().load_texture(
+                    format!("method {name}"),
+                    colour_image(image?),
+                    egui::TextureOptions::LINEAR,
+                );
+                Some((name, texture))
+            })
+            .collect();
     }
     // Three across the window's width.
     let width = (ui.available_width() / 3.0 - 8.0).max(40.0);
@@ -322,20 +315,6 @@ fn method(ui: &mut egui::Ui, state: &mut CompareState) {
             heatmap.p99_error * 100.0
         ));
     }
-}
-
-/// The method comparison's pictures' size: [`METHOD_PICTURE_WIDTH_PX`]
-/// wide, at the first viewport's aspect.
-fn method_picture_size(comparison: &Comparison) -> (u32, u32) {
-    let viewport = comparison
-        .viewports
-        .first()
-        .map_or_else(orrery_systems::camera::Viewport::default, |v| {
-            *v.sim.world.resource::<orrery_systems::camera::Viewport>()
-        });
-    let height = u64::from(METHOD_PICTURE_WIDTH_PX) * u64::from(viewport.height_px)
-        / u64::from(viewport.width_px.max(1));
-    (METHOD_PICTURE_WIDTH_PX, (height as u32).max(1))
 }
 
 fn colour_image(image: &Image) -> egui::ColorImage {

@@ -3,14 +3,14 @@
 //! of the window, with a label over it naming the body and its
 //! atmosphere's key parameters.
 //!
-//! Each viewport has a renderer of its own, because the viewports are
-//! separate worlds whose entity ids coincide and a renderer caches GPU
-//! buffers by entity; they all share the window's device and queue.
+//! Each viewport has a [`View`] of its own, because the viewports are
+//! separate worlds whose entity ids coincide and a view caches GPU
+//! buffers by entity; they all share the window's pipelines.
 
 use orrery_systems::camera::{Camera, Viewport};
 use orrery_systems::compare::{CompareViewport, Comparison};
 
-use crate::render::{PixelRect, RenderError, Renderer};
+use crate::render::{Pipelines, PixelRect, RenderError, View};
 
 /// Width of the lines between viewports, pixels.
 pub const SEPARATOR_PX: u32 = 2;
@@ -83,40 +83,39 @@ pub fn viewport_sizes(comparison: &Comparison, size: (u32, u32)) -> Vec<Viewport
         .collect()
 }
 
-/// The renderers of compare mode's viewports, one per viewport, made when
+/// The views of compare mode's viewports, one per viewport, made when
 /// first needed.
-pub struct SplitRenderer {
+pub struct SplitViews {
     output_format: wgpu::TextureFormat,
-    renderers: Vec<Renderer>,
+    views: Vec<View>,
 }
 
-impl SplitRenderer {
-    /// Draws into views of `output_format`, as [`Renderer::new`] does.
+impl SplitViews {
+    /// Draws into textures of `output_format`, as [`View::new`] does.
     pub fn new(output_format: wgpu::TextureFormat) -> Self {
         Self {
             output_format,
-            renderers: Vec::new(),
+            views: Vec::new(),
         }
     }
 
     /// Records every viewport of `comparison` into its rectangle of
-    /// `target`, a view of `size` pixels, and the separators between them.
+    /// `target`, a texture of `size` pixels, and the separators between
+    /// them.
     pub fn encode(
         &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
+        pipelines: &Pipelines,
         encoder: &mut wgpu::CommandEncoder,
         comparison: &Comparison,
         target: &wgpu::TextureView,
         size: (u32, u32),
     ) -> Result<(), RenderError> {
         let rects = split(comparison.viewports.len(), size);
-        while self.renderers.len() < rects.len() {
-            self.renderers
-                .push(Renderer::new(device, self.output_format)?);
+        while self.views.len() < rects.len() {
+            self.views.push(View::new(pipelines, self.output_format)?);
         }
-        // Renderers of viewports gone hold buffers of worlds gone.
-        self.renderers.truncate(rects.len());
+        // Views of viewports gone hold buffers of worlds gone.
+        self.views.truncate(rects.len());
         // The viewports cover all but the separators, so clearing the whole
         // target paints those.
         encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -132,13 +131,9 @@ impl SplitRenderer {
             })],
             ..Default::default()
         });
-        for ((viewport, rect), renderer) in comparison
-            .viewports
-            .iter()
-            .zip(rects)
-            .zip(&mut self.renderers)
+        for ((viewport, rect), view) in comparison.viewports.iter().zip(rects).zip(&mut self.views)
         {
-            renderer.encode(device, queue, encoder, viewport.sim.frame(), target, rect)?;
+            view.encode(pipelines, encoder, viewport.sim.frame(), target, rect)?;
         }
         Ok(())
     }

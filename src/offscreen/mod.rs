@@ -12,7 +12,7 @@ use std::sync::mpsc;
 use orrery_systems::frame::FrameData;
 
 use crate::gpu::Gpu;
-use crate::render::{PixelRect, RenderError, Renderer};
+use crate::render::{Pipelines, PixelRect, RenderError, View, texture_2d};
 
 /// The offscreen target's format: 8-bit sRGB, as a PNG stores it.
 pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -77,8 +77,12 @@ impl Image {
 /// Why an offscreen frame failed.
 #[derive(Debug)]
 pub enum HeadlessError {
-    /// The size is zero or too large for the adapter.
-    Size(String),
+    /// A side is zero or larger than the adapter's `limit`, pixels.
+    Size {
+        width: u32,
+        height: u32,
+        limit: u32,
+    },
     Render(RenderError),
     /// The pixels could not be read back.
     Readback(String),
@@ -89,7 +93,14 @@ pub enum HeadlessError {
 impl fmt::Display for HeadlessError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::Size(message) => write!(f, "cannot render at that size: {message}"),
+            Self::Size {
+                width,
+                height,
+                limit,
+            } => write!(
+                f,
+                "cannot render at that size: {width}x{height}: each side must be from 1 to {limit} pixels"
+            ),
             Self::Render(error) => error.fmt(f),
             Self::Readback(message) => write!(f, "cannot read the frame back: {message}"),
             Self::Png(message) => write!(f, "cannot write the PNG {message}"),
@@ -97,7 +108,14 @@ impl fmt::Display for HeadlessError {
     }
 }
 
-impl std::error::Error for HeadlessError {}
+impl std::error::Error for HeadlessError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Render(error) => error.source(),
+            Self::Size { .. } | Self::Readback(_) | Self::Png(_) => None,
+        }
+    }
+}
 
 impl From<RenderError> for HeadlessError {
     fn from(error: RenderError) -> Self {
@@ -105,21 +123,32 @@ impl From<RenderError> for HeadlessError {
     }
 }
 
-/// A device with a renderer for [`FORMAT`], kept so that several frames
-/// share the pipelines and buffers.
+/// A device with pipelines and a view for [`FORMAT`], kept so that
+/// several frames share the pipelines and buffers.
 pub struct Headless {
     gpu: Gpu,
-    renderer: Renderer,
+    pipelines: Pipelines,
+    view: View,
 }
 
 impl Headless {
     pub fn new(gpu: Gpu) -> Result<Self, RenderError> {
-        let renderer = Renderer::new(&gpu.device, FORMAT)?;
-        Ok(Self { gpu, renderer })
+        let pipelines = Pipelines::new(&gpu.device, &gpu.queue, &[FORMAT])?;
+        let view = View::new(&pipelines, FORMAT)?;
+        Ok(Self {
+            gpu,
+            pipelines,
+            view,
+        })
     }
 
     pub fn gpu(&self) -> &Gpu {
         &self.gpu
+    }
+
+    /// The device's pipelines, for more views of [`FORMAT`].
+    pub fn pipelines(&self) -> &Pipelines {
+        &self.pipelines
     }
 
     /// Draws `frame` at `width` x `height` pixels and reads it back.
@@ -129,66 +158,55 @@ impl Headless {
         width: u32,
         height: u32,
     ) -> Result<Image, HeadlessError> {
-        render_frame(&self.gpu, &mut self.renderer, frame, (width, height))
+        render_frame(&self.pipelines, &mut self.view, frame, (width, height))
     }
 }
 
-/// Draws `frame` with `renderer`, made for [`FORMAT`] on `gpu`'s device,
-/// at `size` pixels and reads it back.
+/// Draws `frame` with `view`, made for [`FORMAT`] with `pipelines`, at
+/// `size` pixels and reads it back.
 pub fn render_frame(
-    gpu: &Gpu,
-    renderer: &mut Renderer,
+    pipelines: &Pipelines,
+    view: &mut View,
     frame: &FrameData,
     size: (u32, u32),
 ) -> Result<Image, HeadlessError> {
-    capture(gpu, size, |gpu, encoder, view| {
-        renderer.encode(
-            &gpu.device,
-            &gpu.queue,
-            encoder,
-            frame,
-            view,
-            PixelRect::whole(size),
-        )?;
+    capture(pipelines, size, |encoder, target| {
+        view.encode(pipelines, encoder, frame, target, PixelRect::whole(size))?;
         Ok(())
     })
 }
 
-/// Runs `draw` on a new `(width, height)` texture of [`FORMAT`], then reads
-/// the texture back; what `draw` records is submitted with the copy.
+/// Runs `draw` on a new `(width, height)` texture of [`FORMAT`] on
+/// `pipelines`' device, then reads the texture back; what `draw` records
+/// is submitted with the copy.
 pub fn capture(
-    gpu: &Gpu,
+    pipelines: &Pipelines,
     (width, height): (u32, u32),
-    draw: impl FnOnce(&Gpu, &mut wgpu::CommandEncoder, &wgpu::TextureView) -> Result<(), HeadlessError>,
+    draw: impl FnOnce(&mut wgpu::CommandEncoder, &wgpu::TextureView) -> Result<(), HeadlessError>,
 ) -> Result<Image, HeadlessError> {
-    let device = &gpu.device;
+    let device = pipelines.device();
     let limit = device.limits().max_texture_dimension_2d;
     if width == 0 || height == 0 || width > limit || height > limit {
-        return Err(HeadlessError::Size(format!(
-            "{width}x{height}: each side must be from 1 to {limit} pixels"
-        )));
-    }
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("headless"),
-        size: wgpu::Extent3d {
+        return Err(HeadlessError::Size {
             width,
             height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
+            limit,
+        });
+    }
+    let texture = texture_2d(
+        device,
+        "headless",
+        (width, height),
+        FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+    );
     let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
         label: Some("headless"),
     });
-    let view = texture.create_view(&Default::default());
-    draw(gpu, &mut encoder, &view)?;
+    let target = texture.create_view(&Default::default());
+    draw(&mut encoder, &target)?;
     let readback = Readback::record(device, &mut encoder, &texture)?;
-    gpu.queue.submit([encoder.finish()]);
+    pipelines.queue().submit([encoder.finish()]);
     readback.finish(device)
 }
 

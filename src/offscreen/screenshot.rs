@@ -1,13 +1,15 @@
 //! A view of a scene rendered offscreen: what `orrery render` writes and
 //! what the snapshot tests compare.
 
+use std::fmt;
+
 use orrery_systems::camera::Viewport;
 use orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
 use orrery_systems::view::ViewSpec;
 
-use super::{Headless, Image};
+use super::{Headless, HeadlessError, Image};
 
 /// Renders `view` of `scene` at `width` × `height` pixels with meshes of
 /// `subdivisions` (the window's default is [`DEFAULT_SUBDIVISIONS`]).
@@ -17,17 +19,45 @@ pub fn render_view(
     view: &ViewSpec,
     (width, height): (u32, u32),
     subdivisions: u32,
-) -> Result<Image, String> {
+) -> Result<Image, ScreenshotError> {
     let mut sim = Simulation::new(scene, subdivisions);
     // The viewport first: culling depends on the aspect ratio.
     sim.world.insert_resource(Viewport {
         width_px: width,
         height_px: height,
     });
-    view.apply(&mut sim)?;
+    view.apply(&mut sim).map_err(ScreenshotError::View)?;
     headless
         .render(sim.frame(), width, height)
-        .map_err(|e| e.to_string())
+        .map_err(ScreenshotError::Render)
+}
+
+/// Why a view could not be rendered.
+#[derive(Debug)]
+pub enum ScreenshotError {
+    /// The view does not fit the scene (a body it names is missing, or a
+    /// value is out of range).
+    View(String),
+    /// The frame could not be drawn or read back.
+    Render(HeadlessError),
+}
+
+impl fmt::Display for ScreenshotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::View(message) => f.write_str(message),
+            Self::Render(error) => error.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for ScreenshotError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::View(_) => None,
+            Self::Render(error) => error.source(),
+        }
+    }
 }
 
 /// The mesh resolution screenshots use unless told otherwise.

@@ -12,7 +12,7 @@ use orrery_systems::atmosphere::Scattering;
 use orrery_systems::frame::{BodyDraw, BodyLight, BodyUniform, LightUniform, ShellMesh};
 use wgpu::util::DeviceExt;
 
-use super::{Layouts, RenderError, Uniform};
+use super::{ColourKind, FrameError, FrameProblem, Layouts, Uniform};
 
 /// Vertex buffer 0 of the ground and the sky: body-frame position, metres.
 pub(crate) const POSITION_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
@@ -42,26 +42,18 @@ pub(crate) struct Mesh {
 }
 
 impl Mesh {
-    fn new(
-        device: &wgpu::Device,
-        body: Entity,
-        mesh: &Arc<ShellMesh>,
-    ) -> Result<Self, RenderError> {
-        let vertices = mesh.positions.len();
-        if vertices == 0 || mesh.indices.is_empty() || !mesh.indices.len().is_multiple_of(3) {
-            return Err(RenderError::Frame(format!(
-                "body {body}: a mesh needs vertices and whole triangles, not {vertices} vertices and {} indices",
-                mesh.indices.len()
-            )));
+    fn new(device: &wgpu::Device, body: Entity, mesh: &Arc<ShellMesh>) -> Result<Self, FrameError> {
+        let error = |problem| FrameError { body, problem };
+        let (vertices, indices) = (mesh.positions.len(), mesh.indices.len());
+        if vertices == 0 || indices == 0 || !indices.is_multiple_of(3) {
+            return Err(error(FrameProblem::NotTriangles { vertices, indices }));
         }
         // wgpu does not check indexed draws against the vertex buffer.
-        if let Some(index) = mesh.indices.iter().find(|&&i| i as usize >= vertices) {
-            return Err(RenderError::Frame(format!(
-                "body {body}: index {index} is past the mesh's {vertices} vertices"
-            )));
+        if let Some(&index) = mesh.indices.iter().find(|&&i| i as usize >= vertices) {
+            return Err(error(FrameProblem::IndexOutOfRange { index, vertices }));
         }
-        let index_count = u32::try_from(mesh.indices.len())
-            .map_err(|_| RenderError::Frame(format!("body {body}: too many indices")))?;
+        let index_count =
+            u32::try_from(indices).map_err(|_| error(FrameProblem::TooManyIndices { indices }))?;
         Ok(Self {
             source: Arc::clone(mesh),
             positions: vertex_buffer(device, "positions", bytemuck::cast_slice(&mesh.positions)),
@@ -117,7 +109,7 @@ impl BodyCache {
         queue: &wgpu::Queue,
         layouts: &Layouts,
         draws: &[BodyDraw],
-    ) -> Result<(), RenderError> {
+    ) -> Result<(), FrameError> {
         self.frame += 1;
         for draw in draws {
             let stale = self.bodies.get(&draw.body).is_some_and(|gpu| {
@@ -183,33 +175,38 @@ impl<'a> Colours<'a> {
         ground: &Mesh,
         sky: Option<&Mesh>,
         light: &'a BodyLight,
-    ) -> Result<Self, RenderError> {
+    ) -> Result<Self, FrameError> {
         let vertices = ground.vertex_count();
-        let count = |what: &str, found: usize, expected: usize| {
+        let count = |colours, found: usize, expected: usize| {
             if found == expected {
                 Ok(())
             } else {
-                Err(RenderError::Frame(format!(
-                    "body {body}: {found} {what} colours for {expected} vertices"
-                )))
+                Err(FrameError {
+                    body,
+                    problem: FrameProblem::ColourCount {
+                        colours,
+                        found,
+                        expected,
+                    },
+                })
             }
         };
         // Airless bodies send no colours: no scattering, full sunlight.
         let ground_colours = if light.ground.is_empty() {
             vec![Scattering::NONE; vertices].into()
         } else {
-            count("ground", light.ground.len(), vertices)?;
+            count(ColourKind::Ground, light.ground.len(), vertices)?;
             light.ground.as_slice().into()
         };
         let sunlight = if light.ground_sunlight.is_empty() {
             vec![Vec3::ONE; vertices].into()
         } else {
-            count("sunlight", light.ground_sunlight.len(), vertices)?;
+            count(ColourKind::Sunlight, light.ground_sunlight.len(), vertices)?;
             light.ground_sunlight.as_slice().into()
         };
         let sky = match sky {
             Some(sky) => {
-                count("sky", light.sky.len(), sky.vertex_count())?;
+                count(ColourKind::Sky, light.sky.len(), sky.vertex_count())?;
                 Some(light.sky.as_slice())
             }
             None => None,

@@ -19,6 +19,8 @@
 
 mod cache;
 mod ground;
+#[cfg(test)]
+mod layout;
 pub mod shader;
 mod sky;
 mod star;
@@ -27,6 +29,7 @@ mod tonemap;
 
 use std::fmt;
 
+use bevy_ecs::entity::Entity;
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec4};
 use orrery_systems::frame::{CameraData, FrameData};
@@ -42,7 +45,7 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// at every distance, so a small near plane costs nothing far away.
 pub const NEAR_PLANE_M: f32 = 0.5;
 
-/// Frame constants; keep in sync with `Globals` in `shaders/globals.wgsl`.
+/// Frame constants. Mirrored in shaders/globals.wgsl as `Globals`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 struct Globals {
@@ -104,25 +107,131 @@ impl PixelRect {
 /// Why a frame could not be drawn.
 #[derive(Debug)]
 pub enum RenderError {
-    /// The camera's field of view or exposure is out of range.
-    Camera(String),
+    /// The camera's field of view, exposure or orientation is out of range.
+    Camera(CameraError),
     /// A body's mesh or colour buffers do not fit together.
-    Frame(String),
+    Frame(FrameError),
+    /// A view was made for an output format its pipelines have no tone
+    /// map for.
+    Format {
+        format: wgpu::TextureFormat,
+        built: Vec<wgpu::TextureFormat>,
+    },
     /// wgpu reported an error (validation or out of memory).
-    Gpu(String),
+    Gpu(wgpu::Error),
 }
 
 impl fmt::Display for RenderError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::Camera(message) => write!(f, "invalid camera: {message}"),
-            Self::Frame(message) => write!(f, "invalid frame data: {message}"),
-            Self::Gpu(message) => write!(f, "GPU error: {message}"),
+            Self::Camera(error) => write!(f, "invalid camera: {error}"),
+            Self::Frame(error) => write!(f, "invalid frame data: {error}"),
+            Self::Format { format, built } => write!(
+                f,
+                "no pipelines for the output format {format:?}; they were built for {built:?}"
+            ),
+            Self::Gpu(error) => write!(f, "GPU error: {error}"),
         }
     }
 }
 
-impl std::error::Error for RenderError {}
+impl std::error::Error for RenderError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Gpu(error) => Some(error),
+            Self::Camera(_) | Self::Frame(_) | Self::Format { .. } => None,
+        }
+    }
+}
+
+/// Which of the camera's values is out of range, and its value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CameraError {
+    /// The vertical field of view, radians, is not in (0, pi).
+    FieldOfView(f32),
+    /// The exposure is not a finite non-negative number.
+    Exposure(f32),
+    /// The orientation is not a finite, non-zero quaternion.
+    Orientation(glam::Quat),
+}
+
+impl fmt::Display for CameraError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::FieldOfView(fov) => write!(f, "field of view {fov} rad is not in (0, pi)"),
+            Self::Exposure(exposure) => {
+                write!(f, "exposure {exposure} is not a finite non-negative number")
+            }
+            Self::Orientation(orientation) => {
+                write!(f, "orientation {orientation} is not a rotation")
+            }
+        }
+    }
+}
+
+/// A body whose meshes or colours cannot be drawn, and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameError {
+    pub body: Entity,
+    pub problem: FrameProblem,
+}
+
+/// What is wrong with a body's frame data.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FrameProblem {
+    /// A mesh without vertices, or with a triangle left incomplete.
+    NotTriangles { vertices: usize, indices: usize },
+    /// An index at or past the mesh's vertex count.
+    IndexOutOfRange { index: u32, vertices: usize },
+    /// More indices than a draw call can count.
+    TooManyIndices { indices: usize },
+    /// A light's colours are not one per vertex of their mesh.
+    ColourCount {
+        colours: ColourKind,
+        found: usize,
+        expected: usize,
+    },
+}
+
+/// One of a light's per-vertex colour buffers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColourKind {
+    Ground,
+    Sunlight,
+    Sky,
+}
+
+impl fmt::Display for FrameError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let body = self.body;
+        match &self.problem {
+            FrameProblem::NotTriangles { vertices, indices } => write!(
+                f,
+                "body {body}: a mesh needs vertices and whole triangles, not {vertices} vertices and {indices} indices"
+            ),
+            FrameProblem::IndexOutOfRange { index, vertices } => write!(
+                f,
+                "body {body}: index {index} is past the mesh's {vertices} vertices"
+            ),
+            FrameProblem::TooManyIndices { .. } => write!(f, "body {body}: too many indices"),
+            FrameProblem::ColourCount {
+                colours,
+                found,
+                expected,
+            } => {
+                let what = match colours {
+                    ColourKind::Ground => "ground",
+                    ColourKind::Sunlight => "sunlight",
+                    ColourKind::Sky => "sky",
+                };
+                write!(
+                    f,
+                    "body {body}: {found} {what} colours for {expected} vertices"
+                )
+            }
+        }
+    }
+}
 
 /// Runs `work` inside wgpu error scopes, so that a validation error or an
 /// allocation failure comes back as a [`RenderError`] instead of wgpu's
@@ -136,29 +245,21 @@ fn scoped<T>(device: &wgpu::Device, work: impl FnOnce() -> T) -> Result<T, Rende
         pollster::block_on(memory.pop()),
     ];
     match errors.into_iter().flatten().next() {
-        Some(error) => Err(RenderError::Gpu(error.to_string())),
+        Some(error) => Err(RenderError::Gpu(error)),
         None => Ok(value),
     }
 }
 
-fn check_camera(camera: &CameraData) -> Result<(), RenderError> {
+fn check_camera(camera: &CameraData) -> Result<(), CameraError> {
     let fov = camera.fov_y_radians;
     if !(fov > 0.0 && fov < std::f32::consts::PI) {
-        return Err(RenderError::Camera(format!(
-            "field of view {fov} rad is not in (0, pi)"
-        )));
+        return Err(CameraError::FieldOfView(fov));
     }
     if !(camera.exposure.is_finite() && camera.exposure >= 0.0) {
-        return Err(RenderError::Camera(format!(
-            "exposure {} is not a finite non-negative number",
-            camera.exposure
-        )));
+        return Err(CameraError::Exposure(camera.exposure));
     }
     if !camera.orientation.is_finite() || camera.orientation.length_squared() < 1e-12 {
-        return Err(RenderError::Camera(format!(
-            "orientation {} is not a rotation",
-            camera.orientation
-        )));
+        return Err(CameraError::Orientation(camera.orientation));
     }
     Ok(())
 }
@@ -332,6 +433,79 @@ pub(crate) const ADDITIVE: wgpu::BlendState = wgpu::BlendState {
     },
 };
 
+/// The pipelines, layouts and shader modules of one device, built once and
+/// shared by every [`View`] drawn on it. They keep the device and queue
+/// they were built on, so that a view is always encoded on its pipelines'
+/// device.
+pub struct Pipelines {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    layouts: Layouts,
+    ground: ground::Ground,
+    sky: sky::Sky,
+    stars: star::Stars,
+    starfield: starfield::Starfield,
+    tonemap: tonemap::Tonemap,
+}
+
+impl Pipelines {
+    /// Builds the pipelines on `device`, with a tone map into each of
+    /// `output_formats` (sRGB or not; a linear format gets the sRGB
+    /// encoding in the shader).
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        output_formats: &[wgpu::TextureFormat],
+    ) -> Result<Self, RenderError> {
+        scoped(device, || {
+            let layouts = Layouts::new(device);
+            Self {
+                device: device.clone(),
+                queue: queue.clone(),
+                ground: ground::Ground::new(device, &layouts),
+                sky: sky::Sky::new(device, &layouts),
+                stars: star::Stars::new(device, &layouts),
+                starfield: starfield::Starfield::new(device, &layouts),
+                tonemap: tonemap::Tonemap::new(device, output_formats),
+                layouts,
+            }
+        })
+    }
+
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+}
+
+/// A 2D texture of `(width, height)` pixels with one mip level and one
+/// sample.
+pub fn texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
 /// The HDR colour and depth targets, remade when the size changes.
 struct Targets {
     size: (u32, u32),
@@ -340,131 +514,127 @@ struct Targets {
     tonemap: wgpu::BindGroup,
 }
 
-/// Pipelines, built once, and the GPU copies of the frame data, kept
-/// between frames.
-pub struct Renderer {
-    output_format: wgpu::TextureFormat,
-    layouts: Layouts,
-    globals: Uniform<Globals>,
-    ground: ground::Ground,
-    sky: sky::Sky,
-    stars: star::Stars,
-    starfield: starfield::Starfield,
-    tonemap: tonemap::Tonemap,
-    targets: Option<Targets>,
-    bodies: BodyCache,
+impl Targets {
+    fn new(pipelines: &Pipelines, constants: &tonemap::Constants, size: (u32, u32)) -> Self {
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+        let texture = |label, format| {
+            texture_2d(&pipelines.device, label, size, format, usage)
+                .create_view(&Default::default())
+        };
+        let hdr = texture("hdr", HDR_FORMAT);
+        Self {
+            size,
+            tonemap: pipelines
+                .tonemap
+                .bind_group(&pipelines.device, constants, &hdr),
+            depth: texture("depth", DEPTH_FORMAT),
+            hdr,
+        }
+    }
 }
 
-impl Renderer {
-    /// Builds the pipelines for drawing into views of `output_format` (sRGB
-    /// or not; a linear format gets the sRGB encoding in the shader).
+/// One view's GPU state, kept between its frames: the copies of one
+/// world's frame data (cached by entity, so a view serves one world), its
+/// uniforms, and its targets at its size. Drawn with the [`Pipelines`] it
+/// was made with.
+pub struct View {
+    output_format: wgpu::TextureFormat,
+    globals: Uniform<Globals>,
+    tonemap: tonemap::Constants,
+    targets: Option<Targets>,
+    bodies: BodyCache,
+    stars: star::Instances,
+}
+
+impl View {
+    /// A view drawn into textures of `output_format`, which `pipelines`
+    /// must have been built for.
     pub fn new(
-        device: &wgpu::Device,
+        pipelines: &Pipelines,
         output_format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
-        scoped(device, || {
-            let layouts = Layouts::new(device);
-            let globals = Uniform::new(device, &layouts.globals, "globals", Globals::zeroed());
-            Self {
-                output_format,
-                ground: ground::Ground::new(device, &layouts),
-                sky: sky::Sky::new(device, &layouts),
-                stars: star::Stars::new(device, &layouts),
-                starfield: starfield::Starfield::new(device, &layouts),
-                tonemap: tonemap::Tonemap::new(device, output_format),
-                globals,
-                layouts,
-                targets: None,
-                bodies: BodyCache::default(),
-            }
+        pipelines.tonemap.pipeline(output_format)?;
+        let device = &pipelines.device;
+        scoped(device, || Self {
+            output_format,
+            globals: Uniform::new(
+                device,
+                &pipelines.layouts.globals,
+                "globals",
+                Globals::zeroed(),
+            ),
+            tonemap: tonemap::Constants::new(device, output_format),
+            targets: None,
+            bodies: BodyCache::default(),
+            stars: star::Instances::default(),
         })
     }
 
-    /// The format of the views this renderer draws into.
+    /// The format of the textures this view draws into.
     pub fn output_format(&self) -> wgpu::TextureFormat {
         self.output_format
     }
 
-    /// Records `frame` into `encoder`, drawn into `rect` of `target` (a view
-    /// of the output format) alone, so that a caller can draw more (other
-    /// viewports, a UI) after it before submitting. Every pixel of
+    /// Records `frame` into `encoder`, drawn into `rect` of `target` (a
+    /// texture of the output format) alone, so that a caller can draw more
+    /// (other viewports, a UI) after it before submitting. Every pixel of
     /// `rect` is written and none outside it. Buffer uploads go through
-    /// `queue` and take effect at the next submission.
+    /// the pipelines' queue and take effect at the next submission.
     pub fn encode(
         &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
+        pipelines: &Pipelines,
         encoder: &mut wgpu::CommandEncoder,
         frame: &FrameData,
         target: &wgpu::TextureView,
         rect: PixelRect,
     ) -> Result<(), RenderError> {
-        check_camera(&frame.camera)?;
+        check_camera(&frame.camera).map_err(RenderError::Camera)?;
         if rect.is_empty() {
             return Ok(());
         }
-        scoped(device, || self.prepare(device, queue, frame, rect))??;
-        let targets = match &self.targets {
-            Some(targets) => targets,
-            None => return Err(RenderError::Gpu("no render targets".into())),
-        };
-        scoped(device, || {
-            self.draw_scene(encoder, frame, targets);
-            self.tonemap.draw(encoder, target, rect, &targets.tonemap);
-        })
+        scoped(&pipelines.device, || {
+            self.prepare(pipelines, frame, rect)?;
+            let size = (rect.width, rect.height);
+            let targets = match self.targets.take() {
+                Some(targets) if targets.size == size => targets,
+                _ => Targets::new(pipelines, &self.tonemap, size),
+            };
+            self.draw_scene(pipelines, encoder, frame, &targets);
+            let drawn =
+                pipelines
+                    .tonemap
+                    .draw(encoder, target, self.output_format, rect, &targets.tonemap);
+            self.targets = Some(targets);
+            drawn
+        })?
     }
 
     /// Uploads what changed since the last frame.
     fn prepare(
         &mut self,
-        device: &wgpu::Device,
-        queue: &wgpu::Queue,
+        pipelines: &Pipelines,
         frame: &FrameData,
         rect: PixelRect,
     ) -> Result<(), RenderError> {
+        let (device, queue) = (&pipelines.device, &pipelines.queue);
         let size = (rect.width, rect.height);
-        if self.targets.as_ref().map(|targets| targets.size) != Some(size) {
-            self.targets = Some(self.create_targets(device, size));
-        }
         self.globals.set(queue, Globals::new(&frame.camera, size));
         self.tonemap
             .set(queue, frame.camera.exposure, [rect.x, rect.y]);
         self.bodies
-            .prepare(device, queue, &self.layouts, &frame.bodies)?;
+            .prepare(device, queue, &pipelines.layouts, &frame.bodies)
+            .map_err(RenderError::Frame)?;
         self.stars.prepare(device, queue, &frame.stars);
         Ok(())
     }
 
-    fn create_targets(&self, device: &wgpu::Device, (width, height): (u32, u32)) -> Targets {
-        let texture = |label, format| {
-            device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: wgpu::Extent3d {
-                        width,
-                        height,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                        | wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default())
-        };
-        let hdr = texture("hdr", HDR_FORMAT);
-        Targets {
-            size: (width, height),
-            tonemap: self.tonemap.bind_group(device, &hdr),
-            depth: texture("depth", DEPTH_FORMAT),
-            hdr,
-        }
-    }
-
-    fn draw_scene(&self, encoder: &mut wgpu::CommandEncoder, frame: &FrameData, targets: &Targets) {
+    fn draw_scene(
+        &self,
+        pipelines: &Pipelines,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &FrameData,
+        targets: &Targets,
+    ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("scene"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -490,24 +660,24 @@ impl Renderer {
             multiview_mask: None,
         });
         pass.set_bind_group(0, &self.globals.bind_group, &[]);
-        self.starfield.draw(&mut pass);
+        pipelines.starfield.draw(&mut pass);
         let bodies: Vec<_> = frame
             .bodies
             .iter()
             .filter_map(|draw| Some((draw, self.bodies.get(draw.body)?)))
             .collect();
         for (_, body) in &bodies {
-            self.ground.draw_depth(&mut pass, body);
+            pipelines.ground.draw_depth(&mut pass, body);
         }
         for (_, body) in &bodies {
-            self.ground.draw_lit(&mut pass, body);
+            pipelines.ground.draw_lit(&mut pass, body);
         }
-        self.stars.draw(&mut pass);
+        pipelines.stars.draw(&mut pass, &self.stars);
         // Each sky attenuates what is behind it, so the farthest goes first.
         let mut skies = bodies;
         skies.sort_by(|(a, _), (b, _)| distance_m(b).total_cmp(&distance_m(a)));
         for (_, body) in &skies {
-            self.sky.draw(&mut pass, body);
+            pipelines.sky.draw(&mut pass, body);
         }
     }
 }

@@ -19,9 +19,6 @@ const VERTICES_PER_STAR: u32 = 6;
 
 pub(crate) struct Stars {
     pipeline: wgpu::RenderPipeline,
-    /// Holds `drawn` stars, with room for `capacity`.
-    buffer: Option<(wgpu::Buffer, usize)>,
-    drawn: Vec<StarDraw>,
 }
 
 impl Stars {
@@ -45,11 +42,34 @@ impl Stars {
                     format: HDR_FORMAT,
                 },
             ),
-            buffer: None,
-            drawn: Vec::new(),
         }
     }
 
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, instances: &Instances) {
+        let Some((buffer, _)) = &instances.buffer else {
+            return;
+        };
+        let Ok(count) = u32::try_from(instances.drawn.len()) else {
+            return;
+        };
+        if count == 0 {
+            return;
+        }
+        pass.set_pipeline(&self.pipeline);
+        pass.set_vertex_buffer(0, buffer.slice(..));
+        pass.draw(0..VERTICES_PER_STAR, 0..count);
+    }
+}
+
+/// One view's star instances, rewritten only when they change.
+#[derive(Default)]
+pub(crate) struct Instances {
+    /// Holds `drawn` stars, with room for `capacity`.
+    buffer: Option<(wgpu::Buffer, usize)>,
+    drawn: Vec<StarDraw>,
+}
+
+impl Instances {
     pub fn prepare(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, stars: &[StarDraw]) {
         if stars == self.drawn.as_slice() {
             return;
@@ -73,20 +93,5 @@ impl Stars {
             }
         }
         self.drawn = stars.to_vec();
-    }
-
-    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>) {
-        let Some((buffer, _)) = &self.buffer else {
-            return;
-        };
-        let Ok(count) = u32::try_from(self.drawn.len()) else {
-            return;
-        };
-        if count == 0 {
-            return;
-        }
-        pass.set_pipeline(&self.pipeline);
-        pass.set_vertex_buffer(0, buffer.slice(..));
-        pass.draw(0..VERTICES_PER_STAR, 0..count);
     }
 }

@@ -3,30 +3,31 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::{PipelineSpec, PixelRect, UniformBuffer, pipeline, shader};
+use super::{PipelineSpec, PixelRect, RenderError, UniformBuffer, pipeline, shader};
 
-/// Keep in sync with `Tonemap` in `shaders/tonemap.wgsl`.
+/// One view's tone-map constants. Mirrored in shaders/tonemap.wgsl as
+/// `Tonemap`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-struct TonemapUniform {
+pub(super) struct TonemapUniform {
     /// Exposure k of `1 - exp(-k L)`, dimensionless.
-    exposure: f32,
+    pub exposure: f32,
     /// 1 when the output format is linear, so the shader encodes sRGB;
     /// 0 when the hardware does.
-    encode_srgb: u32,
+    pub encode_srgb: u32,
     /// Top-left corner of the output rectangle, pixels, where the HDR
     /// texture's first texel lands.
-    origin_px: [u32; 2],
+    pub origin_px: [u32; 2],
 }
 
+/// The tone map's bind group layout and a pipeline per output format.
 pub(crate) struct Tonemap {
     layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::RenderPipeline,
-    uniform: UniformBuffer<TonemapUniform>,
+    pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
 }
 
 impl Tonemap {
-    pub fn new(device: &wgpu::Device, output_format: wgpu::TextureFormat) -> Self {
+    pub fn new(device: &wgpu::Device, output_formats: &[wgpu::TextureFormat]) -> Self {
         let stages = wgpu::ShaderStages::FRAGMENT;
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("tonemap"),
@@ -56,9 +57,12 @@ impl Tonemap {
             ],
         });
         let module = shader::module(device, shader::TONEMAP);
-        let pipeline = pipeline(
-            device,
-            &PipelineSpec {
+        let mut pipelines = Vec::new();
+        for &format in output_formats {
+            if pipelines.iter().any(|(built, _)| *built == format) {
+                continue;
+            }
+            let spec = PipelineSpec {
                 label: "tonemap",
                 module: &module,
                 layouts: &[&layout],
@@ -68,39 +72,41 @@ impl Tonemap {
                 cull: None,
                 depth: None,
                 blend: None,
-                format: output_format,
-            },
-        );
-        let value = TonemapUniform {
-            exposure: 1.0,
-            encode_srgb: u32::from(!output_format.is_srgb()),
-            origin_px: [0; 2],
-        };
-        Self {
-            uniform: UniformBuffer::new(device, "tonemap", value),
-            layout,
-            pipeline,
+                format,
+            };
+            pipelines.push((format, pipeline(device, &spec)));
         }
+        Self { layout, pipelines }
     }
 
-    /// Sets the exposure and the output rectangle's corner, pixels.
-    pub fn set(&mut self, queue: &wgpu::Queue, exposure: f32, origin_px: [u32; 2]) {
-        let value = TonemapUniform {
-            exposure,
-            origin_px,
-            ..self.uniform.value()
-        };
-        self.uniform.set(queue, value);
+    /// The pipeline into `format`, if one was built.
+    pub fn pipeline(
+        &self,
+        format: wgpu::TextureFormat,
+    ) -> Result<&wgpu::RenderPipeline, RenderError> {
+        self.pipelines
+            .iter()
+            .find(|(built, _)| *built == format)
+            .map(|(_, pipeline)| pipeline)
+            .ok_or_else(|| RenderError::Format {
+                format,
+                built: self.pipelines.iter().map(|(built, _)| *built).collect(),
+            })
     }
 
-    pub fn bind_group(&self, device: &wgpu::Device, hdr: &wgpu::TextureView) -> wgpu::BindGroup {
+    pub fn bind_group(
+        &self,
+        device: &wgpu::Device,
+        constants: &Constants,
+        hdr: &wgpu::TextureView,
+    ) -> wgpu::BindGroup {
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("tonemap"),
             layout: &self.layout,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: self.uniform.buffer.as_entire_binding(),
+                    resource: constants.uniform.buffer.as_entire_binding(),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -110,15 +116,18 @@ impl Tonemap {
         })
     }
 
-    /// Writes every pixel of `rect` of `target` and leaves the rest as it
-    /// was, so that several renderers can share one target.
+    /// Writes every pixel of `rect` of `target`, a texture of `format`, and
+    /// leaves the rest as it was, so that several views can share one
+    /// target.
     pub fn draw(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         target: &wgpu::TextureView,
+        format: wgpu::TextureFormat,
         rect: PixelRect,
         bind_group: &wgpu::BindGroup,
-    ) {
+    ) -> Result<(), RenderError> {
+        let pipeline = self.pipeline(format)?;
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("tonemap"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -143,8 +152,37 @@ impl Tonemap {
         } = rect;
         pass.set_viewport(x as f32, y as f32, width as f32, height as f32, 0.0, 1.0);
         pass.set_scissor_rect(x, y, width, height);
-        pass.set_pipeline(&self.pipeline);
+        pass.set_pipeline(pipeline);
         pass.set_bind_group(0, bind_group, &[]);
         pass.draw(0..3, 0..1);
+        Ok(())
+    }
+}
+
+/// One view's tone-map constants.
+pub(crate) struct Constants {
+    uniform: UniformBuffer<TonemapUniform>,
+}
+
+impl Constants {
+    pub fn new(device: &wgpu::Device, output_format: wgpu::TextureFormat) -> Self {
+        let value = TonemapUniform {
+            exposure: 1.0,
+            encode_srgb: u32::from(!output_format.is_srgb()),
+            origin_px: [0; 2],
+        };
+        Self {
+            uniform: UniformBuffer::new(device, "tonemap", value),
+        }
+    }
+
+    /// Sets the exposure and the output rectangle's corner, pixels.
+    pub fn set(&mut self, queue: &wgpu::Queue, exposure: f32, origin_px: [u32; 2]) {
+        let value = TonemapUniform {
+            exposure,
+            origin_px,
+            ..self.uniform.value()
+        };
+        self.uniform.set(queue, value);
     }
 }

@@ -11,10 +11,12 @@ use winit::event_loop::ActiveEventLoop;
 use winit::window::Window;
 
 use super::error::{AppError, no_display};
-use crate::compare::split::SplitRenderer;
+use crate::compare::CompareState;
+use crate::compare::method::MethodViews;
+use crate::compare::split::SplitViews;
 use crate::gpu::Gpu;
-use crate::offscreen::{Image, Readback};
-use crate::render::{PixelRect, Renderer};
+use crate::offscreen::{self, Image, Readback};
+use crate::render::{Pipelines, PixelRect, View};
 
 /// The window and everything drawn into it.
 pub(super) struct Graphics {
@@ -22,9 +24,16 @@ pub(super) struct Graphics {
     pub(super) config: wgpu::SurfaceConfiguration,
     pub(super) window: Arc<Window>,
     pub(super) gpu: Gpu,
-    renderer: Renderer,
-    /// Compare mode's viewports' renderers.
-    split: SplitRenderer,
+    /// Built once for the surface's format and for offscreen pictures,
+    /// and shared by every view below.
+    pipelines: Pipelines,
+    /// The main 3D view.
+    main: View,
+    /// Compare mode's viewports.
+    split: SplitViews,
+    /// The method comparison's pictures, drawn offscreen for the compare
+    /// window.
+    method: MethodViews,
     /// Whether the surface's textures can be copied from, for a
     /// screenshot; if not, its frame is drawn again into one that can.
     surface_copies: bool,
@@ -108,7 +117,9 @@ impl Graphics {
             raise(&uncaptured, AppError::Wgpu(error.to_string()));
         }));
 
-        let renderer = Renderer::new(&gpu.device, format).map_err(AppError::Render)?;
+        let pipelines = Pipelines::new(&gpu.device, &gpu.queue, &[format, offscreen::FORMAT])
+            .map_err(AppError::Render)?;
+        let main = View::new(&pipelines, format).map_err(AppError::Render)?;
         let egui_ctx = egui::Context::default();
         egui_ctx.set_fonts(crate::ui::fonts());
         let max_texture_side = gpu.device.limits().max_texture_dimension_2d as usize;
@@ -127,8 +138,10 @@ impl Graphics {
             config,
             window,
             gpu,
-            renderer,
-            split: SplitRenderer::new(format),
+            pipelines,
+            main,
+            split: SplitViews::new(format),
+            method: MethodViews::default(),
             surface_copies,
             egui,
             egui_renderer,
@@ -158,6 +171,14 @@ impl Graphics {
     /// The surface's size in pixels; a side is 0 while minimised.
     pub(super) fn size(&self) -> (u32, u32) {
         (self.config.width, self.config.height)
+    }
+
+    /// Redraws compare mode's method comparison pictures, if it has one,
+    /// on the window's device.
+    pub(super) fn draw_method_comparison(&mut self, world: &mut World) {
+        if let Some(mut state) = world.get_resource_mut::<CompareState>() {
+            state.draw_method(&self.pipelines, &mut self.method);
+        }
     }
 
     /// Runs the UI's pass over `world` and uploads the textures it made.
@@ -282,16 +303,19 @@ impl Graphics {
         primitives: &[egui::ClippedPrimitive],
         screen: &egui_wgpu::ScreenDescriptor,
     ) -> Result<(), AppError> {
-        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         let size = (self.config.width, self.config.height);
         match picture {
-            Picture::Main(frame) => {
-                self.renderer
-                    .encode(device, queue, encoder, frame, view, PixelRect::whole(size))
+            Picture::Main(frame) => self.main.encode(
+                &self.pipelines,
+                encoder,
+                frame,
+                view,
+                PixelRect::whole(size),
+            ),
+            Picture::Split(comparison) => {
+                self.split
+                    .encode(&self.pipelines, encoder, comparison, view, size)
             }
-            Picture::Split(comparison) => self
-                .split
-                .encode(device, queue, encoder, comparison, view, size),
         }
         .map_err(AppError::Render)?;
         let mut pass = encoder

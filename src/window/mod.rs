@@ -206,6 +206,9 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
         let Some(graphics) = &mut self.graphics else {
             return;
         };
+        // Before the UI, so that the compare window shows this frame's
+        // pictures.
+        graphics.draw_method_comparison(&mut self.sim.world);
         let ui = graphics.run_ui(&mut self.ui, &mut self.sim.world);
         let picture = match shown_comparison(&self.sim.world) {
             Some(comparison) => Picture::Split(comparison),

@@ -94,7 +94,7 @@ pub struct ShellMesh {
     pub indices: Vec<u32>,
 }
 
-/// Per-body shader constants, mirrored in WGSL.
+/// Per-body shader constants. Mirrored in shaders/body.wgsl as `Body`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct BodyUniform {
@@ -118,7 +118,7 @@ impl BodyUniform {
     }
 }
 
-/// Per-light shader constants, mirrored in WGSL.
+/// Per-light shader constants. Mirrored in shaders/body.wgsl as `Light`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct LightUniform {
@@ -129,7 +129,8 @@ pub struct LightUniform {
     pub irradiance: [f32; 4],
 }
 
-/// A star as an emissive disc.
+/// A star as an emissive disc, drawn as one instance. Mirrored in
+/// shaders/star.wgsl as `StarIn`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct StarDraw {

@@ -1,0 +1,123 @@
+//! The structs the renderer hands to shaders, checked against their WGSL
+//! twins: a field added, moved or resized on one side only fails here
+//! rather than drawing garbage.
+
+use std::mem::{offset_of, size_of};
+
+use orrery_systems::frame::{BodyUniform, LightUniform, StarDraw};
+
+use super::Globals;
+use super::shader::{self, Shader};
+use super::tonemap::TonemapUniform;
+
+/// A struct's size and its fields' names and offsets, bytes.
+#[derive(Debug, PartialEq)]
+struct Layout {
+    size: usize,
+    fields: Vec<(String, usize)>,
+}
+
+/// The [`Layout`] of a Rust struct, from every one of its fields in order.
+macro_rules! rust_layout {
+    ($type:ty { $($field:ident),* $(,)? }) => {
+        Layout {
+            size: size_of::<$type>(),
+            fields: vec![$((stringify!($field).to_owned(), offset_of!($type, $field))),*],
+        }
+    };
+}
+
+/// The [`Layout`] naga gives the struct `name` of `shader`'s module.
+fn wgsl_layout(shader: Shader, name: &str) -> Layout {
+    let module = naga::front::wgsl::parse_str(shader.source).unwrap_or_else(|e| {
+        panic!(
+            "{} does not parse:\n{}",
+            shader.file,
+            e.emit_to_string(shader.source)
+        )
+    });
+    let mut layouter = naga::proc::Layouter::default();
+    layouter
+        .update(module.to_ctx())
+        .unwrap_or_else(|e| panic!("{}: {e}", shader.file));
+    let (handle, ty) = module
+        .types
+        .iter()
+        .find(|(_, ty)| ty.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("{} has no type `{name}`", shader.file));
+    let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+        panic!("`{name}` in {} is not a struct", shader.file);
+    };
+    Layout {
+        size: layouter[handle].size as usize,
+        fields: members
+            .iter()
+            .map(|member| {
+                let name = member.name.clone().unwrap_or_default();
+                (name, member.offset as usize)
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn uniforms_match_their_wgsl_twins() {
+    let twins = [
+        (
+            "Globals",
+            rust_layout!(Globals {
+                clip_from_world,
+                world_from_clip,
+                pixel
+            }),
+            shader::STARFIELD,
+            "Globals",
+        ),
+        (
+            "BodyUniform",
+            rust_layout!(BodyUniform {
+                model,
+                albedo,
+                shape
+            }),
+            shader::GROUND,
+            "Body",
+        ),
+        (
+            "LightUniform",
+            rust_layout!(LightUniform {
+                to_light,
+                irradiance
+            }),
+            shader::SKY,
+            "Light",
+        ),
+        (
+            "StarDraw",
+            rust_layout!(StarDraw {
+                centre_radius,
+                radiance
+            }),
+            shader::STAR,
+            "StarIn",
+        ),
+        (
+            "TonemapUniform",
+            rust_layout!(TonemapUniform {
+                exposure,
+                encode_srgb,
+                origin_px
+            }),
+            shader::TONEMAP,
+            "Tonemap",
+        ),
+    ];
+    for (rust_name, rust, shader, wgsl_name) in twins {
+        assert_eq!(
+            rust,
+            wgsl_layout(shader, wgsl_name),
+            "`{rust_name}` (left) against `{wgsl_name}` in {} (right)",
+            shader.file
+        );
+    }
+}
