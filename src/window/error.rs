@@ -3,6 +3,7 @@
 use std::fmt;
 
 use crate::gpu::GpuError;
+use crate::offscreen::HeadlessError;
 use crate::render::RenderError;
 
 /// What to run instead where no window can open.
@@ -15,17 +16,17 @@ pub enum AppError {
     /// No window system could be reached, or it refused a window.
     NoDisplay(String),
     /// The window system failed while running.
-    EventLoop(String),
+    EventLoop(winit::error::EventLoopError),
     Gpu(GpuError),
     /// The window cannot be drawn into.
     Surface(String),
     Render(RenderError),
     /// wgpu reported an error outside the renderer's error scopes.
-    Wgpu(String),
+    Wgpu(wgpu::Error),
     /// The GPU device stopped working (driver reset, GPU removed).
     DeviceLost(String),
-    /// The last frame could not be saved.
-    Screenshot(String),
+    /// The last frame could not be read back or saved.
+    Screenshot(HeadlessError),
 }
 
 impl fmt::Display for AppError {
@@ -36,22 +37,33 @@ impl fmt::Display for AppError {
                 "cannot open a window ({detail}); without a display, render offscreen \
                  instead: `{HEADLESS_COMMAND}`"
             ),
-            Self::EventLoop(detail) => write!(f, "the window system failed: {detail}"),
+            Self::EventLoop(error) => write!(f, "the window system failed: {error}"),
             Self::Gpu(error) => error.fmt(f),
             Self::Surface(detail) => write!(f, "cannot draw into the window: {detail}"),
             Self::Render(error) => error.fmt(f),
-            Self::Wgpu(detail) => write!(f, "GPU error: {detail}"),
+            Self::Wgpu(error) => write!(f, "GPU error: {error}"),
             Self::DeviceLost(detail) => write!(
                 f,
                 "the GPU device was lost ({detail}); restart Orrery, and if this \
                  repeats, check the graphics driver"
             ),
-            Self::Screenshot(detail) => write!(f, "cannot save the screenshot: {detail}"),
+            Self::Screenshot(error) => write!(f, "cannot save the screenshot: {error}"),
         }
     }
 }
 
-impl std::error::Error for AppError {}
+impl std::error::Error for AppError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::EventLoop(error) => Some(error),
+            Self::Gpu(error) => Some(error),
+            Self::Render(error) => Some(error),
+            Self::Wgpu(error) => Some(error),
+            Self::Screenshot(error) => Some(error),
+            Self::NoDisplay(_) | Self::Surface(_) | Self::DeviceLost(_) => None,
+        }
+    }
+}
 
 /// A window-system error as a user should read it. winit starts its OS
 /// errors with the place in its own source that raised them, which says

@@ -114,7 +114,7 @@ impl Graphics {
         });
         let uncaptured = alarm.clone();
         gpu.device.on_uncaptured_error(Arc::new(move |error| {
-            raise(&uncaptured, AppError::Wgpu(error.to_string()));
+            raise(&uncaptured, AppError::Wgpu(error));
         }));
 
         let pipelines = Pipelines::new(&gpu.device, &gpu.queue, &[format, offscreen::FORMAT])
@@ -289,7 +289,7 @@ impl Graphics {
         let image = readback
             .map(|readback| readback.finish(device))
             .transpose()
-            .map_err(|e| AppError::Screenshot(e.to_string()))?;
+            .map_err(AppError::Screenshot)?;
         Ok(Drawn::Presented(image))
     }
 
@@ -350,10 +350,8 @@ impl Graphics {
         screen: &egui_wgpu::ScreenDescriptor,
     ) -> Result<Readback, AppError> {
         let device = &self.gpu.device;
-        let screenshot_error =
-            |e: crate::offscreen::HeadlessError| AppError::Screenshot(e.to_string());
         if self.surface_copies {
-            return Readback::record(device, encoder, surface).map_err(screenshot_error);
+            return Readback::record(device, encoder, surface).map_err(AppError::Screenshot);
         }
         let copy = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("screenshot"),
@@ -367,7 +365,7 @@ impl Graphics {
         });
         let view = copy.create_view(&Default::default());
         self.encode(encoder, picture, &view, primitives, screen)?;
-        Readback::record(&self.gpu.device, encoder, &copy).map_err(screenshot_error)
+        Readback::record(&self.gpu.device, encoder, &copy).map_err(AppError::Screenshot)
     }
 
     /// The first error a wgpu callback raised, if any.

@@ -68,9 +68,7 @@ pub fn run(
         frames_drawn: 0,
         result: Ok(()),
     };
-    event_loop
-        .run_app(&mut app)
-        .map_err(|e| AppError::EventLoop(e.to_string()))?;
+    event_loop.run_app(&mut app).map_err(AppError::EventLoop)?;
     app.result?;
     if let (Some(frames), Some(start)) = (app.options.frames, app.first_frame) {
         let seconds = start.elapsed().as_secs_f64();
@@ -146,9 +144,7 @@ fn save_screenshot(mut image: Image, path: &std::path::Path) -> Result<(), AppEr
     for pixel in image.rgba.chunks_exact_mut(4) {
         pixel[3] = u8::MAX;
     }
-    image
-        .write_png(path)
-        .map_err(|e| AppError::Screenshot(e.to_string()))
+    image.write_png(path).map_err(AppError::Screenshot)
 }
 
 /// Takes the camera off its body, where it is, so that the flight keys
