@@ -121,18 +121,11 @@ fn seconds_per_call(mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// The instruction sets this CPU can run, narrowest first.
-fn supported_sets() -> impl Iterator<Item = InstructionSet> {
-    InstructionSet::ALL
-        .into_iter()
-        .filter(|&set| set <= InstructionSet::detected())
-}
-
 fn print_summary() {
     let earth = Atmosphere::earth();
     println!("\n| table build (Earth) | instructions | 128² | 256² |\n| --- | --- | --- | --- |");
     for layout in LAYOUTS {
-        for set in supported_sets() {
+        for set in InstructionSet::supported() {
             let ms = SIZES.map(|size| {
                 1e3 * set.limit(|| {
                     seconds_per_call(|| {
@@ -156,7 +149,7 @@ fn print_summary() {
         rayon::current_num_threads()
     );
     for samples in SAMPLES {
-        for set in supported_sets() {
+        for set in InstructionSet::supported() {
             let rate = |seconds: f64| vertices.len() as f64 / seconds / 1e6;
             let single = rate(seconds_per_call(|| {
                 one.install(|| {

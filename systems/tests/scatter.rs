@@ -168,10 +168,11 @@ fn uniform_layout_is_worse_near_the_horizon_of_a_thin_atmosphere() {
     );
 }
 
-/// On every instruction set a vertex gets the same colours, to the bit,
-/// whatever batch it shares; the AVX2 and AVX-512 batches, which both fuse
-/// their multiply-adds, agree to the bit; and they agree with the portable
-/// ones, which do not, to within rounding.
+/// On every instruction set the CPU has a vertex gets the same colours, to
+/// the bit, whatever batch it shares; the AVX2 and AVX-512 batches, which
+/// both fuse their multiply-adds, agree to the bit; and they agree with the
+/// portable ones, which do not and which run no AVX2 code at all, to within
+/// rounding.
 #[test]
 fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
     let atmosphere = Atmosphere::earth();
@@ -193,10 +194,7 @@ fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
             Vec3::new(phi.sin() * theta.cos(), phi.sin() * theta.sin(), phi.cos()) * radius
         })
         .collect();
-    let supported: Vec<_> = InstructionSet::ALL
-        .into_iter()
-        .filter(|&set| set <= InstructionSet::detected())
-        .collect();
+    let supported: Vec<_> = InstructionSet::supported().collect();
     for samples in [1, 3, 4, 16] {
         let mut portable = Vec::new();
         let mut fused: Option<Vec<Scattering>> = None;
@@ -241,6 +239,42 @@ fn scatter_many_equals_scatter_vertex_by_vertex_on_every_instruction_set() {
                 }
             }
         }
+    }
+}
+
+/// The light's transmittance, through the same table lookups and stores as
+/// the colours, agrees between the portable and the AVX2 and AVX-512
+/// batches to within rounding, and between the last two to the bit.
+#[test]
+fn transmittance_many_agrees_on_every_instruction_set() {
+    let atmosphere = Atmosphere::earth();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let to_light = Vec3::new(0.3, 0.5, 0.8).normalize();
+    // 1,037 points from the ground to above the top, on a spiral.
+    let points: Vec<Vec3> = (0..1037)
+        .map(|i| {
+            let (theta, z) = (i as f32 * 2.399_963, 1.0 - 2.0 * (i as f32 + 0.5) / 1037.0);
+            let s = (1.0 - z * z).sqrt();
+            let radius = atmosphere.planet_radius + (i % 7) as f32 / 5.0 * atmosphere.thickness();
+            Vec3::new(s * theta.cos(), s * theta.sin(), z) * radius
+        })
+        .collect();
+    let transmittances = |set: InstructionSet| {
+        let mut out = vec![Vec3::splat(-1.0); points.len()];
+        set.limit(|| transmittance_many(&atmosphere, &table, to_light, &points, &mut out));
+        out
+    };
+    let portable = transmittances(InstructionSet::Portable);
+    let mut fused: Option<Vec<Vec3>> = None;
+    for set in InstructionSet::supported().filter(|&set| set != InstructionSet::Portable) {
+        let out = transmittances(set);
+        for ((point, fast), plain) in points.iter().zip(&out).zip(&portable) {
+            assert!(
+                (*fast - *plain).abs().max_element() <= 5e-5 * plain.max_element() + 1e-12,
+                "{set:?} against Portable at {point}: {fast} and {plain}"
+            );
+        }
+        assert_eq!(*fused.get_or_insert_with(|| out.clone()), out, "{set:?}");
     }
 }
 

@@ -8,15 +8,20 @@
 //! set the CPU has is used, unless a caller limits it with
 //! [`InstructionSet::limit`] to measure or test a narrower one.
 //!
+//! [`InstructionSet::run`] is the one place that looks at the CPU. It
+//! hands the batch code the chosen set as a type, an [`Instructions`], and
+//! every choice below it that depends on the set (how multiply-adds round,
+//! whether the table filter, [`Lanes::pick`](super::lanes::Lanes::pick) and
+//! [`store_rows`](super::lanes::store_rows) take their AVX2 kernels) is
+//! made at compile time from that type. So a limit governs all of it.
+//!
 //! Every set does the same operations in the same order; the AVX2 and
 //! AVX-512 batches fuse their multiply-adds and the portable ones do not
-//! (see [`Arithmetic`]), so those two agree with each other to the bit and
-//! with the portable batches to a few parts in 1e5: a rounding apart in the
-//! logarithms that place the nodes moves the nodes a little.
+//! (see [`Instructions::FUSED`]), so those two agree with each other to the
+//! bit and with the portable batches to a few parts in 1e5: a rounding
+//! apart in the logarithms that place the nodes moves the nodes a little.
 
 use std::cell::Cell;
-
-use super::lanes::{Arithmetic, Fused, Unfused};
 
 /// The instruction sets the batches are compiled for, narrowest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -61,6 +66,11 @@ impl InstructionSet {
         Self::Portable
     }
 
+    /// Every set this CPU supports, narrowest first.
+    pub fn supported() -> impl Iterator<Item = Self> {
+        Self::ALL.into_iter().filter(|&set| set <= Self::detected())
+    }
+
     /// The set that work started on this thread now runs with: the widest
     /// detected, within any [`limit`](Self::limit) in force.
     pub fn current() -> Self {
@@ -94,29 +104,85 @@ impl InstructionSet {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2 and FMA.
             Self::Avx2 => unsafe { run_avx2(work) },
-            _ => work.run::<BATCH_LANES, Unfused>(),
+            _ => work.run::<BATCH_LANES, Portable>(),
         }
     }
 }
 
-/// Work done in batches of N lanes, with multiply-adds rounded as `A`
-/// rounds them. `run` must be `#[inline(always)]`, so that it is compiled
-/// inside the target-feature function that calls it.
+/// Work done in batches of N lanes, compiled for the instruction set `S`.
+/// `run` must be `#[inline(always)]`, and so must everything it calls that
+/// does lane work, so that it is compiled inside the target-feature
+/// function that calls it: an out-of-line call is compiled without them.
 pub(crate) trait Batches {
-    fn run<const N: usize, A: Arithmetic>(self);
+    fn run<const N: usize, S: Instructions>(self);
+}
+
+/// An instruction set as a type, which the batch code is generic over.
+///
+/// Code compiled for a set with [`AVX2`](Self::AVX2) runs its kernels
+/// without checking the CPU, so it may run only where the CPU has AVX2 and
+/// FMA: batch code gets [`Avx2`] or [`Avx512`] only from
+/// [`InstructionSet::run`], which the set's support was checked for, and
+/// tests of the kernels go through it too.
+pub(crate) trait Instructions {
+    /// Whether the set has AVX2 and FMA, and so AVX: the hand-written
+    /// kernels of eight lanes use them.
+    const AVX2: bool;
+    /// Whether [`mul_add`](Self::mul_add) rounds once.
+    const FUSED: bool;
+
+    /// `a * b + c`, rounded once if [`FUSED`](Self::FUSED). The polynomials
+    /// of `exp` and `ln` and the table's bilinear filter are chains of them,
+    /// and one fused instruction a step halves their length. Where the set
+    /// has none, a fused multiply-add is a libm call per lane, so those
+    /// batches round twice instead.
+    #[inline(always)]
+    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
+        if Self::FUSED {
+            a.mul_add(b, c)
+        } else {
+            a * b + c
+        }
+    }
+}
+
+/// [`InstructionSet::Portable`]: two roundings a multiply-add, and the
+/// portable loops everywhere. The table build rounds this way on every
+/// set, so that every CPU builds the same table.
+pub(crate) struct Portable;
+
+/// [`InstructionSet::Avx2`]: fused multiply-adds and the AVX2 kernels.
+pub(crate) struct Avx2;
+
+/// [`InstructionSet::Avx512`]: as [`Avx2`], in twice as wide registers.
+pub(crate) struct Avx512;
+
+impl Instructions for Portable {
+    const AVX2: bool = false;
+    const FUSED: bool = false;
+}
+
+impl Instructions for Avx2 {
+    const AVX2: bool = true;
+    const FUSED: bool = true;
+}
+
+impl Instructions for Avx512 {
+    const AVX2: bool = true;
+    const FUSED: bool = true;
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn run_avx2(work: impl Batches) {
-    work.run::<BATCH_LANES, Fused>();
+    work.run::<BATCH_LANES, Avx2>();
 }
 
-// AVX-512F implies FMA.
+// AVX-512F implies AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_avx512(work: impl Batches) {
-    work.run::<BATCH_LANES, Fused>();
+    work.run::<BATCH_LANES, Avx512>();
 }
 
 #[cfg(test)]

@@ -5,14 +5,18 @@
 //! vector instructions; `exp` and `ln` are polynomial so that they
 //! vectorise too.
 //!
-//! Products and sums go through an [`Arithmetic`], which rounds `a * b + c`
-//! once where the instruction set has a fused multiply-add.
+//! The code is generic over an [`Instructions`], the instruction set it is
+//! compiled for: that rounds `a * b + c` once where the set has a fused
+//! multiply-add, and chooses the hand-written AVX2 kernels of
+//! [`Lanes::pick`] and [`store_rows`] where it has AVX2.
 //!
 //! Arrays are filled by [`each`], a plain indexed loop: `std::array::from_fn`
 //! goes through an iterator adaptor that LLVM leaves as an out-of-line call
 //! per lane, which keeps the batch from vectorising at all.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use super::instructions::Instructions;
 
 /// `[f(0), f(1), ..., f(N - 1)]`, written so that it always inlines.
 #[inline(always)]
@@ -22,41 +26,6 @@ pub fn each<T: Copy + Default, const N: usize>(f: impl Fn(usize) -> T) -> [T; N]
         *slot = f(i);
     }
     out
-}
-
-/// How the batch code rounds `a * b + c`. The polynomials of `exp` and
-/// `ln` and the table's bilinear filter are chains of them, and one fused
-/// instruction a step halves their length. Where the instruction set has
-/// none, a fused multiply-add is a libm call per lane, so those batches
-/// round twice instead. The vertex colours of the two kinds agree to a few
-/// parts in 1e5, and each set's are bit for bit the same from one batch to another.
-pub trait Arithmetic {
-    /// Whether `mul_add` rounds once.
-    const FUSED: bool;
-    fn mul_add(a: f32, b: f32, c: f32) -> f32;
-}
-
-/// One rounding: the AVX2 (with FMA) and AVX-512 batches.
-pub struct Fused;
-
-/// Two roundings: the portable batches, and the table build on every set,
-/// so that every CPU builds the same table.
-pub struct Unfused;
-
-impl Arithmetic for Fused {
-    const FUSED: bool = true;
-    #[inline(always)]
-    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
-        a.mul_add(b, c)
-    }
-}
-
-impl Arithmetic for Unfused {
-    const FUSED: bool = false;
-    #[inline(always)]
-    fn mul_add(a: f32, b: f32, c: f32) -> f32 {
-        a * b + c
-    }
 }
 
 /// N f32 lanes.
@@ -135,13 +104,13 @@ impl<const N: usize> Lanes<N> {
     }
 
     #[inline(always)]
-    pub fn exp<A: Arithmetic>(self) -> Self {
-        self.map(exp::<A>)
+    pub fn exp<S: Instructions>(self) -> Self {
+        self.map(exp::<S>)
     }
 
     #[inline(always)]
-    pub fn ln<A: Arithmetic>(self) -> Self {
-        self.map(ln::<A>)
+    pub fn ln<S: Instructions>(self) -> Self {
+        self.map(ln::<S>)
     }
 
     #[inline(always)]
@@ -164,10 +133,10 @@ impl<const N: usize> Lanes<N> {
     /// [0, 15]. With AVX2, eight lanes at a time from two in-register
     /// permutes: a load a lane, as in a gather, costs several times more.
     #[inline(always)]
-    pub fn pick(table: &[f32; 16], index: Self) -> Self {
+    pub fn pick<S: Instructions>(table: &[f32; 16], index: Self) -> Self {
         let index = index.clamp(0.0, 15.0);
         #[cfg(target_arch = "x86_64")]
-        if N.is_multiple_of(8) && std::is_x86_feature_detected!("avx2") {
+        if S::AVX2 && N.is_multiple_of(8) {
             let mut out = Self::splat(0.0);
             for (out, index) in out
                 .0
@@ -176,7 +145,8 @@ impl<const N: usize> Lanes<N> {
                 .iter_mut()
                 .zip(index.0.as_chunks::<8>().0)
             {
-                // SAFETY: AVX2 is present (above).
+                // SAFETY: code for a set with AVX2 runs only where the
+                // CPU has it (see `Instructions`).
                 *out = unsafe { pick8_avx2(table, index) };
             }
             return out;
@@ -191,18 +161,22 @@ impl<const N: usize> Lanes<N> {
 
 /// Writes lane i of nine channels as `rows[i]`, for every row (at most N).
 ///
-/// With AVX, eight rows at a time: their first eight channels by an 8x8
-/// transpose in registers and one store a row, instead of a load and a
-/// store a value.
+/// With AVX2 (of which this needs only AVX), eight rows at a time: their
+/// first eight channels by an 8x8 transpose in registers and one store a
+/// row, instead of a load and a store a value.
 #[inline(always)]
-pub fn store_rows<const N: usize>(channels: &[Lanes<N>; 9], rows: &mut [[f32; 9]]) {
+pub fn store_rows<S: Instructions, const N: usize>(
+    channels: &[Lanes<N>; 9],
+    rows: &mut [[f32; 9]],
+) {
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx") {
+    if S::AVX2 {
         let (groups, _) = rows.as_chunks_mut::<8>();
         for (group, rows) in groups.iter_mut().enumerate() {
-            // SAFETY: AVX is present (above), and the group's lanes are
-            // among the first `rows.len()`, at most N.
+            // SAFETY: code for a set with AVX2, and so AVX, runs only where
+            // the CPU has it (see `Instructions`), and the group's lanes
+            // are among the first `rows.len()`, at most N.
             unsafe { store8_avx(channels, group * 8, rows) };
         }
         done = groups.len() * 8;
@@ -402,11 +376,11 @@ impl<const N: usize> Lanes3<N> {
     /// rather than a closure passed to a map, which LLVM would leave as an
     /// out-of-line call for the three components.
     #[inline(always)]
-    pub fn exp_neg<A: Arithmetic>(self) -> Self {
+    pub fn exp_neg<S: Instructions>(self) -> Self {
         Self {
-            x: (-self.x).exp::<A>(),
-            y: (-self.y).exp::<A>(),
-            z: (-self.z).exp::<A>(),
+            x: (-self.x).exp::<S>(),
+            y: (-self.y).exp::<S>(),
+            z: (-self.z).exp::<S>(),
         }
     }
 }
@@ -436,7 +410,7 @@ pub fn floor(x: f32) -> f32 {
 /// e^x for f32, within 2 ulp over the whole range; 0 below -87.3, where
 /// f32 would go denormal.
 #[inline(always)]
-pub fn exp<A: Arithmetic>(x: f32) -> f32 {
+pub fn exp<S: Instructions>(x: f32) -> f32 {
     const LOG2_E: f32 = std::f32::consts::LOG2_E;
     // ln 2 split so that n * LN2_HI is exact for the n that occur.
     const LN2_HI: f32 = 0.693_359_4;
@@ -445,9 +419,9 @@ pub fn exp<A: Arithmetic>(x: f32) -> f32 {
     // bits of the mantissa (see `floor`).
     const ROUND: f32 = 12_582_912.0;
     let xc = x.clamp(-87.3, 88.0);
-    let shifted = A::mul_add(xc, LOG2_E, ROUND);
+    let shifted = S::mul_add(xc, LOG2_E, ROUND);
     let n = shifted - ROUND;
-    let r = A::mul_add(n, -LN2_LO, A::mul_add(n, -LN2_HI, xc));
+    let r = S::mul_add(n, -LN2_LO, S::mul_add(n, -LN2_HI, xc));
     // Minimax polynomial for e^r on [-ln2/2, ln2/2] (Cephes expf).
     let p = [
         1.398_2e-3,
@@ -457,8 +431,8 @@ pub fn exp<A: Arithmetic>(x: f32) -> f32 {
         0.5,
     ]
     .into_iter()
-    .fold(1.987_569_1e-4, |p, c| A::mul_add(p, r, c));
-    let e = A::mul_add(p * r, r, r) + 1.0;
+    .fold(1.987_569_1e-4, |p, c| S::mul_add(p, r, c));
+    let e = S::mul_add(p * r, r, r) + 1.0;
     // 2^n: n + 127 in [1, 254] shifted into the exponent field. The mantissa
     // of `shifted` holds 2^22 + n, whose bits above the lowest nine the
     // shift drops.
@@ -469,7 +443,7 @@ pub fn exp<A: Arithmetic>(x: f32) -> f32 {
 /// ln x for positive normal f32, within 2 ulp; -inf for 0 and below, and
 /// for denormals, which never carry meaning here.
 #[inline(always)]
-pub fn ln<A: Arithmetic>(x: f32) -> f32 {
+pub fn ln<S: Instructions>(x: f32) -> f32 {
     const SQRT_HALF: f32 = std::f32::consts::FRAC_1_SQRT_2;
     let bits = x.max(f32::MIN_POSITIVE).to_bits();
     let exponent = ((bits >> 23) as i32 - 127) as f32;
@@ -492,48 +466,50 @@ pub fn ln<A: Arithmetic>(x: f32) -> f32 {
         3.333_333e-1,
     ]
     .into_iter()
-    .fold(7.037_683_6e-2, |p, c| A::mul_add(p, f, c));
-    let y = A::mul_add(
+    .fold(7.037_683_6e-2, |p, c| S::mul_add(p, f, c));
+    let y = S::mul_add(
         e,
         std::f32::consts::LN_2,
-        A::mul_add(z, -0.5, p * f * z) + f,
+        S::mul_add(z, -0.5, p * f * z) + f,
     );
     unless(x < f32::MIN_POSITIVE, y, f32::NEG_INFINITY)
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::instructions::{Avx2, BATCH_LANES, Batches, InstructionSet, Portable};
     use super::*;
 
-    fn worst_exp_error<A: Arithmetic>() -> f32 {
+    fn worst_exp_error<S: Instructions>() -> f32 {
         let mut worst = 0.0f32;
         for i in 0..200_000 {
             let x = -87.0 + 175.0 * i as f32 / 200_000.0;
-            let rel = (exp::<A>(x) - x.exp()).abs() / x.exp();
+            let rel = (exp::<S>(x) - x.exp()).abs() / x.exp();
             worst = worst.max(rel);
         }
-        assert_eq!(exp::<A>(-100.0), 0.0);
-        assert_eq!(exp::<A>(0.0), 1.0);
+        assert_eq!(exp::<S>(-100.0), 0.0);
+        assert_eq!(exp::<S>(0.0), 1.0);
         worst
     }
 
-    fn worst_ln_error<A: Arithmetic>() -> f32 {
+    fn worst_ln_error<S: Instructions>() -> f32 {
         let mut worst = 0.0f32;
         for i in 1..200_000 {
             let x = 10f32.powf(-30.0 + 60.0 * i as f32 / 200_000.0);
-            let err = (ln::<A>(x) - x.ln()).abs() / x.ln().abs().max(1.0);
+            let err = (ln::<S>(x) - x.ln()).abs() / x.ln().abs().max(1.0);
             worst = worst.max(err);
         }
-        assert_eq!(ln::<A>(0.0), f32::NEG_INFINITY);
-        assert_eq!(ln::<A>(1.0), 0.0);
+        assert_eq!(ln::<S>(0.0), f32::NEG_INFINITY);
+        assert_eq!(ln::<S>(1.0), 0.0);
         worst
     }
 
     #[test]
     fn exp_matches_std_across_range() {
         for (arithmetic, worst) in [
-            ("fused", worst_exp_error::<Fused>()),
-            ("unfused", worst_exp_error::<Unfused>()),
+            // Neither uses AVX2: only their rounding differs.
+            ("fused", worst_exp_error::<Avx2>()),
+            ("unfused", worst_exp_error::<Portable>()),
         ] {
             assert!(worst < 3e-7, "{arithmetic}: worst relative error {worst}");
         }
@@ -542,46 +518,90 @@ mod tests {
     #[test]
     fn ln_matches_std_across_range() {
         for (arithmetic, worst) in [
-            ("fused", worst_ln_error::<Fused>()),
-            ("unfused", worst_ln_error::<Unfused>()),
+            ("fused", worst_ln_error::<Avx2>()),
+            ("unfused", worst_ln_error::<Portable>()),
         ] {
             assert!(worst < 3e-7, "{arithmetic}: worst error {worst}");
         }
     }
 
+    /// [`Lanes::pick`] over `index`, a batch at a time.
+    struct PickAll<'a> {
+        table: &'a [f32; 16],
+        index: &'a [f32],
+        out: &'a mut [f32],
+    }
+
+    impl Batches for PickAll<'_> {
+        #[inline(always)]
+        fn run<const N: usize, S: Instructions>(self) {
+            for (out, index) in self.out.chunks_exact_mut(N).zip(self.index.chunks_exact(N)) {
+                let picked = Lanes::<N>::pick::<S>(self.table, Lanes(each(|i| index[i])));
+                out.copy_from_slice(&picked.0);
+            }
+        }
+    }
+
+    /// [`store_rows`] of lanes whose value tells their channel and lane.
+    struct StoreRows<'a> {
+        rows: &'a mut [[f32; 9]],
+    }
+
+    impl Batches for StoreRows<'_> {
+        #[inline(always)]
+        fn run<const N: usize, S: Instructions>(self) {
+            let channels: [Lanes<N>; 9] = each(|c| Lanes(each(|l| (l * 10 + c) as f32)));
+            store_rows::<S, N>(&channels, self.rows);
+        }
+    }
+
+    /// On every set the CPU has, compiled and dispatched as the batch code
+    /// is: the portable loop and the AVX2 permutes alike.
     #[test]
     fn pick_reads_the_table_at_each_lane_and_clamps() {
         let table: [f32; 16] = each(|i| 100.0 + i as f32);
         // Every index, in an order that differs from lane to lane, then
-        // indices outside [0, 15] and NaN, which clamp.
-        let index = Lanes::<32>(each(|i| match i {
-            0..16 => ((i * 7) % 16) as f32,
-            16 => -3.0,
-            17 => 40.0,
-            18 => f32::NAN,
-            _ => (i % 16) as f32,
-        }));
-        let picked = Lanes::pick(&table, index);
-        for (lane, (&got, &at)) in picked.0.iter().zip(&index.0).enumerate() {
-            let expected = table[if at.is_nan() {
-                0.0
-            } else {
-                at.clamp(0.0, 15.0)
-            } as usize];
-            assert_eq!(got, expected, "lane {lane}, index {at}");
+        // indices outside [0, 15] and NaN, which clamp; two batches.
+        let index: Vec<f32> = (0..2 * BATCH_LANES)
+            .map(|i| match i {
+                0..16 => ((i * 7) % 16) as f32,
+                16 => -3.0,
+                17 => 40.0,
+                18 => f32::NAN,
+                _ => (i % 16) as f32,
+            })
+            .collect();
+        for set in InstructionSet::supported() {
+            let mut picked = vec![-1.0; index.len()];
+            set.run(PickAll {
+                table: &table,
+                index: &index,
+                out: &mut picked,
+            });
+            for (lane, (&got, &at)) in picked.iter().zip(&index).enumerate() {
+                let expected = table[if at.is_nan() {
+                    0.0
+                } else {
+                    at.clamp(0.0, 15.0)
+                } as usize];
+                assert_eq!(got, expected, "{set:?}, lane {lane}, index {at}");
+            }
         }
     }
 
+    /// On every set the CPU has, as [`pick_reads_the_table_at_each_lane_and_clamps`]:
+    /// the portable loop and the AVX transpose alike.
     #[test]
     fn store_rows_writes_each_lane_as_a_row() {
-        let channels: [Lanes<32>; 9] = each(|c| Lanes(each(|l| (l * 10 + c) as f32)));
         // Whole groups of eight rows, and a short tail after them.
-        for rows in [32, 13, 5] {
-            let mut out = vec![[-1.0f32; 9]; rows];
-            store_rows(&channels, &mut out);
-            for (l, row) in out.iter().enumerate() {
-                let expected: [f32; 9] = each(|c| (l * 10 + c) as f32);
-                assert_eq!(*row, expected, "{rows} rows, row {l}");
+        for set in InstructionSet::supported() {
+            for rows in [BATCH_LANES, 13, 5] {
+                let mut out = vec![[-1.0f32; 9]; rows];
+                set.run(StoreRows { rows: &mut out });
+                for (l, row) in out.iter().enumerate() {
+                    let expected: [f32; 9] = each(|c| (l * 10 + c) as f32);
+                    assert_eq!(*row, expected, "{set:?}, {rows} rows, row {l}");
+                }
             }
         }
     }

@@ -4,11 +4,13 @@
 pub mod accuracy;
 mod instructions;
 mod lanes;
+mod nodes;
 mod parameters;
 mod phase;
 mod quadrature;
 mod reference;
 mod scatter;
+mod segment;
 mod table;
 
 pub use instructions::{BATCH_LANES, InstructionSet};

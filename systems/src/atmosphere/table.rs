@@ -25,8 +25,8 @@ use std::f64::consts::PI;
 
 use rayon::prelude::*;
 
-use super::instructions::{Batches, InstructionSet};
-use super::lanes::{Arithmetic, Lanes, Unfused, each};
+use super::instructions::{Batches, InstructionSet, Instructions, Portable};
+use super::lanes::{Lanes, each};
 use super::parameters::{Atmosphere, AtmosphereError};
 use super::quadrature::gauss_legendre;
 
@@ -182,7 +182,7 @@ impl OpticalDepthTable {
     pub fn lookup(&self, radius: f32, cos_angle: f32) -> [f32; 4] {
         let height = self.height_lanes(Lanes([radius]));
         let [a, b, c, d] =
-            self.lookup_lanes::<1, 4, Unfused>(&height, Lanes([cos_angle]), [0, 1, 2, 3]);
+            self.lookup_lanes::<1, 4, Portable>(&height, Lanes([cos_angle]), [0, 1, 2, 3]);
         [a.0[0], b.0[0], c.0[0], d.0[0]]
     }
 
@@ -231,7 +231,7 @@ impl OpticalDepthTable {
     /// The chosen channels, bilinearly interpolated, for rays from N points
     /// whose directions have cosines `cos_angle` with the local vertical.
     #[inline(always)]
-    pub(crate) fn lookup_lanes<const N: usize, const C: usize, A: Arithmetic>(
+    pub(crate) fn lookup_lanes<const N: usize, const C: usize, S: Instructions>(
         &self,
         height: &Height<N>,
         cos_angle: Lanes<N>,
@@ -251,7 +251,7 @@ impl OpticalDepthTable {
         });
         assert!(channels.iter().all(|&c| c < 4), "a texel has four channels");
         // SAFETY: column <= width - 2 and row <= height - 2 (above).
-        unsafe { self.filter::<N, C, A>(&base, height.fx, fy, channels) }
+        unsafe { self.filter::<N, C, S>(&base, height.fx, fy, channels) }
     }
 
     /// The chosen channels, bilinearly filtered between the texel at each
@@ -261,13 +261,14 @@ impl OpticalDepthTable {
     /// A texel's four channels are adjacent, so they are read a texel at a
     /// time and filtered together, then turned into lanes; gathering channel
     /// by channel would cost a scalar load per corner, channel and lane.
-    /// Only the chosen channels are written out of the registers.
+    /// Only the chosen channels are written out of the registers. With
+    /// AVX2, eight lanes at a time (see [`filter8_avx2`]).
     ///
     /// # Safety
     /// Every `base[i]` is the first channel of a texel that is neither in
     /// the last row nor in the last column.
     #[inline(always)]
-    unsafe fn filter<const N: usize, const C: usize, A: Arithmetic>(
+    unsafe fn filter<const N: usize, const C: usize, S: Instructions>(
         &self,
         base: &[i32; N],
         fx: Lanes<N>,
@@ -277,10 +278,7 @@ impl OpticalDepthTable {
         let stride = self.width * 4;
         let mut out = [Lanes::splat(0.0); C];
         #[cfg(target_arch = "x86_64")]
-        if N.is_multiple_of(8)
-            && std::is_x86_feature_detected!("avx2")
-            && std::is_x86_feature_detected!("fma")
-        {
+        if S::AVX2 && N.is_multiple_of(8) {
             let groups = base
                 .as_chunks::<8>()
                 .0
@@ -288,10 +286,11 @@ impl OpticalDepthTable {
                 .zip(fx.0.as_chunks::<8>().0)
                 .zip(fy.0.as_chunks::<8>().0);
             for (group, ((base, fx), fy)) in groups.enumerate() {
-                // SAFETY: AVX2 and FMA are present (above), and the
-                // caller's promise keeps every texel read inside the table.
+                // SAFETY: code for a set with AVX2 and FMA runs only where
+                // the CPU has them (see `Instructions`), and the caller's
+                // promise keeps every texel read inside the table.
                 let eight = unsafe {
-                    if A::FUSED {
+                    if S::FUSED {
                         filter8_avx2::<true>(&self.texels, stride, base, fx, fy)
                     } else {
                         filter8_avx2::<false>(&self.texels, stride, base, fx, fy)
@@ -311,9 +310,9 @@ impl OpticalDepthTable {
             let at = at as usize;
             let [a, b, d, e] = [at, at + 4, at + stride, at + stride + 4].map(texel);
             for (out, &c) in out.iter_mut().zip(&channels) {
-                let left = A::mul_add(d[c] - a[c], fy.0[lane], a[c]);
-                let right = A::mul_add(e[c] - b[c], fy.0[lane], b[c]);
-                out.0[lane] = A::mul_add(right - left, fx.0[lane], left);
+                let left = S::mul_add(d[c] - a[c], fy.0[lane], a[c]);
+                let right = S::mul_add(e[c] - b[c], fy.0[lane], b[c]);
+                out.0[lane] = S::mul_add(right - left, fx.0[lane], left);
             }
         }
         out
@@ -474,9 +473,10 @@ struct BuildRow<'a> {
 }
 
 impl Batches for BuildRow<'_> {
+    /// Rounded as [`Portable`] rounds on every set, whatever `S`, so that
+    /// every CPU builds the same table.
     #[inline(always)]
-    /// Unfused on every set, whatever `A`: see [`Unfused`].
-    fn run<const N: usize, A: Arithmetic>(self) {
+    fn run<const N: usize, S: Instructions>(self) {
         let Self {
             shell,
             geometry,
@@ -651,19 +651,114 @@ impl Shell {
                     // corrected to first order: it would otherwise swamp
                     // ln q when d is small.
                     let q_error = -d - (q - 1.0);
-                    let x = from - k * (q.ln::<Unfused>() + q_error * inv_q);
+                    let x = from - k * (q.ln::<Portable>() + q_error * inv_q);
                     // r - R as (p - R) + x^2 / (r + p), free of the
                     // cancellation of r - R in f32.
                     let x2 = x * x;
                     let r = (perigee2 + x2).sqrt();
                     let height =
                         (perigee_height + x2 / (r + perigee_radius)).max(Lanes::splat(0.0));
-                    let density = (height * per_metre).exp::<Unfused>();
+                    let density = (height * per_metre).exp::<Portable>();
                     sum = sum + density * inv_q * w;
                 }
                 *length = *length + sum * k * span;
             }
         }
         lengths
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::instructions::BATCH_LANES;
+    use super::*;
+
+    /// [`OpticalDepthTable::filter`] of every channel at each lookup's
+    /// texel and fractions, a batch at a time.
+    struct FilterAll<'a> {
+        table: &'a OpticalDepthTable,
+        base: &'a [i32],
+        /// fx and fy
+        fractions: &'a [[f32; 2]],
+        out: &'a mut [[f32; 4]],
+    }
+
+    impl Batches for FilterAll<'_> {
+        #[inline(always)]
+        fn run<const N: usize, S: Instructions>(self) {
+            let batches = self
+                .out
+                .chunks_exact_mut(N)
+                .zip(self.base.chunks_exact(N))
+                .zip(self.fractions.chunks_exact(N));
+            for ((out, base), fractions) in batches {
+                let base: [i32; N] = each(|i| base[i]);
+                let [fx, fy] = [0, 1].map(|f| Lanes(each(|i| fractions[i][f])));
+                // SAFETY: the test's texels are in neither the last row nor
+                // the last column.
+                let channels = unsafe { self.table.filter::<N, 4, S>(&base, fx, fy, [0, 1, 2, 3]) };
+                for (l, out) in out.iter_mut().enumerate() {
+                    *out = each(|c| channels[c].0[l]);
+                }
+            }
+        }
+    }
+
+    /// On every set the CPU has, the portable loop and the AVX2 kernel
+    /// alike: each within a few roundings of the largest of the four
+    /// texels of the exact bilinear value, and the two sets that fuse
+    /// their multiply-adds (AVX2 and AVX-512) equal to the bit.
+    #[test]
+    fn the_filter_agrees_on_every_instruction_set() {
+        let (width, height) = (64, 64);
+        let table =
+            OpticalDepthTable::with_size(&Atmosphere::earth(), width, height, TableLayout::Horizon)
+                .unwrap();
+        let lookups = 8 * BATCH_LANES;
+        // Texels all over the table, and fractions all over [0, 1).
+        let texel = |i: usize| ((i * 37) % (width - 1), (i * 11) % (height - 1));
+        let base: Vec<i32> = (0..lookups)
+            .map(|i| {
+                let (column, row) = texel(i);
+                ((row * width + column) * 4) as i32
+            })
+            .collect();
+        let fractions: Vec<[f32; 2]> = (0..lookups)
+            .map(|i| {
+                [
+                    (i * 619 % 1000) as f32 / 1000.0,
+                    (i * 263 % 997) as f32 / 997.0,
+                ]
+            })
+            .collect();
+        let mut fused: Option<Vec<[f32; 4]>> = None;
+        for set in InstructionSet::supported() {
+            let mut out = vec![[-1.0; 4]; lookups];
+            set.run(FilterAll {
+                table: &table,
+                base: &base,
+                fractions: &fractions,
+                out: &mut out,
+            });
+            for (i, got) in out.iter().enumerate() {
+                let (column, row) = texel(i);
+                let [fx, fy] = fractions[i].map(f64::from);
+                let [a, b, d, e] = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                    .map(|(right, down)| table.texel(column + right, row + down));
+                for c in 0..4 {
+                    let [a, b, d, e] = [a[c], b[c], d[c], e[c]].map(f64::from);
+                    let exact = (a + (d - a) * fy) * (1.0 - fx) + (b + (e - b) * fy) * fx;
+                    let largest = a.abs().max(b.abs()).max(d.abs()).max(e.abs());
+                    assert!(
+                        (got[c] as f64 - exact).abs() <= 8.0 * f32::EPSILON as f64 * largest,
+                        "{set:?}, lookup {i}, channel {c}: {} against {exact}",
+                        got[c]
+                    );
+                }
+            }
+            if set != InstructionSet::Portable {
+                assert_eq!(*fused.get_or_insert_with(|| out.clone()), out, "{set:?}");
+            }
+        }
     }
 }
