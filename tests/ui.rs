@@ -15,8 +15,9 @@ use egui::accesskit::{self, Action, ActionData, ActionRequest, NodeId, Role, Tre
 use orrery::ui::{self, AppInfo, UiState};
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable};
 use orrery_systems::camera::{Camera, CameraRig};
-use orrery_systems::colours::{Shells, VertexColours};
+use orrery_systems::colours::VertexColours;
 use orrery_systems::light::{LightSelection, LightSource};
+use orrery_systems::mesh::Shells;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
 use orrery_systems::timings::Timings;

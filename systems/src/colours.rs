@@ -13,9 +13,8 @@ use crate::atmosphere::{
 };
 use crate::body::{Light, Orientation, WorldPosition};
 use crate::camera::{Camera, Viewport, sphere_visible};
-use crate::frame::ShellMesh;
 use crate::light::{CustomLight, LightSelection, LightSource, incident_lights};
-use crate::mesh::edge_angle_rad;
+use crate::mesh::{Shell, ShellKind};
 use crate::system::SolarSystem;
 use crate::tables::ScatterSettings;
 use crate::timings::Timings;
@@ -23,39 +22,6 @@ use crate::timings::Timings;
 /// Bodies smaller than this on screen, in pixels across, get no colours and
 /// are not drawn.
 pub const MIN_VISIBLE_PX: f64 = 1.0;
-
-/// Which sphere of a body a shell is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ShellKind {
-    /// The surface, at the planet radius.
-    Ground,
-    /// The top of the atmosphere.
-    Sky,
-}
-
-/// A mesh entity belonging to a body.
-#[derive(Component, Clone, Debug)]
-pub struct Shell {
-    pub body: Entity,
-    pub kind: ShellKind,
-    /// Vertex positions in the body frame, metres.
-    pub mesh: Arc<ShellMesh>,
-    /// Angle between neighbouring vertices, radians, which sets how far past
-    /// the horizon vertices must still be coloured for the triangles that
-    /// straddle it.
-    pub edge_angle_rad: f32,
-}
-
-impl Shell {
-    pub fn new(body: Entity, kind: ShellKind, mesh: Arc<ShellMesh>, subdivisions: u32) -> Self {
-        Self {
-            body,
-            kind,
-            mesh,
-            edge_angle_rad: edge_angle_rad(subdivisions),
-        }
-    }
-}
 
 /// The scattering of every vertex of a shell, one entry per selected light.
 #[derive(Component, Clone, Debug, Default)]
@@ -424,12 +390,4 @@ fn fill<T: Copy>(
     for (&i, &value) in indices.iter().zip(values) {
         target[i as usize] = value;
     }
-}
-
-/// The shell entities of a body.
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
-pub struct Shells {
-    pub ground: Entity,
-    /// Present only for bodies with an atmosphere.
-    pub sky: Option<Entity>,
 }

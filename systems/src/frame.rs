@@ -15,10 +15,15 @@ use glam::{Mat4, Quat, Vec3};
 use crate::atmosphere::{Atmosphere, Scattering};
 use crate::body::{Light, Orientation, Radius, Surface, WorldPosition};
 use crate::camera::{Camera, Viewport, sphere_visible};
-use crate::colours::{MIN_VISIBLE_PX, Shell, Shells, VertexColours};
+use crate::colours::{MIN_VISIBLE_PX, VertexColours};
 use crate::light::{CustomLight, LightSelection, incident_lights};
+use crate::mesh::{Shell, Shells};
 use crate::system::SolarSystem;
 use crate::timings::Timings;
+
+/// The renderer names the meshes it is handed along with the rest of the
+/// frame data.
+pub use crate::mesh::ShellMesh;
 
 /// Everything the renderer needs for one frame.
 #[derive(Resource, Default, Clone)]
@@ -83,15 +88,6 @@ pub struct BodyLight {
     /// Changes whenever `ground` or `sky` changes, so unchanged colours are
     /// not uploaded again.
     pub revision: u64,
-}
-
-/// A triangle mesh of a sphere.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ShellMesh {
-    /// Vertex positions in the body frame, metres.
-    pub positions: Vec<Vec3>,
-    /// Counter-clockwise triangles seen from outside.
-    pub indices: Vec<u32>,
 }
 
 /// Per-body shader constants. Mirrored in shaders/body.wgsl as `Body`.

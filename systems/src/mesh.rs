@@ -1,10 +1,61 @@
-//! Sphere meshes for the ground and the sky shell.
+//! A body's shells, the ground and the top of its atmosphere: the entities
+//! that carry them and their sphere meshes.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 
+use bevy_ecs::prelude::*;
 use glam::Vec3;
 
-use crate::frame::ShellMesh;
+/// Which sphere of a body a shell is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShellKind {
+    /// The surface, at the planet radius.
+    Ground,
+    /// The top of the atmosphere.
+    Sky,
+}
+
+/// A mesh entity belonging to a body.
+#[derive(Component, Clone, Debug)]
+pub struct Shell {
+    pub body: Entity,
+    pub kind: ShellKind,
+    /// Vertex positions in the body frame, metres.
+    pub mesh: Arc<ShellMesh>,
+    /// Angle between neighbouring vertices, radians, which sets how far past
+    /// the horizon vertices must still be coloured for the triangles that
+    /// straddle it.
+    pub edge_angle_rad: f32,
+}
+
+impl Shell {
+    pub fn new(body: Entity, kind: ShellKind, mesh: Arc<ShellMesh>, subdivisions: u32) -> Self {
+        Self {
+            body,
+            kind,
+            mesh,
+            edge_angle_rad: edge_angle_rad(subdivisions),
+        }
+    }
+}
+
+/// The shell entities of a body.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct Shells {
+    pub ground: Entity,
+    /// Present only for bodies with an atmosphere.
+    pub sky: Option<Entity>,
+}
+
+/// A triangle mesh of a sphere.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShellMesh {
+    /// Vertex positions in the body frame, metres.
+    pub positions: Vec<Vec3>,
+    /// Counter-clockwise triangles seen from outside.
+    pub indices: Vec<u32>,
+}
 
 /// Subdivisions of the icosahedron by default: 6 gives 40 962 vertices per
 /// shell, about one vertex every 1.1 degrees.

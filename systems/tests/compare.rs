@@ -234,9 +234,9 @@ fn the_reference_runs_in_the_background_and_matches_scatter_reference() {
     let drawn = frame.bodies.iter().find(|b| b.body == mars).unwrap();
     // Spot-check a vertex the reference touched against a direct call.
     let world = &sim.world;
-    let shells = *world.get::<orrery_systems::colours::Shells>(mars).unwrap();
+    let shells = *world.get::<orrery_systems::mesh::Shells>(mars).unwrap();
     let shell = world
-        .get::<orrery_systems::colours::Shell>(shells.ground)
+        .get::<orrery_systems::mesh::Shell>(shells.ground)
         .unwrap();
     let colours = world
         .get::<orrery_systems::colours::VertexColours>(shells.ground)

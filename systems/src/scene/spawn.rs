@@ -12,8 +12,8 @@ use super::schema::{BodySpec, Scene};
 use crate::body::{
     Light, Orientation, Radius, SOLAR_LUMINOSITY_W, Spin, Surface, WorldPosition, blackbody_colour,
 };
-use crate::colours::{Shell, ShellKind, Shells, VertexColours};
-use crate::mesh::{icosphere, scaled};
+use crate::colours::VertexColours;
+use crate::mesh::{Shell, ShellKind, Shells, icosphere, scaled};
 use crate::orbit::Orbit;
 use crate::system::SolarSystem;
 
