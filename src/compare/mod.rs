@@ -88,7 +88,7 @@ impl CompareState {
                 self.method = None;
                 self.error = None;
             }
-            Err(error) => self.error = Some(error),
+            Err(error) => self.error = Some(error.to_string()),
         }
     }
 

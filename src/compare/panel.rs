@@ -3,7 +3,7 @@
 
 use bevy_ecs::prelude::*;
 use orrery_systems::atmosphere::Atmosphere;
-use orrery_systems::compare::{ALTITUDE_RANGE_M, MAX_VIEWPORTS, ViewportChoice};
+use orrery_systems::compare::{ALTITUDE_RANGE_M, CompareError, MAX_VIEWPORTS, ViewportChoice};
 use orrery_systems::scene::Scene;
 
 use super::method::{self, MethodComparison};
@@ -107,7 +107,10 @@ fn set_variant(state: &mut CompareState, index: usize, variant: Option<Atmospher
         (Some(viewport), _) => viewport.set_variant(variant),
         (None, Some(edited)) => edited
             .validate()
-            .map_err(|e| format!("{}: {e}", choice.body)),
+            .map_err(|error| CompareError::InvalidVariant {
+                body: choice.body.clone(),
+                error,
+            }),
         (None, None) => Ok(()),
     };
     match outcome {
@@ -252,7 +255,7 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
     );
     match &mut state.comparison {
         Some(comparison) if same != comparison.same_view => {
-            state.error = comparison.set_same_view(same).err();
+            state.error = comparison.set_same_view(same).err().map(|e| e.to_string());
             state.same_view = comparison.same_view;
         }
         Some(_) => {}

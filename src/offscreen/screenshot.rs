@@ -7,7 +7,7 @@ use orrery_systems::camera::Viewport;
 use orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
-use orrery_systems::view::ViewSpec;
+use orrery_systems::view::{ViewError, ViewSpec};
 
 use super::{Headless, HeadlessError, Image};
 
@@ -37,7 +37,7 @@ pub fn render_view(
 pub enum ScreenshotError {
     /// The view does not fit the scene (a body it names is missing, or a
     /// value is out of range).
-    View(String),
+    View(ViewError),
     /// The frame could not be drawn or read back.
     Render(HeadlessError),
 }
@@ -45,7 +45,7 @@ pub enum ScreenshotError {
 impl fmt::Display for ScreenshotError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::View(message) => f.write_str(message),
+            Self::View(error) => error.fmt(f),
             Self::Render(error) => error.fmt(f),
         }
     }
@@ -54,7 +54,7 @@ impl fmt::Display for ScreenshotError {
 impl std::error::Error for ScreenshotError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            Self::View(_) => None,
+            Self::View(error) => Some(error),
             Self::Render(error) => error.source(),
         }
     }

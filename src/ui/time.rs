@@ -67,7 +67,7 @@ fn time_of_day(ui: &mut egui::Ui, world: &mut World) {
                 && hour != now
                 && let Err(e) = set_solar_hour(world, &view, hour)
             {
-                ui.colored_label(ui.visuals().error_fg_color, e);
+                ui.colored_label(ui.visuals().error_fg_color, e.to_string());
             }
         }
         Err(e) => {

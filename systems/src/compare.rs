@@ -7,13 +7,14 @@
 //! the light, and the same elevation of the light. What differs on screen is
 //! then the atmosphere alone.
 
+use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use bevy_ecs::prelude::*;
 use glam::{Vec2, Vec3};
 
-use crate::atmosphere::{Atmosphere, Scattering, scatter_reference};
+use crate::atmosphere::{Atmosphere, AtmosphereError, Scattering, scatter_reference};
 use crate::body::{Light, Orientation, SUN_AT_1_AU_UNITS, WorldPosition};
 use crate::camera::{Camera, CameraRig, DRAG_RAD_PER_PX, Viewport, ZOOM_PER_STEP};
 use crate::clock::Clock;
@@ -22,9 +23,9 @@ use crate::frame::FrameData;
 use crate::light::LightSelection;
 use crate::mesh::{Shell, Shells};
 use crate::scene::Scene;
-use crate::simulation::Simulation;
+use crate::simulation::{Simulation, UnknownBody};
 use crate::system::SolarSystem;
-use crate::view::{CameraSpec, LightSpec, ViewSpec};
+use crate::view::{CameraSpec, LightSpec, ViewError, ViewSpec};
 
 /// The most viewports compare mode splits the window into.
 pub const MAX_VIEWPORTS: usize = 4;
@@ -81,6 +82,54 @@ pub struct ViewportChoice {
     pub variant: Option<Atmosphere>,
 }
 
+/// Why compare mode cannot show what was asked.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CompareError {
+    /// Not 1 to [`MAX_VIEWPORTS`] viewports: how many were asked for.
+    ViewportCount(usize),
+    /// A viewport names a body the scene lacks.
+    UnknownBody(UnknownBody),
+    /// A viewport names a star, which has no ground to stand on.
+    Star(String),
+    /// A variant atmosphere for `body` fails validation.
+    InvalidVariant {
+        body: String,
+        error: AtmosphereError,
+    },
+    /// A variant was given for an airless body.
+    NoAtmosphere(String),
+    /// The shared view cannot be applied to `body`'s viewport (a light that
+    /// never reaches the elevation at that latitude).
+    View { body: String, error: ViewError },
+}
+
+impl fmt::Display for CompareError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CompareError::ViewportCount(count) => write!(
+                f,
+                "compare mode shows 1 to {MAX_VIEWPORTS} viewports, not {count}"
+            ),
+            CompareError::UnknownBody(error) => write!(f, "{error}"),
+            CompareError::Star(body) => write!(
+                f,
+                "{body} is a star; compare mode stands on planets and moons"
+            ),
+            CompareError::InvalidVariant { body, error } => write!(f, "{body}: {error}"),
+            CompareError::NoAtmosphere(body) => write!(f, "{body} has no atmosphere to vary"),
+            CompareError::View { body, error } => write!(f, "{body}: {error}"),
+        }
+    }
+}
+
+impl std::error::Error for CompareError {}
+
+impl From<UnknownBody> for CompareError {
+    fn from(error: UnknownBody) -> Self {
+        CompareError::UnknownBody(error)
+    }
+}
+
 /// One viewport: its choice and its simulation.
 pub struct CompareViewport {
     pub choice: ViewportChoice,
@@ -96,13 +145,18 @@ impl CompareViewport {
     /// `Atmosphere`, so that change detection rebuilds this viewport's
     /// table alone. Refuses an invalid variant, or one for an airless body,
     /// and keeps what was shown.
-    pub fn set_variant(&mut self, variant: Option<Atmosphere>) -> Result<(), String> {
+    pub fn set_variant(&mut self, variant: Option<Atmosphere>) -> Result<(), CompareError> {
         let name = &self.choice.body;
         let shown = match variant {
             Some(variant) => {
-                variant.validate().map_err(|e| format!("{name}: {e}"))?;
+                variant
+                    .validate()
+                    .map_err(|error| CompareError::InvalidVariant {
+                        body: name.clone(),
+                        error,
+                    })?;
                 if self.own_atmosphere.is_none() {
-                    return Err(format!("{name} has no atmosphere to vary"));
+                    return Err(CompareError::NoAtmosphere(name.clone()));
                 }
                 Some(variant)
             }
@@ -184,22 +238,16 @@ impl Comparison {
         choices: &[ViewportChoice],
         same_view: SameView,
         subdivisions: u32,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, CompareError> {
         if choices.is_empty() || choices.len() > MAX_VIEWPORTS {
-            return Err(format!(
-                "compare mode shows 1 to {MAX_VIEWPORTS} viewports, not {}",
-                choices.len()
-            ));
+            return Err(CompareError::ViewportCount(choices.len()));
         }
         let viewports = choices
             .iter()
             .map(|choice| {
                 let spec = scene.bodies.iter().find(|b| b.name == choice.body);
                 if spec.is_some_and(|b| b.star.is_some()) {
-                    return Err(format!(
-                        "{} is a star; compare mode stands on planets and moons",
-                        choice.body
-                    ));
+                    return Err(CompareError::Star(choice.body.clone()));
                 }
                 let mut sim = Simulation::new(scene, subdivisions);
                 let body = sim.body_named(&choice.body)?;
@@ -214,7 +262,7 @@ impl Comparison {
                 viewport.set_variant(choice.variant)?;
                 Ok(viewport)
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, CompareError>>()?;
         let mut comparison = Self {
             same_view,
             viewports,
@@ -225,7 +273,7 @@ impl Comparison {
 
     /// Puts every viewport's camera and clock where the shared view says, at
     /// simulated time `time_s`.
-    pub fn place(&mut self, time_s: f64) -> Result<(), String> {
+    pub fn place(&mut self, time_s: f64) -> Result<(), CompareError> {
         let same = self.same_view;
         for viewport in &mut self.viewports {
             let view = ViewSpec {
@@ -245,7 +293,10 @@ impl Comparison {
                 exposure: same.exposure,
             };
             view.apply(&mut viewport.sim)
-                .map_err(|e| format!("{}: {e}", viewport.choice.body))?;
+                .map_err(|error| CompareError::View {
+                    body: viewport.choice.body.clone(),
+                    error,
+                })?;
             // The light's distance is known once the view has solved the
             // orbits; one more frame carries the exposure into the frame
             // data.
@@ -263,7 +314,7 @@ impl Comparison {
     /// moves the cameras, which is cheap enough for every frame of a drag.
     /// When the viewports cannot be placed (a light that never reaches the
     /// elevation), the previous conditions stay and the error says why.
-    pub fn set_same_view(&mut self, same: SameView) -> Result<(), String> {
+    pub fn set_same_view(&mut self, same: SameView) -> Result<(), CompareError> {
         let old = self.same_view;
         if same.latitude_deg == old.latitude_deg && same.sun_elevation_deg == old.sun_elevation_deg
         {

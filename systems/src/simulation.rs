@@ -1,5 +1,7 @@
 //! The world and its schedule, run once per frame.
 
+use std::fmt;
+
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::ScheduleLabel;
@@ -19,6 +21,27 @@ use crate::scene::{Scene, spawn_scene};
 use crate::system::SolarSystem;
 use crate::tables::{ScatterSettings, rebuild_lookup_tables};
 use crate::timings::Timings;
+
+/// A body name the scene does not have, with the names it does, so that
+/// the message can offer them.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownBody {
+    pub name: String,
+    pub known: Vec<String>,
+}
+
+impl fmt::Display for UnknownBody {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "the scene has no body named \"{}\"; it has {}",
+            self.name,
+            self.known.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for UnknownBody {}
 
 /// The stages of a frame, run in this order.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -96,15 +119,15 @@ impl Simulation {
     }
 
     /// The body called `name`, or an error listing the names there are.
-    pub fn body_named(&mut self, name: &str) -> Result<Entity, String> {
+    pub fn body_named(&mut self, name: &str) -> Result<Entity, UnknownBody> {
         let mut names = self.world.query::<(Entity, &Name)>();
         let found = names.iter(&self.world).find(|(_, n)| n.as_str() == name);
-        found.map(|(e, _)| e).ok_or_else(|| {
-            let known: Vec<&str> = names.iter(&self.world).map(|(_, n)| n.as_str()).collect();
-            format!(
-                "the scene has no body named \"{name}\"; it has {}",
-                known.join(", ")
-            )
+        found.map(|(e, _)| e).ok_or_else(|| UnknownBody {
+            name: name.to_string(),
+            known: names
+                .iter(&self.world)
+                .map(|(_, n)| n.as_str().to_string())
+                .collect(),
         })
     }
 

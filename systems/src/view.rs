@@ -1,6 +1,7 @@
 //! View files: a camera place, light and time that a screenshot or a
 //! comparison can reproduce exactly.
 
+use std::fmt;
 use std::path::Path;
 
 use bevy_ecs::prelude::*;
@@ -12,7 +13,7 @@ use crate::camera::{BodyView, Camera, CameraRig, local_axes, look_rotation};
 use crate::clock::Clock;
 use crate::light::{CustomLight, LightSelection};
 use crate::scene::SceneError;
-use crate::simulation::Simulation;
+use crate::simulation::{Simulation, UnknownBody};
 use crate::system::SolarSystem;
 
 /// A view file as written.
@@ -90,6 +91,62 @@ pub enum LightSpec {
     AllStars,
 }
 
+/// Why a view cannot be applied to a simulation.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ViewError {
+    /// The focus or the light names a body the scene lacks.
+    UnknownBody(UnknownBody),
+    /// The light names a body that is not a star.
+    NotAStar(String),
+    /// The view asks for the first star of a scene with none.
+    NoStar,
+    /// The light never stands `elevation_deg` above the horizon at
+    /// `latitude_deg`, however the body turns.
+    LightNeverReaches {
+        elevation_deg: f64,
+        latitude_deg: f64,
+    },
+    /// The body has no position: it was not spawned from a scene.
+    NoPosition,
+    /// The light's star has no position.
+    NoStarPosition,
+    /// The body has no orientation.
+    NoOrientation,
+    /// The time of day is set by turning the body, and this one does not
+    /// spin.
+    NoSpin,
+}
+
+impl fmt::Display for ViewError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ViewError::UnknownBody(error) => write!(f, "{error}"),
+            ViewError::NotAStar(name) => write!(f, "\"{name}\" is not a star"),
+            ViewError::NoStar => write!(f, "the scene has no star"),
+            ViewError::LightNeverReaches {
+                elevation_deg,
+                latitude_deg,
+            } => write!(
+                f,
+                "the light never reaches {elevation_deg:.1} degrees elevation at latitude \
+                 {latitude_deg:.1} degrees"
+            ),
+            ViewError::NoPosition => write!(f, "the body has no position"),
+            ViewError::NoStarPosition => write!(f, "the star has no position"),
+            ViewError::NoOrientation => write!(f, "the body has no orientation"),
+            ViewError::NoSpin => write!(f, "the body does not spin"),
+        }
+    }
+}
+
+impl std::error::Error for ViewError {}
+
+impl From<UnknownBody> for ViewError {
+    fn from(error: UnknownBody) -> Self {
+        ViewError::UnknownBody(error)
+    }
+}
+
 impl ViewSpec {
     /// Reads a view file; errors carry the file, line and column.
     pub fn load(path: &Path) -> Result<ViewSpec, SceneError> {
@@ -106,13 +163,13 @@ impl ViewSpec {
     /// Puts the simulation's clock, light and camera where this view says,
     /// then runs one frame so that the frame data shows it. Names that the
     /// scene lacks are refused with the list of names it has.
-    pub fn apply(&self, sim: &mut Simulation) -> Result<(), String> {
+    pub fn apply(&self, sim: &mut Simulation) -> Result<(), ViewError> {
         let focus = sim.body_named(&self.focus)?;
         let selection = match &self.light {
             LightSpec::Star(name) => {
                 let star = sim.body_named(name)?;
                 if !sim.system().stars.contains(&star) {
-                    return Err(format!("\"{name}\" is not a star"));
+                    return Err(ViewError::NotAStar(name.clone()));
                 }
                 LightSelection::Star(star)
             }
@@ -187,7 +244,7 @@ pub fn place_under_light(
     sim: &mut Simulation,
     view: &mut BodyView,
     elevation_rad: f64,
-) -> Result<(), String> {
+) -> Result<(), ViewError> {
     let to_light = selected_light_direction(&sim.world, view.body)?;
     let spin = sim.world.get::<Spin>(view.body).copied();
     let tilt = DQuat::from_rotation_x(spin.map_or(0.0, |s| s.axial_tilt_rad));
@@ -198,11 +255,10 @@ pub fn place_under_light(
     let amplitude = s.x.hypot(s.z);
     let wanted = (elevation_rad.sin() - sin_lat * s.y) / (cos_lat * amplitude).max(1e-12);
     if !(-1.0..=1.0).contains(&wanted) {
-        return Err(format!(
-            "the light never reaches {:.1} degrees elevation at latitude {:.1} degrees",
-            elevation_rad.to_degrees(),
-            view.latitude_rad.to_degrees()
-        ));
+        return Err(ViewError::LightNeverReaches {
+            elevation_deg: elevation_rad.to_degrees(),
+            latitude_deg: view.latitude_rad.to_degrees(),
+        });
     }
     // Of the two longitudes with that elevation, the evening one has the
     // light in the west.
@@ -222,10 +278,13 @@ pub fn place_under_light(
             let current = *sim
                 .world
                 .get::<Orientation>(view.body)
-                .ok_or("no orientation")?;
+                .ok_or(ViewError::NoOrientation)?;
             let spin_only = tilt.inverse() * current.0;
             let spin_angle = 2.0 * spin_only.y.atan2(spin_only.w);
-            let mut spin = sim.world.get_mut::<Spin>(view.body).ok_or("no spin")?;
+            let mut spin = sim
+                .world
+                .get_mut::<Spin>(view.body)
+                .ok_or(ViewError::NoSpin)?;
             spin.phase_rad += longitude - view.longitude_rad - spin_angle;
         }
         _ => {
@@ -238,22 +297,22 @@ pub fn place_under_light(
 
 /// Unit vector from `body`'s centre toward the selected light (the first
 /// star when all are selected), world axes.
-pub fn selected_light_direction(world: &World, body: Entity) -> Result<DVec3, String> {
+pub fn selected_light_direction(world: &World, body: Entity) -> Result<DVec3, ViewError> {
     let centre = world
         .get::<WorldPosition>(body)
-        .ok_or("the body has no position")?
+        .ok_or(ViewError::NoPosition)?
         .0;
     let star_direction = |star: Entity| {
         let position = world.get::<WorldPosition>(star).map(|p| p.0);
         position
             .map(|p| (p - centre).normalize_or(DVec3::Y))
-            .ok_or("the star has no position")
+            .ok_or(ViewError::NoStarPosition)
     };
     match *world.resource::<LightSelection>() {
-        LightSelection::Star(star) => Ok(star_direction(star)?),
+        LightSelection::Star(star) => star_direction(star),
         LightSelection::AllStars => {
             let first = world.resource::<SolarSystem>().stars.first().copied();
-            Ok(star_direction(first.ok_or("the scene has no star")?)?)
+            star_direction(first.ok_or(ViewError::NoStar)?)
         }
         LightSelection::Custom => Ok(world
             .resource::<CustomLight>()
@@ -264,10 +323,10 @@ pub fn selected_light_direction(world: &World, body: Entity) -> Result<DVec3, St
 
 /// Local solar time at a body-fixed view, hours in [0, 24): 12 when the
 /// light crosses the meridian, later as the body turns it west.
-pub fn solar_hour(world: &World, view: &BodyView) -> Result<f64, String> {
+pub fn solar_hour(world: &World, view: &BodyView) -> Result<f64, ViewError> {
     let orientation = world
         .get::<Orientation>(view.body)
-        .ok_or("the body has no orientation")?
+        .ok_or(ViewError::NoOrientation)?
         .0;
     let light = orientation.inverse() * selected_light_direction(world, view.body)?;
     let hour_angle = view.longitude_rad - light.x.atan2(light.z);
@@ -276,13 +335,11 @@ pub fn solar_hour(world: &World, view: &BodyView) -> Result<f64, String> {
 
 /// Turns the body on its axis so that the local solar time at the
 /// body-fixed `view` is `hour`: the time-of-day control.
-pub fn set_solar_hour(world: &mut World, view: &BodyView, hour: f64) -> Result<(), String> {
+pub fn set_solar_hour(world: &mut World, view: &BodyView, hour: f64) -> Result<(), ViewError> {
     let now = solar_hour(world, view)?;
     let turn = ((hour - now) * 15.0).to_radians();
     let time_s = world.resource::<Clock>().time_s;
-    let mut spin = world
-        .get_mut::<Spin>(view.body)
-        .ok_or("the body does not spin")?;
+    let mut spin = world.get_mut::<Spin>(view.body).ok_or(ViewError::NoSpin)?;
     // The spin carries body-fixed longitudes east, which moves the light
     // west in their sky: a positive turn is later in the day.
     spin.phase_rad += turn;

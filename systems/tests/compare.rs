@@ -10,7 +10,7 @@ use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::Camera;
 use orrery_systems::camera::{DRAG_RAD_PER_PX, Viewport};
 use orrery_systems::compare::{
-    CompareViewport, Comparison, ReferenceJob, SameView, ViewportChoice,
+    CompareError, CompareViewport, Comparison, ReferenceJob, SameView, ViewportChoice,
 };
 use orrery_systems::light::LightSelection;
 use orrery_systems::scene::Scene;
@@ -133,11 +133,18 @@ fn a_variant_changes_only_its_viewport() {
         SameView::default(),
         1,
     );
-    assert!(refused.err().unwrap().contains("mie_g"));
+    let refused = refused.err().unwrap();
+    assert!(
+        matches!(&refused, CompareError::InvalidVariant { error, .. } if error.field == "mie_g"),
+        "{refused}"
+    );
+    assert!(refused.to_string().contains("mie_g"), "{refused}");
     assert!(Comparison::new(&scene(), &[choice("Moon")], SameView::default(), 1).is_ok());
     assert!(Comparison::new(&scene(), &[], SameView::default(), 1).is_err());
     let unknown = Comparison::new(&scene(), &[choice("Vulcan")], SameView::default(), 1);
-    assert!(unknown.err().unwrap().contains("Vulcan"));
+    let unknown = unknown.err().unwrap();
+    assert!(matches!(unknown, CompareError::UnknownBody(_)), "{unknown}");
+    assert!(unknown.to_string().contains("Vulcan"), "{unknown}");
 }
 
 /// The body's atmosphere and table as viewport `i`'s world holds them.
@@ -192,7 +199,7 @@ fn editing_a_variant_live_rebuilds_only_its_viewports_table() {
     let mut broken = hazy;
     broken.mie_extinction = broken.mie_scattering * 0.5;
     let refused = comparison.viewports[1].set_variant(Some(broken));
-    assert!(refused.unwrap_err().contains("mie_extinction"));
+    assert!(refused.unwrap_err().to_string().contains("mie_extinction"));
     assert_eq!(shown(&comparison, 1).0, hazy);
 
     // Back to the body's own, which is the scene's.
@@ -203,7 +210,12 @@ fn editing_a_variant_live_rebuilds_only_its_viewports_table() {
 
     // The airless Moon has nothing to vary.
     let refused = comparison.viewports[2].set_variant(Some(hazy));
-    assert!(refused.unwrap_err().contains("no atmosphere"));
+    let refused = refused.unwrap_err();
+    assert!(
+        matches!(refused, CompareError::NoAtmosphere(_)),
+        "{refused}"
+    );
+    assert!(refused.to_string().contains("no atmosphere"), "{refused}");
     assert_eq!(comparison.viewports[2].own_atmosphere(), None);
 }
 
@@ -358,7 +370,7 @@ fn the_shared_view_changes_live_and_refuses_the_impossible() {
     impossible.latitude_deg = 80.0;
     impossible.sun_elevation_deg = 60.0;
     let error = comparison.set_same_view(impossible).unwrap_err();
-    assert!(error.contains("never reaches"), "{error}");
+    assert!(error.to_string().contains("never reaches"), "{error}");
     assert_eq!(comparison.same_view, same);
     for viewport in &comparison.viewports {
         assert_close(
@@ -424,7 +436,7 @@ fn each_viewport_gets_its_own_size_and_stars_are_refused() {
     // Past the end of the sizes, a viewport keeps its own.
     assert_eq!(size(2), Viewport::default());
     let star = Comparison::new(&scene(), &[choice("Sun")], SameView::default(), 1);
-    assert!(star.err().unwrap().contains("is a star"));
+    assert!(star.err().unwrap().to_string().contains("is a star"));
 }
 
 #[test]

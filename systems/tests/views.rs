@@ -8,7 +8,7 @@ use orrery_systems::camera::Camera;
 use orrery_systems::light::LightSelection;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
-use orrery_systems::view::{CameraSpec, ViewSpec};
+use orrery_systems::view::{CameraSpec, ViewError, ViewSpec};
 
 fn assets() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets")
@@ -104,8 +104,10 @@ fn unknown_names_are_refused_with_the_known_ones() {
     let mut view = views().remove(0).1;
     view.focus = "Vulcan".into();
     let error = view.apply(&mut sim).unwrap_err();
+    assert!(matches!(error, ViewError::UnknownBody(_)), "{error}");
+    let message = error.to_string();
     assert!(
-        error.contains("Vulcan") && error.contains("Earth"),
+        message.contains("Vulcan") && message.contains("Earth"),
         "{error}"
     );
 }
