@@ -7,6 +7,7 @@
 //! separate worlds whose entity ids coincide and a view caches GPU
 //! buffers by entity; they all share the window's pipelines.
 
+use orrery_systems::atmosphere::{Atmosphere, PARAMETERS, Parameter, Unit};
 use orrery_systems::camera::{Camera, Viewport};
 use orrery_systems::compare::{CompareViewport, Comparison};
 
@@ -139,9 +140,10 @@ impl SplitViews {
     }
 }
 
-/// A viewport's label: the body's name, then its atmosphere's coefficients
-/// at the ground per red, green and blue channel, scale heights and the
-/// Mie asymmetry, then its light and exposure.
+/// A viewport's label: the body's name, then a line per group of its
+/// atmosphere's parameters (the coefficients at the ground per red, green
+/// and blue channel, scale heights and the Mie asymmetry), then its light
+/// and exposure.
 pub fn label(viewport: &CompareViewport) -> Vec<String> {
     let name = &viewport.choice.body;
     let exposure = viewport.sim.world.resource::<Camera>().exposure;
@@ -161,26 +163,40 @@ pub fn label(viewport: &CompareViewport) -> Vec<String> {
     } else {
         name.clone()
     };
-    let per_mm = |beta: glam::Vec3| {
-        beta.to_array()
-            .map(|b| significant(f64::from(b) * 1e6))
-            .join(", ")
+    let mut lines = vec![title];
+    lines.extend(parameter_lines(&a));
+    lines.push(light);
+    lines
+}
+
+/// One line per group of the table that has parameters with a symbol: the
+/// group's name, then each symbol and its value.
+fn parameter_lines(atmosphere: &Atmosphere) -> Vec<String> {
+    PARAMETERS
+        .chunk_by(|p, q| p.group == q.group)
+        .filter_map(|group| {
+            let items: Vec<String> = group
+                .iter()
+                .filter_map(|p| Some(format!("{} {}", p.symbol?, shown(p, atmosphere))))
+                .collect();
+            (!items.is_empty()).then(|| format!("{} {}", group[0].group.name(), items.join(" · ")))
+        })
+        .collect()
+}
+
+/// Every channel of `parameter` in the units a glance wants: coefficients
+/// per megametre to three figures, lengths in kilometres.
+fn shown(parameter: &Parameter, atmosphere: &Atmosphere) -> String {
+    let values = (0..parameter.channels.count()).map(|c| parameter.given(atmosphere, c));
+    let (numbers, unit): (Vec<String>, &str) = match parameter.unit {
+        Unit::PerMetre => (
+            values.map(|b| significant(f64::from(b) * 1e6)).collect(),
+            " /Mm",
+        ),
+        Unit::Metres => (values.map(|m| format!("{:.1}", m / 1e3)).collect(), " km"),
+        Unit::Dimensionless => (values.map(|v| format!("{v:.2}")).collect(), ""),
     };
-    vec![
-        title,
-        format!(
-            "Rayleigh β {} /Mm · H {:.1} km",
-            per_mm(a.rayleigh_scattering),
-            a.rayleigh_scale_height / 1e3
-        ),
-        format!(
-            "Mie β {} /Mm · H {:.1} km · g {:.2}",
-            per_mm(a.mie_scattering),
-            a.mie_scale_height / 1e3,
-            a.mie_g
-        ),
-        light,
-    ]
+    format!("{}{unit}", numbers.join(", "))
 }
 
 /// `value` to three significant figures, without an exponent.

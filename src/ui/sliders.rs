@@ -1,126 +1,70 @@
-//! The sliders for every parameter of an atmosphere, each within its valid
-//! range: the Atmosphere panel and the compare window's variant editor
-//! both show them.
+//! The sliders for every parameter of an atmosphere, each within the range
+//! the table of [`PARAMETERS`] offers: the Atmosphere panel and the compare
+//! window's variant editor both show them.
 
 use std::ops::RangeInclusive;
 
-use orrery_systems::atmosphere::Atmosphere;
+use orrery_systems::atmosphere::{Atmosphere, Offered, PARAMETERS, Parameter, Unit};
 
-/// The largest scattering or extinction coefficient offered, 1/m: an
-/// optical depth of 100 per kilometre, far thicker than Venus's clouds.
-const MAX_COEFFICIENT_PER_M: f32 = 0.1;
-/// The smallest non-zero coefficient the log sliders reach, 1/m.
-const MIN_COEFFICIENT_PER_M: f64 = 1e-10;
-/// Shell thickness and scale heights as fractions of the body's radius:
-/// wide enough for every scene atmosphere (Titan's haze is 0.23 radii
-/// thick), and small enough that the shell stays a thin layer.
-const MAX_THICKNESS_RADII: f32 = 0.5;
-const MAX_SCALE_HEIGHT_RADII: f32 = 0.1;
-/// The thinnest shell and smallest scale height offered, metres.
-const MIN_LENGTH_M: f32 = 1.0;
-/// Mie asymmetry stays off +-1, where the phase function is a delta.
-const MAX_MIE_G: f32 = 0.999;
-
-/// A slider for every parameter of `current` within its valid range;
-/// returns the edited copy.
+/// A slider for every parameter of `current` within the range the table
+/// offers, grouped under the table's headings; returns the edited copy.
 pub fn atmosphere_sliders(ui: &mut egui::Ui, current: Atmosphere) -> Atmosphere {
-    let mut a = current;
-    let radius = a.planet_radius;
-    ui.label(format!(
-        "Ground radius {:.1} km (the body's radius, fixed)",
-        radius / 1e3
-    ));
-    let mut thickness = a.thickness();
-    length(
-        ui,
-        &mut thickness,
-        MAX_THICKNESS_RADII * radius,
-        "top of the atmosphere above the ground",
-    );
-    a.top_radius = radius + thickness;
-    ui.separator();
-    ui.strong("Rayleigh (molecules)");
-    let rayleigh_max = [MAX_COEFFICIENT_PER_M; 3];
-    coefficients(
-        ui,
-        &mut a.rayleigh_scattering,
-        [0.0; 3],
-        rayleigh_max,
-        "Rayleigh scattering",
-    );
-    let max_scale_height = MAX_SCALE_HEIGHT_RADII * radius;
-    length(
-        ui,
-        &mut a.rayleigh_scale_height,
-        max_scale_height,
-        "Rayleigh scale height",
-    );
-    ui.separator();
-    ui.strong("Mie (aerosols)");
-    // Extinction is scattering plus absorption, so each bounds the other:
-    // neither slider can cross the other's value.
-    let (scattering, extinction) = (a.mie_scattering.to_array(), a.mie_extinction.to_array());
-    let extinction_max = extinction.map(|e| e.min(MAX_COEFFICIENT_PER_M));
-    coefficients(
-        ui,
-        &mut a.mie_scattering,
-        [0.0; 3],
-        extinction_max,
-        "Mie scattering",
-    );
-    coefficients(
-        ui,
-        &mut a.mie_extinction,
-        scattering,
-        rayleigh_max,
-        "Mie extinction",
-    );
-    length(
-        ui,
-        &mut a.mie_scale_height,
-        max_scale_height,
-        "Mie scale height",
-    );
-    ui.add(
-        egui::Slider::new(&mut a.mie_g, -MAX_MIE_G..=MAX_MIE_G)
-            .clamping(egui::SliderClamping::Edits)
-            .text("Mie asymmetry g (> 0 scatters forward)"),
-    );
-    a
-}
-
-/// One slider per RGB channel of a coefficient in 1/m, each between its
-/// channel of `low` and `high`, on a log scale that still reaches zero.
-fn coefficients(
-    ui: &mut egui::Ui,
-    value: &mut glam::Vec3,
-    low: [f32; 3],
-    high: [f32; 3],
-    what: &str,
-) {
-    for (c, channel) in ["R", "G", "B"].into_iter().enumerate() {
-        let range = f64::from(low[c])..=f64::from(high[c]);
-        let mut v = f64::from(value[c]);
-        let text = format!("{what} {channel} (1/m)");
-        if ui
-            .add(log_slider(&mut v, range, MIN_COEFFICIENT_PER_M, text))
-            .changed()
-        {
-            value[c] = v as f32;
+    let mut edited = current;
+    for group in PARAMETERS.chunk_by(|a, b| a.group == b.group) {
+        if let Some(heading) = group[0].group.heading() {
+            ui.separator();
+            ui.strong(heading);
+        }
+        for parameter in group {
+            sliders(ui, parameter, &current, &mut edited);
         }
     }
+    edited
 }
 
-/// A length in metres, from [`MIN_LENGTH_M`] to `max_m`, on a log scale.
-fn length(ui: &mut egui::Ui, value: &mut f32, max_m: f32, what: &str) {
-    let range = f64::from(MIN_LENGTH_M)..=f64::from(max_m.max(MIN_LENGTH_M));
-    let mut v = f64::from(*value);
-    let text = format!("{what} (m)");
-    if ui
-        .add(log_slider(&mut v, range, f64::from(MIN_LENGTH_M), text))
-        .changed()
-    {
-        *value = v as f32;
+/// One slider per channel of `parameter`, each over the range the table
+/// offers for `current`; a change is written into `edited`.
+fn sliders(
+    ui: &mut egui::Ui,
+    parameter: &Parameter,
+    current: &Atmosphere,
+    edited: &mut Atmosphere,
+) {
+    // The log sliders' smallest non-zero value; `None` for a linear one.
+    let (range, smallest_positive) = match parameter.offered {
+        Offered::Body => {
+            ui.label(format!(
+                "{} {:.1} km (the body's radius, fixed)",
+                parameter.label,
+                (parameter.get)(current, 0) / 1e3
+            ));
+            return;
+        }
+        Offered::Log {
+            range,
+            smallest_positive,
+        } => (range, Some(smallest_positive)),
+        Offered::Linear(range) => (range, None),
+    };
+    let unit = match parameter.unit {
+        Unit::Dimensionless => String::new(),
+        unit => format!(" ({})", unit.symbol()),
+    };
+    for (c, channel) in parameter.channels.names().iter().enumerate() {
+        let text = match *channel {
+            "" => format!("{}{unit}", parameter.label),
+            channel => format!("{} {channel}{unit}", parameter.label),
+        };
+        let mut value = f64::from(parameter.given(current, c));
+        let slider = match smallest_positive {
+            Some(smallest) => log_slider(&mut value, range(current, c), smallest, text),
+            None => egui::Slider::new(&mut value, range(current, c))
+                .clamping(egui::SliderClamping::Edits)
+                .text(text),
+        };
+        if ui.add(slider).changed() {
+            parameter.set_given(edited, c, value as f32);
+        }
     }
 }
 

@@ -2,6 +2,7 @@
 //! O'Neil's (2004) optical-depth lookup table, beside a brute-force reference.
 
 pub mod accuracy;
+mod descriptors;
 mod instructions;
 mod lanes;
 mod nodes;
@@ -13,6 +14,9 @@ mod scatter;
 mod segment;
 mod table;
 
+pub use descriptors::{
+    Allowed, Channels, Group, Limit, Offered, OfferedRange, PARAMETERS, Parameter, Unit, parameter,
+};
 pub use instructions::{BATCH_LANES, InstructionSet};
 pub use parameters::{Atmosphere, AtmosphereError};
 pub use phase::{mie_phase, rayleigh_phase};

@@ -1,8 +1,11 @@
-//! The physical description of one body's atmosphere and its validation.
+//! The physical description of one body's atmosphere, its presets, and
+//! its validation against the table of [`PARAMETERS`].
 
 use std::fmt;
 
 use glam::Vec3;
+
+use super::descriptors::PARAMETERS;
 
 /// A single-scattering atmosphere (Nishita 1993) around a spherical body.
 ///
@@ -162,93 +165,21 @@ impl Atmosphere {
     /// colours, are unchanged.
     pub fn scaled_to(&self, planet_radius: f32) -> Self {
         let k = planet_radius / self.planet_radius;
-        Self {
-            planet_radius,
-            top_radius: self.top_radius * k,
-            rayleigh_scattering: self.rayleigh_scattering / k,
-            rayleigh_scale_height: self.rayleigh_scale_height * k,
-            mie_scattering: self.mie_scattering / k,
-            mie_extinction: self.mie_extinction / k,
-            mie_scale_height: self.mie_scale_height * k,
-            mie_g: self.mie_g,
+        let mut scaled = *self;
+        for parameter in PARAMETERS {
+            for c in 0..parameter.channels.count() {
+                let value = parameter.unit.scaled((parameter.get)(self, c), k);
+                (parameter.set)(&mut scaled, c, value);
+            }
         }
+        // The radius asked for exactly, not the old one times k.
+        scaled.planet_radius = planet_radius;
+        scaled
     }
 
-    /// Checks every field, returning the first violation with its field name
-    /// and allowed range.
+    /// Checks every parameter in [`PARAMETERS`], returning the first
+    /// violation with its field name and allowed range.
     pub fn validate(&self) -> Result<(), AtmosphereError> {
-        let scalar = |field, value: f32, ok: bool, allowed: &str| {
-            if value.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(AtmosphereError {
-                    field,
-                    allowed: allowed.to_owned(),
-                    value: value.to_string(),
-                })
-            }
-        };
-        let vector = |field, value: Vec3, ok: bool, allowed: &str| {
-            if value.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(AtmosphereError {
-                    field,
-                    allowed: allowed.to_owned(),
-                    value: format!("{value}"),
-                })
-            }
-        };
-        scalar(
-            "planet_radius",
-            self.planet_radius,
-            self.planet_radius > 0.0,
-            "finite and > 0 m",
-        )?;
-        scalar(
-            "top_radius",
-            self.top_radius,
-            self.top_radius > self.planet_radius,
-            &format!("finite and > planet_radius ({} m)", self.planet_radius),
-        )?;
-        scalar(
-            "rayleigh_scale_height",
-            self.rayleigh_scale_height,
-            self.rayleigh_scale_height > 0.0,
-            "finite and > 0 m",
-        )?;
-        scalar(
-            "mie_scale_height",
-            self.mie_scale_height,
-            self.mie_scale_height > 0.0,
-            "finite and > 0 m",
-        )?;
-        vector(
-            "rayleigh_scattering",
-            self.rayleigh_scattering,
-            self.rayleigh_scattering.cmpge(Vec3::ZERO).all(),
-            "finite and >= 0 1/m in every channel",
-        )?;
-        vector(
-            "mie_scattering",
-            self.mie_scattering,
-            self.mie_scattering.cmpge(Vec3::ZERO).all(),
-            "finite and >= 0 1/m in every channel",
-        )?;
-        vector(
-            "mie_extinction",
-            self.mie_extinction,
-            self.mie_extinction.cmpge(self.mie_scattering).all(),
-            &format!(
-                "finite and >= mie_scattering ({}) 1/m in every channel",
-                self.mie_scattering
-            ),
-        )?;
-        scalar(
-            "mie_g",
-            self.mie_g,
-            self.mie_g.abs() < 1.0,
-            "finite and strictly between -1 and 1",
-        )
+        PARAMETERS.iter().try_for_each(|p| p.check(self))
     }
 }

@@ -7,7 +7,7 @@ use std::path::Path;
 use super::SceneError;
 use super::schema::Scene;
 use super::text::{body_span, find_word};
-use crate::atmosphere::Atmosphere;
+use crate::atmosphere::{Atmosphere, Channels, Offered, PARAMETERS};
 
 #[derive(Debug)]
 pub enum SaveError {
@@ -108,21 +108,23 @@ pub fn with_atmosphere(
     Ok(replaced)
 }
 
-/// The RON for an atmosphere, every number in its shortest exact form so
-/// that loading it gives the same f32 values.
+/// The RON for an atmosphere, every parameter the scene writes under its
+/// key, every number in its shortest exact form so that loading it gives
+/// the same f32 values.
 fn atmosphere_text(atmosphere: &Atmosphere) -> String {
-    let triple = |v: glam::Vec3| format!("({:?}, {:?}, {:?})", v.x, v.y, v.z);
-    format!(
-        "Some(Layers(height_m: {:?}, rayleigh_scattering_per_m: {}, rayleigh_scale_height_m: {:?}, \
-         mie_scattering_per_m: {}, mie_extinction_per_m: {}, mie_scale_height_m: {:?}, mie_g: {:?}))",
-        atmosphere.thickness(),
-        triple(atmosphere.rayleigh_scattering),
-        atmosphere.rayleigh_scale_height,
-        triple(atmosphere.mie_scattering),
-        triple(atmosphere.mie_extinction),
-        atmosphere.mie_scale_height,
-        atmosphere.mie_g,
-    )
+    let fields: Vec<String> = PARAMETERS
+        .iter()
+        .filter(|p| !matches!(p.offered, Offered::Body))
+        .map(|p| {
+            let given = |c| format!("{:?}", p.given(atmosphere, c));
+            let value = match p.channels {
+                Channels::One => given(0),
+                Channels::Rgb => format!("({}, {}, {})", given(0), given(1), given(2)),
+            };
+            format!("{}: {value}", p.scene_key)
+        })
+        .collect();
+    format!("Some(Layers({}))", fields.join(", "))
 }
 
 /// Where the value starting at `from` ends: after its outermost bracketed

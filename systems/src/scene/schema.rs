@@ -125,17 +125,4 @@ impl AtmosphereSpec {
             AtmosphereSpec::Oneil2004 => Atmosphere::oneil_2004().scaled_to(planet_radius_m),
         }
     }
-
-    /// The same parameters as a scene would write them.
-    pub fn from_atmosphere(atmosphere: &Atmosphere) -> Self {
-        AtmosphereSpec::Layers {
-            height_m: atmosphere.thickness(),
-            rayleigh_scattering_per_m: atmosphere.rayleigh_scattering.to_array(),
-            rayleigh_scale_height_m: atmosphere.rayleigh_scale_height,
-            mie_scattering_per_m: atmosphere.mie_scattering.to_array(),
-            mie_extinction_per_m: atmosphere.mie_extinction.to_array(),
-            mie_scale_height_m: atmosphere.mie_scale_height,
-            mie_g: atmosphere.mie_g,
-        }
-    }
 }

@@ -5,20 +5,7 @@ use std::collections::HashMap;
 
 use super::schema::{OrbitSpec, Scene};
 use super::text::{body_span, find_word, line_column};
-
-/// The field of the scene file that holds an `Atmosphere` field.
-fn scene_field(atmosphere_field: &str) -> &str {
-    match atmosphere_field {
-        "planet_radius" => "radius_m",
-        "top_radius" => "height_m",
-        "rayleigh_scattering" => "rayleigh_scattering_per_m",
-        "rayleigh_scale_height" => "rayleigh_scale_height_m",
-        "mie_scattering" => "mie_scattering_per_m",
-        "mie_extinction" => "mie_extinction_per_m",
-        "mie_scale_height" => "mie_scale_height_m",
-        other => other,
-    }
-}
+use crate::atmosphere::parameter;
 
 impl Scene {
     /// Finds what is wrong with a parsed scene, if anything.
@@ -137,7 +124,7 @@ impl Scene {
             if let Some(spec) = &body.atmosphere
                 && let Err(error) = spec.atmosphere(body.radius_m as f32).validate()
             {
-                let field = scene_field(error.field);
+                let field = parameter(error.field).map_or(error.field, |p| p.scene_key);
                 let message = format!(
                     "{name}: atmosphere `{field}` is {}, but must be {}",
                     error.value, error.allowed
