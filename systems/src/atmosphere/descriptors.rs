@@ -2,9 +2,10 @@
 //! struct and in scene files, its unit, what validation allows and what the
 //! editor offers, and how to read and write it.
 //!
-//! Validation, the scene file's writer, the editor's sliders and compare
-//! mode's labels all walk [`PARAMETERS`], so that a new parameter is
-//! described here once rather than in each of them.
+//! Validation and scaling (here, as methods of [`Atmosphere`]), the scene
+//! file's writer, the editor's sliders and compare mode's labels all walk
+//! [`PARAMETERS`], so that a new parameter is described here once rather
+//! than in each of them.
 
 use std::ops::RangeInclusive;
 
@@ -273,6 +274,34 @@ impl Parameter {
                 }
             }
         }
+    }
+}
+
+/// What the table gives every atmosphere: scaling and validation field by
+/// field, with no list of fields of their own.
+impl Atmosphere {
+    /// The same atmosphere for a planet of `planet_radius` metres: every
+    /// length scales by the same factor and every coefficient (1/m) by its
+    /// inverse, so optical depths along corresponding rays, and so the
+    /// colours, are unchanged.
+    pub fn scaled_to(&self, planet_radius: f32) -> Self {
+        let k = planet_radius / self.planet_radius;
+        let mut scaled = *self;
+        for parameter in PARAMETERS {
+            for c in 0..parameter.channels.count() {
+                let value = parameter.unit.scaled((parameter.get)(self, c), k);
+                (parameter.set)(&mut scaled, c, value);
+            }
+        }
+        // The radius asked for exactly, not the old one times k.
+        scaled.planet_radius = planet_radius;
+        scaled
+    }
+
+    /// Checks every parameter in [`PARAMETERS`], returning the first
+    /// violation with its field name and allowed range.
+    pub fn validate(&self) -> Result<(), AtmosphereError> {
+        PARAMETERS.iter().try_for_each(|p| p.check(self))
     }
 }
 

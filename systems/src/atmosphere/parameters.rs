@@ -1,11 +1,9 @@
-//! The physical description of one body's atmosphere, its presets, and
-//! its validation against the table of [`PARAMETERS`].
+//! The physical description of one body's atmosphere and its presets; its
+//! validation and scaling walk the table in `descriptors.rs`.
 
 use std::fmt;
 
 use glam::Vec3;
-
-use super::descriptors::PARAMETERS;
 
 /// A single-scattering atmosphere (Nishita 1993) around a spherical body.
 ///
@@ -157,29 +155,5 @@ impl Atmosphere {
     /// Thickness of the shell, metres.
     pub fn thickness(&self) -> f32 {
         self.top_radius - self.planet_radius
-    }
-
-    /// The same atmosphere for a planet of `planet_radius` metres: every
-    /// length scales by the same factor and every coefficient (1/m) by its
-    /// inverse, so optical depths along corresponding rays, and so the
-    /// colours, are unchanged.
-    pub fn scaled_to(&self, planet_radius: f32) -> Self {
-        let k = planet_radius / self.planet_radius;
-        let mut scaled = *self;
-        for parameter in PARAMETERS {
-            for c in 0..parameter.channels.count() {
-                let value = parameter.unit.scaled((parameter.get)(self, c), k);
-                (parameter.set)(&mut scaled, c, value);
-            }
-        }
-        // The radius asked for exactly, not the old one times k.
-        scaled.planet_radius = planet_radius;
-        scaled
-    }
-
-    /// Checks every parameter in [`PARAMETERS`], returning the first
-    /// violation with its field name and allowed range.
-    pub fn validate(&self) -> Result<(), AtmosphereError> {
-        PARAMETERS.iter().try_for_each(|p| p.check(self))
     }
 }
