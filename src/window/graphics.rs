@@ -16,7 +16,7 @@ use crate::compare::method::MethodViews;
 use crate::compare::split::SplitViews;
 use crate::gpu::Gpu;
 use crate::offscreen::{self, Image, Readback};
-use crate::render::{Pipelines, PixelRect, View};
+use crate::render::{Pipelines, PixelRect, View, texture_2d};
 
 /// The window and everything drawn into it.
 pub(super) struct Graphics {
@@ -353,16 +353,13 @@ impl Graphics {
         if self.surface_copies {
             return Readback::record(device, encoder, surface).map_err(AppError::Screenshot);
         }
-        let copy = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("screenshot"),
-            size: surface.size(),
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: self.config.format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let copy = texture_2d(
+            device,
+            "screenshot",
+            (surface.width(), surface.height()),
+            self.config.format,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
         let view = copy.create_view(&Default::default());
         self.encode(encoder, picture, &view, primitives, screen)?;
         Readback::record(&self.gpu.device, encoder, &copy).map_err(AppError::Screenshot)
