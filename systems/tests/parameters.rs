@@ -16,6 +16,9 @@ fn every_field(atmosphere: &Atmosphere) -> Vec<f32> {
         mie_extinction,
         mie_scale_height,
         mie_g,
+        ozone_absorption,
+        ozone_center_height,
+        ozone_width,
     } = *atmosphere;
     let mut values = vec![
         planet_radius,
@@ -23,8 +26,15 @@ fn every_field(atmosphere: &Atmosphere) -> Vec<f32> {
         rayleigh_scale_height,
         mie_scale_height,
         mie_g,
+        ozone_center_height,
+        ozone_width,
     ];
-    for rgb in [rayleigh_scattering, mie_scattering, mie_extinction] {
+    for rgb in [
+        rayleigh_scattering,
+        mie_scattering,
+        mie_extinction,
+        ozone_absorption,
+    ] {
         values.extend(rgb.to_array());
     }
     values

@@ -15,6 +15,7 @@ fn rayleigh_only() -> Atmosphere {
     Atmosphere {
         mie_scattering: Vec3::ZERO,
         mie_extinction: Vec3::ZERO,
+        ozone_absorption: Vec3::ZERO,
         ..Atmosphere::earth()
     }
 }
@@ -455,6 +456,9 @@ fn any_atmosphere() -> impl Strategy<Value = Atmosphere> {
                     mie_extinction: Vec3::splat(mie * per_metre * absorption),
                     mie_scale_height: mie_h * thickness,
                     mie_g: g,
+                    ozone_absorption: Vec3::ZERO,
+                    ozone_center_height: 0.0,
+                    ozone_width: 0.0,
                 }
             },
         )

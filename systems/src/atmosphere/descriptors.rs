@@ -68,6 +68,7 @@ pub enum Group {
     Shell,
     Rayleigh,
     Mie,
+    Ozone,
 }
 
 impl Group {
@@ -77,6 +78,7 @@ impl Group {
             Group::Shell => "Shell",
             Group::Rayleigh => "Rayleigh",
             Group::Mie => "Mie",
+            Group::Ozone => "Ozone",
         }
     }
 
@@ -87,6 +89,7 @@ impl Group {
             Group::Shell => None,
             Group::Rayleigh => Some("Rayleigh (molecules)"),
             Group::Mie => Some("Mie (aerosols)"),
+            Group::Ozone => Some("Ozone (absorbs only)"),
         }
     }
 }
@@ -321,6 +324,13 @@ const SCALE_HEIGHT: Offered = Offered::Log {
     smallest_positive: MIN_LENGTH_M as f64,
 };
 
+/// The ozone layer's height and width: zero (no layer) up to the shell's
+/// thickness.
+const OZONE_LENGTH: Offered = Offered::Log {
+    range: |a, _| 0.0..=f64::from(a.thickness().max(MIN_LENGTH_M)),
+    smallest_positive: MIN_LENGTH_M as f64,
+};
+
 fn length_range(max_m: f32) -> RangeInclusive<f64> {
     f64::from(MIN_LENGTH_M)..=f64::from(max_m.max(MIN_LENGTH_M))
 }
@@ -442,6 +452,40 @@ pub const PARAMETERS: &[Parameter] = &[
         offered: Offered::Linear(|_, _| f64::from(-MAX_MIE_G)..=f64::from(MAX_MIE_G)),
         get: |a, _| a.mie_g,
         set: |a, _, v| a.mie_g = v,
+        ..PLANET_RADIUS
+    },
+    Parameter {
+        name: "ozone_absorption",
+        scene_key: "ozone_absorption_per_m",
+        label: "Ozone absorption at the peak",
+        symbol: Some("β"),
+        group: Group::Ozone,
+        get: |a, c| a.ozone_absorption[c],
+        set: |a, c, v| a.ozone_absorption[c] = v,
+        ..RAYLEIGH_SCATTERING
+    },
+    Parameter {
+        name: "ozone_center_height",
+        scene_key: "ozone_center_height_m",
+        label: "Ozone peak height",
+        symbol: None,
+        group: Group::Ozone,
+        allowed: Allowed::AtLeast(Limit::Zero),
+        offered: OZONE_LENGTH,
+        get: |a, _| a.ozone_center_height,
+        set: |a, _, v| a.ozone_center_height = v,
+        ..PLANET_RADIUS
+    },
+    Parameter {
+        name: "ozone_width",
+        scene_key: "ozone_width_m",
+        label: "Ozone layer width",
+        symbol: None,
+        group: Group::Ozone,
+        allowed: Allowed::AtLeast(Limit::Zero),
+        offered: OZONE_LENGTH,
+        get: |a, _| a.ozone_width,
+        set: |a, _, v| a.ozone_width = v,
         ..PLANET_RADIUS
     },
 ];

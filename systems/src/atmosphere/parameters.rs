@@ -29,6 +29,14 @@ pub struct Atmosphere {
     pub mie_scale_height: f32,
     /// Cornette-Shanks asymmetry, dimensionless in (-1, 1); g > 0 scatters forward.
     pub mie_g: f32,
+    /// Absorption coefficient of the ozone layer at its peak, 1/m, RGB; zero
+    /// means no ozone. Ozone only absorbs: it adds to every path's extinction.
+    pub ozone_absorption: Vec3,
+    /// Height of the ozone layer's peak above the ground, metres.
+    pub ozone_center_height: f32,
+    /// Full width of the ozone layer, metres: its density is a tent, 1 at
+    /// the centre height and falling linearly to 0 half a width above and below.
+    pub ozone_width: f32,
 }
 
 /// Why a set of atmosphere parameters was rejected.
@@ -55,10 +63,27 @@ impl fmt::Display for AtmosphereError {
 impl std::error::Error for AtmosphereError {}
 
 impl Atmosphere {
+    /// The fields of an atmosphere with no ozone layer, for the presets
+    /// that have none.
+    const NO_OZONE: Self = Self {
+        planet_radius: 1.0,
+        top_radius: 2.0,
+        rayleigh_scattering: Vec3::ZERO,
+        rayleigh_scale_height: 1.0,
+        mie_scattering: Vec3::ZERO,
+        mie_extinction: Vec3::ZERO,
+        mie_scale_height: 1.0,
+        mie_g: 0.0,
+        ozone_absorption: Vec3::ZERO,
+        ozone_center_height: 0.0,
+        ozone_width: 0.0,
+    };
+
     /// Earth's clear sky as used by Bruneton's reference implementation
     /// ("Precomputed Atmospheric Scattering", 2008, and its 2017 demo):
-    /// a 60 km shell, Rayleigh coefficients for 680/550/440 nm, and the
-    /// Shettle-Fenn rural aerosol at 80 % humidity for Mie.
+    /// a 60 km shell, Rayleigh coefficients for 680/550/440 nm, the
+    /// Shettle-Fenn rural aerosol at 80 % humidity for Mie, and the ozone
+    /// layer of Bruneton 2017 and Hillaire 2020 (Chappuis band, peak at 25 km).
     pub fn earth() -> Self {
         Self {
             planet_radius: 6_360_000.0,
@@ -69,6 +94,9 @@ impl Atmosphere {
             mie_extinction: Vec3::splat(4.40e-6),
             mie_scale_height: 1_200.0,
             mie_g: 0.8,
+            ozone_absorption: Vec3::new(0.650e-6, 1.881e-6, 0.085e-6),
+            ozone_center_height: 25_000.0,
+            ozone_width: 30_000.0,
         }
     }
 
@@ -98,6 +126,7 @@ impl Atmosphere {
             mie_extinction: mie,
             mie_scale_height: 0.1 * thickness,
             mie_g: 0.99,
+            ..Self::NO_OZONE
         }
     }
 
@@ -115,6 +144,7 @@ impl Atmosphere {
             mie_extinction: Vec3::new(4.5e-5, 4.14e-5, 3.38e-5),
             mie_scale_height: 11_100.0,
             mie_g: 0.65,
+            ..Self::NO_OZONE
         }
     }
 
@@ -133,6 +163,7 @@ impl Atmosphere {
             mie_extinction: Vec3::splat(1.2e-3),
             mie_scale_height: 25_000.0,
             mie_g: 0.7,
+            ..Self::NO_OZONE
         }
     }
 
@@ -149,11 +180,32 @@ impl Atmosphere {
             mie_extinction: Vec3::new(4.62e-5, 6.92e-5, 1.0e-4),
             mie_scale_height: 65_000.0,
             mie_g: 0.65,
+            ..Self::NO_OZONE
         }
     }
 
     /// Thickness of the shell, metres.
     pub fn thickness(&self) -> f32 {
         self.top_radius - self.planet_radius
+    }
+
+    /// The ozone layer's density at `height` metres above the ground,
+    /// dimensionless: 1 at its centre, 0 beyond half its width.
+    pub fn ozone_density(&self, height: f32) -> f32 {
+        self.ozone_density_f64(f64::from(height)) as f32
+    }
+
+    /// [`Atmosphere::ozone_density`] in f64, for the references.
+    pub(crate) fn ozone_density_f64(&self, height: f64) -> f64 {
+        let half = 0.5 * f64::from(self.ozone_width);
+        if half <= 0.0 {
+            return 0.0;
+        }
+        (1.0 - (height - f64::from(self.ozone_center_height)).abs() / half).max(0.0)
+    }
+
+    /// Whether the atmosphere has an ozone layer at all.
+    pub fn has_ozone(&self) -> bool {
+        self.ozone_absorption != Vec3::ZERO && self.ozone_width > 0.0
     }
 }

@@ -95,6 +95,13 @@ pub enum AtmosphereSpec {
         mie_extinction_per_m: [f32; 3],
         mie_scale_height_m: f32,
         mie_g: f32,
+        /// Peak absorption of the ozone layer; absent means no ozone.
+        #[serde(default)]
+        ozone_absorption_per_m: [f32; 3],
+        #[serde(default)]
+        ozone_center_height_m: f32,
+        #[serde(default)]
+        ozone_width_m: f32,
     },
     /// O'Neil's 2004 demo atmosphere, scaled to the body's radius.
     Oneil2004,
@@ -112,6 +119,9 @@ impl AtmosphereSpec {
                 mie_extinction_per_m,
                 mie_scale_height_m,
                 mie_g,
+                ozone_absorption_per_m,
+                ozone_center_height_m,
+                ozone_width_m,
             } => Atmosphere {
                 planet_radius: planet_radius_m,
                 top_radius: planet_radius_m + height_m,
@@ -121,6 +131,9 @@ impl AtmosphereSpec {
                 mie_extinction: Vec3::from(mie_extinction_per_m),
                 mie_scale_height: mie_scale_height_m,
                 mie_g,
+                ozone_absorption: Vec3::from(ozone_absorption_per_m),
+                ozone_center_height: ozone_center_height_m,
+                ozone_width: ozone_width_m,
             },
             AtmosphereSpec::Oneil2004 => Atmosphere::oneil_2004().scaled_to(planet_radius_m),
         }
