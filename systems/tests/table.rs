@@ -1,12 +1,16 @@
 //! The optical-depth table against an independent 10,000-step integral.
 
-use orrery_systems::atmosphere::{Atmosphere, InstructionSet, OpticalDepthTable, TableLayout};
+use glam::Vec3;
+use orrery_systems::atmosphere::{
+    Atmosphere, InstructionSet, OpticalDepthTable, TableLayout, scatter_reference,
+    transmittance_many,
+};
 
 /// Optical lengths (metres) of the ray from `radius` with direction cosine
 /// `mu` to the top, by the midpoint rule with 10,000 steps on each stretch
 /// outside the planet (split where it enters and leaves the ground) and the
 /// ground density through the planet, as the table defines it.
-fn brute_force_lengths(atmosphere: &Atmosphere, radius: f64, mu: f64) -> (f64, f64) {
+fn brute_force_lengths(atmosphere: &Atmosphere, radius: f64, mu: f64) -> [f64; 3] {
     let ground = atmosphere.planet_radius as f64;
     let top = atmosphere.top_radius as f64;
     let (hr, hm) = (
@@ -27,6 +31,17 @@ fn brute_force_lengths(atmosphere: &Atmosphere, radius: f64, mu: f64) -> (f64, f
         stretches.push((0.0, exit));
     }
     let (mut rayleigh, mut mie) = (inside, inside);
+    // The tent, written out again here so that the test does not borrow it.
+    let center = atmosphere.ozone_center_height as f64;
+    let half = 0.5 * atmosphere.ozone_width as f64;
+    let tent = |h: f64| {
+        if half > 0.0 {
+            (1.0 - (h - center).abs() / half).max(0.0)
+        } else {
+            0.0
+        }
+    };
+    let mut ozone = inside * tent(0.0);
     for (from, to) in stretches {
         let step = (to - from) / 10_000.0;
         for i in 0..10_000 {
@@ -35,9 +50,10 @@ fn brute_force_lengths(atmosphere: &Atmosphere, radius: f64, mu: f64) -> (f64, f
             let h = (r - ground).max(0.0);
             rayleigh += (-h / hr).exp() * step;
             mie += (-h / hm).exp() * step;
+            ozone += tent(h) * step;
         }
     }
-    (rayleigh, mie)
+    [rayleigh, mie, ozone]
 }
 
 fn assert_texels_match_brute_force(atmosphere: &Atmosphere, layout: TableLayout) {
@@ -48,9 +64,19 @@ fn assert_texels_match_brute_force(atmosphere: &Atmosphere, layout: TableLayout)
     for row in rows {
         for column in (0..256).step_by(8).chain([1, 255]) {
             let (radius, mu) = table.texel_ray(column, row);
-            let (rayleigh, mie) = brute_force_lengths(atmosphere, radius, mu);
+            let [rayleigh, mie, ozone] = brute_force_lengths(atmosphere, radius, mu);
             let texel = table.texel(column, row);
-            for (got, want) in [(texel[1] as f64, rayleigh), (texel[3] as f64, mie)] {
+            // No plane, no ozone.
+            let plane = table.ozone();
+            let got_ozone = plane
+                .get(row * table.width() + column)
+                .map_or(0.0, |&o| o as f64);
+            let pairs = [
+                (texel[1] as f64, rayleigh),
+                (texel[3] as f64, mie),
+                (got_ozone, ozone),
+            ];
+            for (got, want) in pairs {
                 // A millimetre of slack for the rays that leave at once from the top.
                 let error =
                     (got - want).abs() / (want + 1e-3 * atmosphere.thickness() as f64 / 60_000.0);
@@ -214,4 +240,47 @@ fn bad_sizes_and_parameters_are_refused_with_the_reason() {
     let error = OpticalDepthTable::new(&broken).unwrap_err();
     assert_eq!(error.field, "mie_scale_height");
     assert!(error.to_string().contains("> 0"), "{error}");
+}
+
+#[test]
+fn an_atmosphere_without_ozone_has_no_ozone_plane() {
+    let table = OpticalDepthTable::new(&Atmosphere::mars_like()).unwrap();
+    assert!(table.ozone().is_empty());
+    assert_eq!(table.lookup_ozone(3.3895e6 + 1000.0, 0.5), 0.0);
+    let earth = OpticalDepthTable::new(&Atmosphere::earth()).unwrap();
+    assert_eq!(earth.ozone().len(), earth.width() * earth.height());
+}
+
+/// Straight up through the whole tent, the ozone's optical depth is its
+/// peak absorption times half its width, the tent's area.
+#[test]
+fn vertical_ozone_transmittance_matches_its_closed_form() {
+    let ozone_only = Atmosphere {
+        rayleigh_scattering: Vec3::ZERO,
+        mie_scattering: Vec3::ZERO,
+        mie_extinction: Vec3::ZERO,
+        ..Atmosphere::earth()
+    };
+    let table = OpticalDepthTable::new(&ozone_only).unwrap();
+    let ground = Vec3::new(0.0, 0.0, ozone_only.planet_radius + 1.0);
+    let mut got = [Vec3::ZERO];
+    transmittance_many(&ozone_only, &table, Vec3::Z, &[ground], &mut got);
+    let area = f64::from(ozone_only.ozone_width) / 2.0;
+    for c in 0..3 {
+        let want = (-f64::from(ozone_only.ozone_absorption[c]) * area).exp();
+        assert!(
+            (f64::from(got[0][c]) - want).abs() < 1e-5 * want,
+            "channel {c}: {} against exp(-{} * {area}) = {want}",
+            got[0][c],
+            ozone_only.ozone_absorption[c]
+        );
+    }
+    // The reference integrates the same tent its own way.
+    let camera = ground * 1.000_001;
+    let far = ground * 2.0;
+    let reference = scatter_reference(&ozone_only, camera, far, Vec3::Z);
+    for c in 0..3 {
+        let want = (-f64::from(ozone_only.ozone_absorption[c]) * area).exp();
+        assert!((f64::from(reference.transmittance[c]) - want).abs() < 1e-5 * want);
+    }
 }

@@ -7,6 +7,7 @@ use glam::{DVec3, Vec3};
 
 use super::parameters::Atmosphere;
 use super::scatter::{OPAQUE_DEPTH, Scattering};
+use super::table::OzoneLayer;
 
 /// Outer intervals per monotonic, evenly lit stretch of the view segment; it
 /// and the inner resolution derived from it converge the result to 1e-4.
@@ -80,8 +81,8 @@ pub fn scatter_reference_at(
     let n = resolution.max(8).next_multiple_of(2);
     // From the camera end toward the vertex, so the optical depth to the
     // camera accumulates along the way.
-    let mut depth_r = 0.0;
-    let mut depth_m = 0.0;
+    // Rayleigh, Mie and ozone optical lengths, metres.
+    let mut depth = DVec3::ZERO;
     let mut rayleigh = DVec3::ZERO;
     let mut mie = DVec3::ZERO;
     for stretch in cuts.windows(2).rev() {
@@ -109,18 +110,16 @@ pub fn scatter_reference_at(
             let u = u_at(i);
             let t = t_of(u);
             if i > 0 {
-                let (r, m) = model.lengths_between(vertex, w, t, previous_t);
-                depth_r += r;
-                depth_m += m;
+                depth += model.lengths_between(vertex, w, t, previous_t);
             }
             previous_t = t;
             let point = vertex + w * t;
-            let (density_r, density_m) = model.densities(point.length());
+            let densities = model.densities(point.length());
             let attenuation = if dark {
                 DVec3::ZERO
             } else {
-                let (light_r, light_m) = model.lengths_to_top(point, light, n / 4);
-                (-model.depth(depth_r + light_r, depth_m + light_m)).exp()
+                let to_light = model.lengths_to_top(point, light, n / 4);
+                (-model.depth(depth + to_light)).exp()
             };
             // Simpson weights in u, times dt/du.
             let simpson = if i == 0 || i == n {
@@ -132,8 +131,8 @@ pub fn scatter_reference_at(
             };
             let jacobian = (high - low).abs() * 3.0 * u * u;
             let weight = simpson * jacobian / (3.0 * n as f64);
-            stretch_r += attenuation * density_r * weight;
-            stretch_m += attenuation * density_m * weight;
+            stretch_r += attenuation * densities.x * weight;
+            stretch_m += attenuation * densities.y * weight;
         }
         rayleigh += stretch_r;
         mie += stretch_m;
@@ -145,7 +144,7 @@ pub fn scatter_reference_at(
         transmittance: if hidden {
             Vec3::ZERO
         } else {
-            (-model.depth(depth_r, depth_m)).exp().as_vec3()
+            (-model.depth(depth)).exp().as_vec3()
         },
     }
 }
@@ -190,6 +189,12 @@ struct Model {
     mie: DVec3,
     /// 1/m
     mie_extinction: DVec3,
+    /// 1/m, at the layer's peak
+    ozone: DVec3,
+    /// for the ozone layer's shape
+    atmosphere: Atmosphere,
+    /// the ozone's optical lengths toward the light, exact at the tent's kinks
+    ozone_layer: OzoneLayer,
 }
 
 impl Model {
@@ -202,20 +207,26 @@ impl Model {
             rayleigh: atmosphere.rayleigh_scattering.as_dvec3(),
             mie: atmosphere.mie_scattering.as_dvec3(),
             mie_extinction: atmosphere.mie_extinction.as_dvec3(),
+            ozone: atmosphere.ozone_absorption.as_dvec3(),
+            atmosphere: *atmosphere,
+            ozone_layer: OzoneLayer::new(atmosphere),
         }
     }
 
-    /// Rayleigh and Mie densities at `radius` metres, the ground's below it.
-    fn densities(&self, radius: f64) -> (f64, f64) {
+    /// Rayleigh, Mie and ozone densities at `radius` metres, the ground's
+    /// below it.
+    fn densities(&self, radius: f64) -> DVec3 {
         let h = (radius - self.planet_radius).max(0.0);
-        (
+        DVec3::new(
             (-h / self.rayleigh_height).exp(),
             (-h / self.mie_height).exp(),
+            self.atmosphere.ozone_density_f64(h),
         )
     }
 
-    fn depth(&self, rayleigh_length: f64, mie_length: f64) -> DVec3 {
-        self.rayleigh * rayleigh_length + self.mie_extinction * mie_length
+    /// Optical depth (RGB) of Rayleigh, Mie and ozone optical lengths (metres).
+    fn depth(&self, lengths: DVec3) -> DVec3 {
+        self.rayleigh * lengths.x + self.mie_extinction * lengths.y + self.ozone * lengths.z
     }
 
     /// The stretch `[t_vertex, t_camera]` of `vertex + t w`, t in
@@ -241,33 +252,35 @@ impl Model {
         let root = disc.max(0.0).sqrt();
         let (t_in, t_out) = (-along - root, -along + root);
         let chord = t_out.min(t_camera) - t_in.max(0.0);
-        let least = (self.rayleigh + self.mie_extinction).min_element();
+        let least = self.depth(self.densities(self.planet_radius)).min_element();
         (disc > 0.0 && chord * least > f64::from(OPAQUE_DEPTH)).then_some(t_out.min(t_camera))
     }
 
-    /// Rayleigh and Mie optical lengths (metres) between `t0` and `t1` on
-    /// `origin + t dir`, a stretch short enough for 3-point Gauss-Legendre.
-    fn lengths_between(&self, origin: DVec3, dir: DVec3, t0: f64, t1: f64) -> (f64, f64) {
+    /// Rayleigh, Mie and ozone optical lengths (metres) between `t0` and
+    /// `t1` on `origin + t dir`, a stretch short enough for 3-point
+    /// Gauss-Legendre.
+    fn lengths_between(&self, origin: DVec3, dir: DVec3, t0: f64, t1: f64) -> DVec3 {
         const NODES: [(f64, f64); 3] = [
             (0.112_701_665_379_258_3, 5.0 / 18.0),
             (0.5, 8.0 / 18.0),
             (0.887_298_334_620_741_7, 5.0 / 18.0),
         ];
         let span = t1 - t0;
-        NODES.iter().fold((0.0, 0.0), |(r, m), (x, weight)| {
-            let (dr, dm) = self.densities((origin + dir * (t0 + span * x)).length());
-            (r + dr * weight * span.abs(), m + dm * weight * span.abs())
+        NODES.iter().fold(DVec3::ZERO, |lengths, (x, weight)| {
+            lengths
+                + self.densities((origin + dir * (t0 + span * x)).length()) * weight * span.abs()
         })
     }
 
-    /// Rayleigh and Mie optical lengths (metres) from `point` along `dir` to
-    /// the top of the atmosphere, in `panels` stretches per monotonic part.
-    fn lengths_to_top(&self, point: DVec3, dir: DVec3, panels: usize) -> (f64, f64) {
+    /// Rayleigh, Mie and ozone optical lengths (metres) from `point` along
+    /// `dir` to the top of the atmosphere, in `panels` stretches per
+    /// monotonic part.
+    fn lengths_to_top(&self, point: DVec3, dir: DVec3, panels: usize) -> DVec3 {
         let along = point.dot(dir);
         let disc = along * along - point.length_squared() + self.top_radius * self.top_radius;
         let exit = (-along + disc.max(0.0).sqrt()).max(0.0);
         let perigee = (-along).clamp(0.0, exit);
-        let mut total = (0.0, 0.0);
+        let mut total = DVec3::ZERO;
         for (low, high) in [(perigee, 0.0), (perigee, exit)] {
             let t_of = |u: f64| low + (high - low) * u * u * u;
             for i in 0..panels {
@@ -275,10 +288,12 @@ impl Model {
                     t_of(i as f64 / panels as f64),
                     t_of((i + 1) as f64 / panels as f64),
                 );
-                let (r, m) = self.lengths_between(point, dir, t0, t1);
-                total = (total.0 + r, total.1 + m);
+                total += self.lengths_between(point, dir, t0, t1);
             }
         }
+        // The panels grow far from the perigee, too coarse for the tent's kinks.
+        let radius = point.length();
+        total.z = self.ozone_layer.length_to_top(radius, along / radius);
         total
     }
 }

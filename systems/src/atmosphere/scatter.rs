@@ -44,7 +44,7 @@ use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
 use super::segment::{Cuts, Line, Segment};
-use super::table::OpticalDepthTable;
+use super::table::{Lengths, OpticalDepthTable};
 
 /// The seed's sample count along the view ray.
 pub const DEFAULT_SAMPLES: u32 = 4;
@@ -173,7 +173,7 @@ pub fn transmittance_many(
         "transmittance_many needs one output per point"
     );
     let to_light = to_light.normalize_or_zero();
-    let coefficients = [atmosphere.rayleigh_scattering, atmosphere.mie_extinction];
+    let coefficients = extinction_coefficients(atmosphere);
     on_all_cores(points, out, |instructions, points, out| {
         instructions.run(TransmittanceChunk {
             coefficients,
@@ -208,8 +208,8 @@ fn on_all_cores<I: Sync, O: Send>(
 /// Consecutive points, their transmittance toward the light a batch at a
 /// time.
 struct TransmittanceChunk<'a> {
-    /// Rayleigh scattering and Mie extinction at the ground, 1/m, RGB
-    coefficients: [Vec3; 2],
+    /// see [`extinction_coefficients`]
+    coefficients: [Vec3; 3],
     table: &'a OpticalDepthTable,
     /// unit vector, or zero for no light
     to_light: Vec3,
@@ -227,10 +227,11 @@ impl Batches for TransmittanceChunk<'_> {
             let radius = point.dot(point).sqrt();
             let height = self.table.height_lanes(radius);
             let cos = point.dot(Lanes3::splat(self.to_light)) * height.inverse_radius;
-            let [density, rayleigh, _, mie] =
+            let ([density, rayleigh, _, mie], ozone) =
                 self.table
-                    .lookup_lanes::<N, 4, S>(&height, cos, [0, 1, 2, 3]);
-            let transmittance = optical_depth(self.coefficients, rayleigh, mie).exp_neg::<S>();
+                    .lookup_with_ozone::<N, 4, S>(&height, cos, [0, 1, 2, 3]);
+            let transmittance =
+                optical_depth(self.coefficients, [rayleigh, mie, ozone]).exp_neg::<S>();
             for (l, out) in out.iter_mut().enumerate() {
                 // Channel 0 is zero where the ray meets the planet.
                 *out = if lit && density.0[l] > 0.0 {
@@ -243,19 +244,35 @@ impl Batches for TransmittanceChunk<'_> {
     }
 }
 
-/// Optical depth (dimensionless, RGB) of the given Rayleigh and Mie optical
-/// lengths (metres), for scattering and extinction coefficients `br` and
-/// `bm` (1/m, RGB).
+/// The coefficients (1/m, RGB) that turn the table's Rayleigh, Mie and
+/// ozone optical lengths into optical depth: Rayleigh scattering, Mie
+/// extinction and ozone absorption at the ground (the ozone's at its peak).
+pub(crate) fn extinction_coefficients(atmosphere: &Atmosphere) -> [Vec3; 3] {
+    [
+        atmosphere.rayleigh_scattering,
+        atmosphere.mie_extinction,
+        atmosphere.ozone_absorption,
+    ]
+}
+
+/// Extinction at the ground, 1/m, RGB.
+fn ground_extinction(atmosphere: &Atmosphere) -> Vec3 {
+    atmosphere.rayleigh_scattering
+        + atmosphere.mie_extinction
+        + atmosphere.ozone_absorption * atmosphere.ozone_density(0.0)
+}
+
+/// Optical depth (dimensionless, RGB) of the given Rayleigh, Mie and ozone
+/// optical lengths (metres), for the [`extinction_coefficients`] `[br, bm, bo]`.
 #[inline(always)]
 fn optical_depth<const N: usize>(
-    [br, bm]: [Vec3; 2],
-    rayleigh: Lanes<N>,
-    mie: Lanes<N>,
+    [br, bm, bo]: [Vec3; 3],
+    [rayleigh, mie, ozone]: Lengths<N>,
 ) -> Lanes3<N> {
     Lanes3 {
-        x: rayleigh * br.x + mie * bm.x,
-        y: rayleigh * br.y + mie * bm.y,
-        z: rayleigh * br.z + mie * bm.z,
+        x: rayleigh * br.x + mie * bm.x + ozone * bo.x,
+        y: rayleigh * br.y + mie * bm.y + ozone * bo.y,
+        z: rayleigh * br.z + mie * bm.z + ozone * bo.z,
     }
 }
 
@@ -306,8 +323,8 @@ struct View {
     rayleigh_scattering: Vec3,
     /// 1/m
     mie_scattering: Vec3,
-    /// 1/m
-    mie_extinction: Vec3,
+    /// see [`extinction_coefficients`]
+    extinction: [Vec3; 3],
     /// false for a non-finite camera: every vertex gets [`Scattering::NONE`]
     valid: bool,
     rules: Rules,
@@ -329,44 +346,33 @@ impl View {
             lit: light != Vec3::ZERO,
             nodes: samples.clamp(*SAMPLE_RANGE.start(), *SAMPLE_RANGE.end()) as usize,
             planet_radius: ground,
-            opaque_chord: OPAQUE_DEPTH
-                / (atmosphere.rayleigh_scattering + atmosphere.mie_extinction).min_element(),
+            opaque_chord: OPAQUE_DEPTH / ground_extinction(atmosphere).min_element(),
             top_radius: atmosphere.top_radius,
             placement_height: placement_height(atmosphere),
             rayleigh_scattering: atmosphere.rayleigh_scattering,
             mie_scattering: atmosphere.mie_scattering,
-            mie_extinction: atmosphere.mie_extinction,
+            extinction: extinction_coefficients(atmosphere),
             valid: camera.is_finite(),
             rules: Rules::default(),
         }
     }
 
-    /// Optical depth (dimensionless, RGB) of the given Rayleigh and Mie
-    /// optical lengths (metres).
+    /// Optical depth (dimensionless, RGB) of the given optical lengths
+    /// (metres).
     #[inline(always)]
-    fn optical_depth<const N: usize>(&self, rayleigh: Lanes<N>, mie: Lanes<N>) -> Lanes3<N> {
-        optical_depth(
-            [self.rayleigh_scattering, self.mie_extinction],
-            rayleigh,
-            mie,
-        )
+    fn optical_depth<const N: usize>(&self, lengths: Lengths<N>) -> Lanes3<N> {
+        optical_depth(self.extinction, lengths)
     }
 
     /// Optical depth (dimensionless, RGB) from the camera end of the line to
     /// the point whose optical lengths along it are `lengths`: a difference
     /// of lookups, never negative.
     #[inline(always)]
-    fn depth_from_camera<const N: usize>(
-        &self,
-        line: &Line<N>,
-        lengths: [Lanes<N>; 2],
-    ) -> Lanes3<N> {
+    fn depth_from_camera<const N: usize>(&self, line: &Line<N>, lengths: Lengths<N>) -> Lanes3<N> {
         let zero = Lanes::splat(0.0);
-        let [camera_r, camera_m] = line.camera_lengths;
-        self.optical_depth(
-            ((lengths[0] - camera_r) * line.sign).max(zero),
-            ((lengths[1] - camera_m) * line.sign).max(zero),
-        )
+        self.optical_depth(each(|k| {
+            ((lengths[k] - line.camera_lengths[k]) * line.sign).max(zero)
+        }))
     }
 
     /// Colours `vertices` into `out`, which holds at most N: a short last
@@ -469,10 +475,10 @@ impl View {
             // Both lookups from the point share its column.
             let height = table.height_lanes(r);
             let mu_light = point.dot(light) * height.inverse_radius;
-            let [density_r, light_r, density_m, light_m] =
-                table.lookup_lanes::<N, 4, S>(&height, mu_light, [0, 1, 2, 3]);
+            let ([density_r, light_r, density_m, light_m], light_o) =
+                table.lookup_with_ozone::<N, 4, S>(&height, mu_light, [0, 1, 2, 3]);
             let tau = self
-                .optical_depth(light_r, light_m)
+                .optical_depth([light_r, light_m, light_o])
                 .add(self.depth_from_camera(line, line.lengths::<S>(table, t, &height)));
             let attenuation = tau.exp_neg::<S>();
             // The seed's shadow skip is implicit: channels 0 and 2 are zero there.

@@ -12,7 +12,7 @@ use glam::Vec3;
 
 use super::instructions::Instructions;
 use super::lanes::{Lanes, Lanes3, Mask, each};
-use super::table::{Height, OpticalDepthTable};
+use super::table::{Height, Lengths, OpticalDepthTable};
 
 /// The view lines of N vertices, parametrised by t metres from the vertex
 /// toward the camera, and the direction in which they are looked up.
@@ -23,9 +23,9 @@ pub(super) struct Line<const N: usize> {
     pub along: Lanes<N>,
     /// +1 where the lookups run toward the camera, -1 where toward the vertex
     pub sign: Lanes<N>,
-    /// Rayleigh and Mie optical lengths from the camera end to the top in the
-    /// lookup direction, metres
-    pub camera_lengths: [Lanes<N>; 2],
+    /// Rayleigh, Mie and ozone optical lengths from the camera end to the
+    /// top in the lookup direction, metres
+    pub camera_lengths: Lengths<N>,
 }
 
 impl<const N: usize> Line<N> {
@@ -47,17 +47,17 @@ impl<const N: usize> Line<N> {
             .sqrt()
     }
 
-    /// Rayleigh and Mie optical lengths (metres) from t, at `height`, to the
-    /// top in the lookup direction.
+    /// Rayleigh, Mie and ozone optical lengths (metres) from t, at
+    /// `height`, to the top in the lookup direction.
     #[inline(always)]
     pub fn lengths<S: Instructions>(
         &self,
         table: &OpticalDepthTable,
         t: Lanes<N>,
         height: &Height<N>,
-    ) -> [Lanes<N>; 2] {
+    ) -> Lengths<N> {
         let mu = self.sign * (self.along + t) * height.inverse_radius;
-        table.lookup_lanes::<N, 2, S>(height, mu, [1, 3])
+        table.lookup_lengths::<N, S>(height, mu)
     }
 
     /// [`Self::lengths`] from t, at radius `r` metres.
@@ -67,7 +67,7 @@ impl<const N: usize> Line<N> {
         table: &OpticalDepthTable,
         t: Lanes<N>,
         r: Lanes<N>,
-    ) -> [Lanes<N>; 2] {
+    ) -> Lengths<N> {
         self.lengths::<S>(table, t, &table.height_lanes(r))
     }
 }
@@ -136,7 +136,7 @@ impl<const N: usize> Segment<N> {
             vertex2: vertex.dot(*vertex),
             along: vertex.dot(direction),
             sign: Lanes::splat(1.0),
-            camera_lengths: [Lanes::splat(0.0); 2],
+            camera_lengths: [Lanes::splat(0.0); 3],
         };
 
         // Part of the segment inside the top sphere.
@@ -171,7 +171,7 @@ impl<const N: usize> Segment<N> {
         &mut self,
         table: &OpticalDepthTable,
         camera_in_space: bool,
-    ) -> [Lanes<N>; 2] {
+    ) -> Lengths<N> {
         let line = &mut self.line;
         let r_camera_end = line.radius_at(self.t_camera);
         let r_vertex_end = line.radius_at(self.t_vertex);

@@ -13,7 +13,10 @@
 //!
 //! Optical lengths are densities integrated over distance, so that one table
 //! serves every wavelength: the optical depth is `rayleigh_scattering *
-//! channel 1 + mie_extinction * channel 3`.
+//! channel 1 + mie_extinction * channel 3 + ozone_absorption * ozone`, where
+//! an atmosphere with an ozone layer gets a fifth channel beside the four,
+//! the ozone's optical length, in a plane of its own ([`OpticalDepthTable::ozone`])
+//! so that the four stay one aligned load.
 //!
 //! For a ray that hits the planet, channels 1 and 3 "pretend the ray didn't
 //! hit" (O'Neil): the ray runs on through the planet, where the density is
@@ -55,6 +58,9 @@ pub struct OpticalDepthTable {
     layout: TableLayout,
     /// Row-major RGBA: `texels[(row * width + column) * 4 + channel]`.
     texels: Vec<f32>,
+    /// Row-major ozone optical lengths to the top, metres, one per texel;
+    /// empty without an ozone layer.
+    ozone: Vec<f32>,
     /// metres
     planet_radius: f32,
     /// metres
@@ -118,6 +124,7 @@ impl OpticalDepthTable {
             height,
             layout,
             texels: vec![0.0; width * height * 4],
+            ozone: Vec::new(),
             planet_radius: atmosphere.planet_radius,
             thickness: atmosphere.thickness(),
         };
@@ -133,6 +140,22 @@ impl OpticalDepthTable {
                 let v = row as f64 / (rows - 1) as f64;
                 shell.build_row(instructions, &geometry, v, texels);
             });
+        if atmosphere.has_ozone() {
+            let layer = OzoneLayer::new(atmosphere);
+            table.ozone = vec![0.0; columns * rows];
+            table
+                .ozone
+                .par_chunks_mut(columns)
+                .enumerate()
+                .for_each(|(row, lengths)| {
+                    let v = row as f64 / (rows - 1) as f64;
+                    for (column, length) in lengths.iter_mut().enumerate() {
+                        let u = column as f64 / (columns - 1) as f64;
+                        let (radius, cos_angle) = geometry.texel_ray(u, v);
+                        *length = layer.length_to_top(radius, cos_angle) as f32;
+                    }
+                });
+        }
         Ok(table)
     }
 
@@ -154,6 +177,12 @@ impl OpticalDepthTable {
     /// values: ready for a `Rgba32Float` texture or for display.
     pub fn texels(&self) -> &[f32] {
         &self.texels
+    }
+
+    /// The ozone's optical length to the top at every texel, metres,
+    /// row-major like [`Self::texels`]; empty without an ozone layer.
+    pub fn ozone(&self) -> &[f32] {
+        &self.ozone
     }
 
     /// The four channels stored at one texel.
@@ -184,6 +213,13 @@ impl OpticalDepthTable {
         let [a, b, c, d] =
             self.lookup_lanes::<1, 4, Portable>(&height, Lanes([cos_angle]), [0, 1, 2, 3]);
         [a.0[0], b.0[0], c.0[0], d.0[0]]
+    }
+
+    /// The ozone's optical length (metres) of the same ray as [`Self::lookup`],
+    /// bilinearly interpolated; 0 without an ozone layer.
+    pub fn lookup_ozone(&self, radius: f32, cos_angle: f32) -> f32 {
+        let height = self.height_lanes(Lanes([radius]));
+        self.lookup_lengths::<1, Portable>(&height, Lanes([cos_angle]))[2].0[0]
     }
 
     /// Where N points at `radius` metres from the centre fall on the
@@ -237,6 +273,30 @@ impl OpticalDepthTable {
         cos_angle: Lanes<N>,
         channels: [usize; C],
     ) -> [Lanes<N>; C] {
+        self.lookup_with_ozone::<N, C, S>(height, cos_angle, channels)
+            .0
+    }
+
+    /// The Rayleigh, Mie and ozone optical lengths (metres) of the rays.
+    #[inline(always)]
+    pub(crate) fn lookup_lengths<const N: usize, S: Instructions>(
+        &self,
+        height: &Height<N>,
+        cos_angle: Lanes<N>,
+    ) -> Lengths<N> {
+        let ([rayleigh, mie], ozone) = self.lookup_with_ozone::<N, 2, S>(height, cos_angle, [1, 3]);
+        [rayleigh, mie, ozone]
+    }
+
+    /// [`Self::lookup_lanes`] and the ozone's optical length, zero without
+    /// an ozone layer.
+    #[inline(always)]
+    pub(crate) fn lookup_with_ozone<const N: usize, const C: usize, S: Instructions>(
+        &self,
+        height: &Height<N>,
+        cos_angle: Lanes<N>,
+        channels: [usize; C],
+    ) -> ([Lanes<N>; C], Lanes<N>) {
         let y = self.angle_coord(height, cos_angle) * (self.height - 1) as f32;
         let column = height.column;
         let row = y.floor().clamp(0.0, (self.height - 2) as f32);
@@ -251,7 +311,39 @@ impl OpticalDepthTable {
         });
         assert!(channels.iter().all(|&c| c < 4), "a texel has four channels");
         // SAFETY: column <= width - 2 and row <= height - 2 (above).
-        unsafe { self.filter::<N, C, S>(&base, height.fx, fy, channels) }
+        let filtered = unsafe { self.filter::<N, C, S>(&base, height.fx, fy, channels) };
+        let ozone = if self.ozone.is_empty() {
+            Lanes::splat(0.0)
+        } else {
+            // SAFETY: as for the four channels; the plane has a quarter of their indices.
+            unsafe { self.filter_ozone::<N, S>(&base, height.fx, fy) }
+        };
+        (filtered, ozone)
+    }
+
+    /// The ozone plane bilinearly filtered like [`Self::filter`] filters
+    /// the four channels; `base` indexes the four-channel texels.
+    ///
+    /// # Safety
+    /// As for [`Self::filter`].
+    #[inline(always)]
+    unsafe fn filter_ozone<const N: usize, S: Instructions>(
+        &self,
+        base: &[i32; N],
+        fx: Lanes<N>,
+        fy: Lanes<N>,
+    ) -> Lanes<N> {
+        let at = |index: usize| {
+            // SAFETY: the caller's promise keeps every corner inside the plane.
+            unsafe { *self.ozone.get_unchecked(index) }
+        };
+        Lanes(each(|lane| {
+            let i = base[lane] as usize / 4;
+            let [a, b, d, e] = [i, i + 1, i + self.width, i + self.width + 1].map(at);
+            let left = S::mul_add(d - a, fy.0[lane], a);
+            let right = S::mul_add(e - b, fy.0[lane], b);
+            S::mul_add(right - left, fx.0[lane], left)
+        }))
     }
 
     /// The chosen channels, bilinearly filtered between the texel at each
@@ -347,6 +439,9 @@ impl OpticalDepthTable {
         }
     }
 }
+
+/// Rayleigh, Mie and ozone optical lengths of N rays, metres.
+pub(crate) type Lengths<const N: usize> = [Lanes<N>; 3];
 
 /// N points as the table sees them: what every lookup from a point needs
 /// of its radius, worked out once (see [`OpticalDepthTable::height_lanes`]).
@@ -665,6 +760,84 @@ impl Shell {
             }
         }
         lengths
+    }
+}
+
+/// The ozone layer's tent, for integrating its optical lengths exactly
+/// (the table and the reference both do).
+pub(crate) struct OzoneLayer {
+    /// metres
+    planet_radius: f64,
+    /// metres
+    top_radius: f64,
+    /// metres above the ground: where the tent starts, peaks and ends
+    kinks: [f64; 3],
+    /// the tent's shape (see [`Atmosphere::ozone_density`])
+    atmosphere: Atmosphere,
+    /// The Gauss-Legendre rule on [0, 1], nodes then weights.
+    quadrature: Vec<(f64, f64)>,
+}
+
+impl OzoneLayer {
+    /// Nodes per smooth piece of the ray: between kinks the density is
+    /// linear in the height, a smooth function of the distance, so a few
+    /// nodes are exact to f32.
+    const NODES: usize = 6;
+
+    pub(crate) fn new(atmosphere: &Atmosphere) -> Self {
+        let center = f64::from(atmosphere.ozone_center_height);
+        let half = 0.5 * f64::from(atmosphere.ozone_width);
+        Self {
+            planet_radius: f64::from(atmosphere.planet_radius),
+            top_radius: f64::from(atmosphere.top_radius),
+            kinks: [center - half, center, center + half],
+            atmosphere: *atmosphere,
+            quadrature: gauss_legendre(Self::NODES),
+        }
+    }
+
+    /// The ozone's optical length (metres) from radius `r` metres along a ray
+    /// whose direction has cosine `mu` with the vertical, to the top. A ray
+    /// that meets the planet carries on through it at the ground's density,
+    /// as the table's other lengths do.
+    pub(crate) fn length_to_top(&self, r: f64, mu: f64) -> f64 {
+        // Distances x along the line from its perigee, where the height is
+        // sqrt(p^2 + x^2) - R.
+        let perigee2 = (r * r - (r * mu) * (r * mu)).max(0.0);
+        let start = r * mu;
+        let end = (self.top_radius * self.top_radius - perigee2)
+            .max(0.0)
+            .sqrt();
+        if end <= start {
+            return 0.0;
+        }
+        // The density is smooth between the perigee and where the line
+        // crosses the ground or a kink of the tent.
+        let mut cuts = vec![start, end, 0.0];
+        let crossing = |height: f64| {
+            let radius = self.planet_radius + height.max(0.0);
+            (radius * radius - perigee2).max(0.0).sqrt()
+        };
+        for height in std::iter::once(0.0).chain(self.kinks) {
+            let x = crossing(height);
+            cuts.extend([x, -x]);
+        }
+        cuts.retain(|x| (start..=end).contains(x));
+        cuts.sort_by(f64::total_cmp);
+        let density = |x: f64| {
+            let height = (perigee2 + x * x).sqrt() - self.planet_radius;
+            self.atmosphere.ozone_density_f64(height.max(0.0))
+        };
+        cuts.windows(2)
+            .map(|piece| {
+                let (from, length) = (piece[0], piece[1] - piece[0]);
+                self.quadrature
+                    .iter()
+                    .map(|&(t, w)| w * density(from + t * length))
+                    .sum::<f64>()
+                    * length
+            })
+            .sum()
     }
 }
 
