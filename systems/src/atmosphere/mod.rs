@@ -5,6 +5,7 @@ pub mod accuracy;
 mod descriptors;
 mod instructions;
 mod lanes;
+mod multiple;
 mod nodes;
 mod parameters;
 mod phase;
@@ -18,6 +19,7 @@ pub use descriptors::{
     Allowed, Channels, Group, Limit, Offered, OfferedRange, PARAMETERS, Parameter, Unit, parameter,
 };
 pub use instructions::{BATCH_LANES, InstructionSet};
+pub use multiple::{MultipleSample, MultipleScatteringTable};
 pub use parameters::{Atmosphere, AtmosphereError};
 pub use phase::{mie_phase, rayleigh_phase};
 pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};

@@ -1,0 +1,1087 @@
+//! The per-body multiple-scattering table: the radiance field of every
+//! scattered order at a point, as its mean and its dipole, and the sky's
+//! irradiance on a horizontal surface, per height and cosine of the light's
+//! zenith angle.
+//!
+//! The field is built by successive orders of scattering in the true
+//! spherical shell (the planet's shadow, twilight, the ground), not by
+//! Hillaire's (2020) `1 / (1 - f_ms)` series, which assumes every order
+//! looks like the second and fails in thick, forward-scattering haze.
+//!
+//! At every texel the radiance arriving from each direction of a fixed
+//! quadrature is a march along the ray to the top or to the ground. The
+//! first order's source is the sunlight scattered once, with the exact
+//! phase functions; the ground adds the albedo times its irradiance. Every
+//! later order's source is the previous order's field scattered once more,
+//! from its mean and dipole (the phase function's first two Legendre terms),
+//! interpolated from the previous order's table. The orders are summed by
+//! solving `(I - K) x = first order` with GMRES, `K` being the step from one
+//! order to the next: deep in thick haze successive orders shrink by little
+//! more than the single-scattering albedo, and neither the plain series nor
+//! a geometric tail per texel converges in a few dozen steps there.
+//!
+//! The rays' geometry (where every node is, its height and transmittance
+//! back to the texel) depends only on the texel's height and the ray's
+//! zenith angle, so it is worked out once for every column and zenith
+//! angle; the orders then only look up and sum.
+//!
+//! Columns run over the height `h` as `sqrt(h / thickness)`, crowded toward
+//! the ground where the density changes fastest; rows over the cosine
+//! `mu_s` of the light's zenith angle, crowded around the horizon where
+//! twilight changes fastest (see [`row_coord`]).
+
+use std::f64::consts::PI;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::instructions::{Instructions, Portable};
+use super::lanes::{Lanes, Lanes3, each};
+use super::parameters::{Atmosphere, AtmosphereError};
+use super::phase::{mie_phase, rayleigh_phase};
+use super::quadrature::gauss_legendre;
+
+/// Channels of a texel: mean, up and sun components of the dipole, and
+/// irradiance, each RGB.
+const CHANNELS: usize = 12;
+type Texel = [f32; CHANNELS];
+
+/// How strongly the rows crowd around the horizon: the spacing in `mu_s` at
+/// the horizon is `1 / (1 + c)` of an even spacing, and at the zenith
+/// `1 + c` times it.
+const MU_CROWDING: f32 = 1.5;
+
+/// Zenith-angle nodes of the direction quadrature: Gauss-Legendre in the
+/// cosine on the sky above the horizontal, on the sky below it down to the
+/// ground's horizon, and on the ground, so that no rule straddles a
+/// discontinuity of the field.
+const SKY_NODES: usize = 6;
+const LIMB_NODES: usize = 3;
+const GROUND_NODES: usize = 3;
+/// Azimuth nodes over a half turn (the field is symmetric about the plane of
+/// the vertical and the light); the midpoint rule is exact for the low
+/// harmonics of a smooth periodic field.
+const AZIMUTH_NODES: usize = 6;
+/// Nodes along each ray, spread evenly in the transmittance of its clearest
+/// channel (see [`Column::ray`]).
+const RAY_NODES: usize = 16;
+/// Intervals of the fine profile each ray's nodes are placed on.
+const PROFILE_STEPS: usize = 128;
+/// Share of each ray's node placement spread evenly in distance rather than
+/// in transmittance, so that the far part of a thick ray is not left bare.
+const EVEN_SHARE: f64 = 0.1;
+
+/// Steps from one order to the next that the sum of the orders may take at
+/// most, and the Krylov dimension before GMRES restarts.
+const MAX_STEPS: usize = 60;
+const KRYLOV_DIMENSION: usize = 30;
+/// The sum stops where its residual is this fraction of the first order,
+/// per colour.
+const SOLVE_TOLERANCE: f64 = 1e-5;
+
+/// The sun's transmittance table: heights by cosines above the horizon.
+const SUN_COLUMNS: usize = 64;
+const SUN_ROWS: usize = 64;
+/// Gauss-Legendre nodes per monotonic stretch of a ray to the top.
+const LENGTH_NODES: usize = 24;
+
+/// One point's multiple-scattering field: the radiance of every scattered
+/// order (the direct light excluded) from direction `w` is about
+/// `mean + up * w_up + sun * w_sun`, with `w_up` and `w_sun` the components
+/// of `w` along the vertical and the horizontal toward the light; all per
+/// steradian for a light of unit irradiance, RGB.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MultipleSample {
+    /// `(1 / 4 pi) integral L dw`, 1/sr, RGB.
+    pub mean: Vec3,
+    /// Vertical component of `(3 / 4 pi) integral L w dw`, 1/sr, RGB.
+    pub up: Vec3,
+    /// Component toward the light's azimuth of `(3 / 4 pi) integral L w dw`,
+    /// 1/sr, RGB.
+    pub sun: Vec3,
+    /// Irradiance on a horizontal surface from the sky, every order:
+    /// `integral over the upper hemisphere of L cos`, W/m² per W/m², RGB.
+    pub irradiance: Vec3,
+}
+
+/// [`MultipleSample`] for N points.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct MultipleLanes<const N: usize> {
+    pub mean: Lanes3<N>,
+    pub up: Lanes3<N>,
+    pub sun: Lanes3<N>,
+    pub irradiance: Lanes3<N>,
+}
+
+/// A body's multiple-scattering table; see the module documentation.
+#[derive(Clone, Debug, PartialEq, bevy_ecs::component::Component)]
+pub struct MultipleScatteringTable {
+    width: usize,
+    height: usize,
+    /// Row-major: `texels[row * width + column]`.
+    texels: Vec<Texel>,
+    /// See [`MultipleScatteringTable::texels`].
+    display: Vec<f32>,
+    /// metres
+    planet_radius: f32,
+    /// metres
+    thickness: f32,
+    ground_albedo: Vec3,
+}
+
+/// The first Legendre moment of the normalised Cornette-Shanks phase
+/// function, the mean cosine of its scattering angle: its dipole term is
+/// `3 k1 mu / (4 pi)`.
+pub(crate) fn mie_first_moment(g: f32) -> f32 {
+    let g2 = g * g;
+    3.0 * g * (4.0 + g2) / (5.0 * (2.0 + g2))
+}
+
+impl MultipleScatteringTable {
+    /// Heights, columns.
+    pub const WIDTH: usize = 32;
+    /// Cosines of the light's zenith angle, rows.
+    pub const HEIGHT: usize = 32;
+
+    /// Builds the table for `atmosphere` over a ground of the given albedo
+    /// (Lambertian, RGB in [0, 1]).
+    pub fn new(atmosphere: &Atmosphere, ground_albedo: Vec3) -> Result<Self, AtmosphereError> {
+        Self::with_steps(atmosphere, ground_albedo, MAX_STEPS)
+    }
+
+    /// [`Self::new`] with at most `max_steps` steps from one order to the
+    /// next, for convergence studies.
+    pub(crate) fn with_steps(
+        atmosphere: &Atmosphere,
+        ground_albedo: Vec3,
+        max_steps: usize,
+    ) -> Result<Self, AtmosphereError> {
+        atmosphere.validate()?;
+        if !ground_albedo.is_finite()
+            || ground_albedo.min_element() < 0.0
+            || ground_albedo.max_element() > 1.0
+        {
+            return Err(AtmosphereError {
+                field: "ground_albedo",
+                allowed: "finite and in [0, 1] in every channel".to_owned(),
+                value: format!("{ground_albedo}"),
+            });
+        }
+        let (width, height) = (Self::WIDTH, Self::HEIGHT);
+        let build = Build::new(atmosphere, ground_albedo, width, height);
+        let texels = build.run(max_steps);
+        let display = texels
+            .iter()
+            .flat_map(|t| {
+                let luminance = 0.2126 * t[9] + 0.7152 * t[10] + 0.0722 * t[11];
+                [t[0], t[1], t[2], luminance]
+            })
+            .collect();
+        Ok(Self {
+            width,
+            height,
+            texels,
+            display,
+            planet_radius: atmosphere.planet_radius,
+            thickness: atmosphere.thickness(),
+            ground_albedo,
+        })
+    }
+
+    /// Number of columns (heights).
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Number of rows (cosines of the light's zenith angle).
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The table for display, tightly packed RGBA f32, row-major,
+    /// `width * height * 4` values: RGB is the mean radiance
+    /// ([`MultipleSample::mean`]), A the luminance (Rec. 709 weights) of the
+    /// sky's irradiance on a horizontal surface.
+    pub fn texels(&self) -> &[f32] {
+        &self.display
+    }
+
+    /// The ground's albedo the table was built for.
+    pub fn ground_albedo(&self) -> Vec3 {
+        self.ground_albedo
+    }
+
+    /// The field at `radius_m` metres from the centre (clamped into the
+    /// shell) where the light's direction has cosine `mu_light` with the
+    /// local vertical; bilinear between texels.
+    pub fn at(&self, radius_m: f32, mu_light: f32) -> MultipleSample {
+        let lanes = self.lookup_lanes::<1, Portable>(Lanes([radius_m]), Lanes([mu_light]));
+        MultipleSample {
+            mean: lanes.mean.lane(0),
+            up: lanes.up.lane(0),
+            sun: lanes.sun.lane(0),
+            irradiance: lanes.irradiance.lane(0),
+        }
+    }
+
+    /// [`Self::at`] for N points.
+    #[inline(always)]
+    pub(crate) fn lookup_lanes<const N: usize, S: Instructions>(
+        &self,
+        radius: Lanes<N>,
+        mu_light: Lanes<N>,
+    ) -> MultipleLanes<N> {
+        let height = (radius - self.planet_radius).clamp(0.0, self.thickness);
+        let x = (height * (1.0 / self.thickness)).sqrt() * (self.width - 1) as f32;
+        let mu = mu_light.clamp(-1.0, 1.0);
+        let y = row_coord(mu) * (self.height - 1) as f32;
+        // Clamped on both sides, which also maps NaN to 0 (`Lanes::max`).
+        let column = x.floor().clamp(0.0, (self.width - 2) as f32);
+        let row = y.floor().clamp(0.0, (self.height - 2) as f32);
+        let (fx, fy) = (x - column, y - row);
+        let mut out = [Lanes::<N>::splat(0.0); CHANNELS];
+        for lane in 0..N {
+            // Whole numbers in range (above), so the casts are exact.
+            let at = row.0[lane] as usize * self.width + column.0[lane] as usize;
+            let [a, b, d, e] =
+                [at, at + 1, at + self.width, at + self.width + 1].map(|i| &self.texels[i]);
+            let (fx, fy) = (fx.0[lane], fy.0[lane]);
+            for (c, out) in out.iter_mut().enumerate() {
+                let left = S::mul_add(d[c] - a[c], fy, a[c]);
+                let right = S::mul_add(e[c] - b[c], fy, b[c]);
+                out.0[lane] = S::mul_add(right - left, fx, left);
+            }
+        }
+        let rgb = |first: usize| Lanes3 {
+            x: out[first],
+            y: out[first + 1],
+            z: out[first + 2],
+        };
+        MultipleLanes {
+            mean: rgb(0),
+            up: rgb(3),
+            sun: rgb(6),
+            irradiance: rgb(9),
+        }
+    }
+}
+
+/// The row coordinate in [0, 1] of a cosine of the light's zenith angle:
+/// `v = mu (1 + c) / (1 + c |mu|)` spread from -1..1 onto 0..1.
+#[inline(always)]
+fn row_coord<const N: usize>(mu: Lanes<N>) -> Lanes<N> {
+    let c = MU_CROWDING;
+    (mu * (1.0 + c) / (mu.abs() * c + 1.0) + 1.0) * 0.5
+}
+
+/// The inverse of [`row_coord`].
+fn row_mu(v: f64) -> f64 {
+    let c = f64::from(MU_CROWDING);
+    let v = 2.0 * v - 1.0;
+    v / (1.0 + c * (1.0 - v.abs()))
+}
+
+/// The atmosphere's coefficients in f64, for building.
+struct Medium {
+    /// metres
+    planet_radius: f64,
+    /// metres
+    top_radius: f64,
+    /// 1/m per channel: Rayleigh scattering, Mie extinction, ozone
+    /// absorption at its peak
+    rayleigh: [f64; 3],
+    mie_extinction: [f64; 3],
+    ozone: [f64; 3],
+    /// metres
+    rayleigh_scale_height: f64,
+    mie_scale_height: f64,
+    atmosphere: Atmosphere,
+}
+
+impl Medium {
+    fn new(atmosphere: &Atmosphere) -> Self {
+        let rgb = |v: Vec3| v.as_dvec3().to_array();
+        Self {
+            planet_radius: f64::from(atmosphere.planet_radius),
+            top_radius: f64::from(atmosphere.top_radius),
+            rayleigh: rgb(atmosphere.rayleigh_scattering),
+            mie_extinction: rgb(atmosphere.mie_extinction),
+            ozone: rgb(atmosphere.ozone_absorption),
+            rayleigh_scale_height: f64::from(atmosphere.rayleigh_scale_height),
+            mie_scale_height: f64::from(atmosphere.mie_scale_height),
+            atmosphere: *atmosphere,
+        }
+    }
+
+    /// Rayleigh, Mie and ozone densities at `height` metres (dimensionless).
+    fn densities(&self, height: f64) -> [f64; 3] {
+        let h = height.max(0.0);
+        [
+            (-h / self.rayleigh_scale_height).exp(),
+            (-h / self.mie_scale_height).exp(),
+            self.atmosphere.ozone_density_f64(h),
+        ]
+    }
+
+    /// Optical depth per channel of the given Rayleigh, Mie and ozone
+    /// optical lengths (metres).
+    fn depth(&self, lengths: [f64; 3]) -> [f64; 3] {
+        each(|c| {
+            self.rayleigh[c] * lengths[0]
+                + self.mie_extinction[c] * lengths[1]
+                + self.ozone[c] * lengths[2]
+        })
+    }
+
+    /// Height (metres) at distance `t` along the ray from radius `r` with
+    /// direction cosine `mu`.
+    fn height_along(&self, r: f64, mu: f64, t: f64) -> f64 {
+        (r * r + t * t + 2.0 * r * t * mu).max(0.0).sqrt() - self.planet_radius
+    }
+
+    /// Cosine of the ground's horizon seen from radius `r` (0 at the ground).
+    fn horizon(&self, r: f64) -> f64 {
+        let h = (r - self.planet_radius).max(0.0);
+        -(h * (h + 2.0 * self.planet_radius)).sqrt() / r
+    }
+
+    /// Distance from radius `r` along direction cosine `mu` to the top.
+    fn to_top(&self, r: f64, mu: f64) -> f64 {
+        let b = r * mu;
+        -b + (b * b - r * r + self.top_radius * self.top_radius)
+            .max(0.0)
+            .sqrt()
+    }
+
+    /// Distance to the ground, if the ray meets it.
+    fn to_ground(&self, r: f64, mu: f64) -> Option<f64> {
+        let b = r * mu;
+        let disc = b * b - r * r + self.planet_radius * self.planet_radius;
+        (mu < 0.0 && disc >= 0.0).then(|| (-b - disc.sqrt()).max(0.0))
+    }
+
+    /// Rayleigh, Mie and ozone optical lengths (metres) from radius `r`
+    /// along direction cosine `mu` to the top, for a ray that misses the
+    /// ground: Gauss-Legendre on each monotonic stretch, with the nodes
+    /// crowded cubically toward its low end.
+    fn lengths_to_top(&self, rule: &[(f64, f64)], r: f64, mu: f64) -> [f64; 3] {
+        let end = self.to_top(r, mu).max(0.0);
+        let perigee = (-r * mu).clamp(0.0, end);
+        let mut lengths = [0.0; 3];
+        // (low end, signed span): down to the perigee, then up from it.
+        for (low, span) in [(perigee, -perigee), (perigee, end - perigee)] {
+            if span == 0.0 {
+                continue;
+            }
+            for &(u, w) in rule {
+                let t = low + span * u * u * u;
+                let dt = 3.0 * span.abs() * u * u * w;
+                let density = self.densities(self.height_along(r, mu, t));
+                for (length, density) in lengths.iter_mut().zip(density) {
+                    *length += density * dt;
+                }
+            }
+        }
+        lengths
+    }
+}
+
+/// The sun's transmittance (RGB, ozone included) from a point toward the
+/// light: columns over `sqrt(h / thickness)`, rows over
+/// `sqrt((mu - mu_horizon) / (1 - mu_horizon))`; zero below the horizon.
+struct SunTable {
+    texels: Vec<[f32; 3]>,
+    planet_radius: f64,
+    thickness: f64,
+}
+
+/// Where one point falls on the sun table's columns.
+#[derive(Clone, Copy, Default)]
+struct SunHeight {
+    column: u32,
+    fx: f32,
+    mu_horizon: f32,
+    inverse_span: f32,
+}
+
+impl SunTable {
+    fn new(medium: &Medium, rule: &[(f64, f64)]) -> Self {
+        let thickness = medium.top_radius - medium.planet_radius;
+        let mut texels = vec![[0.0; 3]; SUN_COLUMNS * SUN_ROWS];
+        texels
+            .par_chunks_mut(SUN_ROWS)
+            .enumerate()
+            .for_each(|(column, texels)| {
+                let u = column as f64 / (SUN_COLUMNS - 1) as f64;
+                let r = medium.planet_radius + u * u * thickness;
+                let horizon = medium.horizon(r);
+                for (row, texel) in texels.iter_mut().enumerate() {
+                    let t = row as f64 / (SUN_ROWS - 1) as f64;
+                    let mu = horizon + (1.0 - horizon) * t * t;
+                    let depth = medium.depth(medium.lengths_to_top(rule, r, mu));
+                    *texel = depth.map(|d| (-d).exp() as f32);
+                }
+            });
+        Self {
+            texels,
+            planet_radius: medium.planet_radius,
+            thickness,
+        }
+    }
+
+    fn height(&self, radius: f64) -> SunHeight {
+        let h = (radius - self.planet_radius).clamp(0.0, self.thickness);
+        let x = (h / self.thickness).sqrt() * (SUN_COLUMNS - 1) as f64;
+        let column = x.floor().min((SUN_COLUMNS - 2) as f64);
+        let r = self.planet_radius + h;
+        let mu_horizon = -(h * (h + 2.0 * self.planet_radius)).sqrt() / r;
+        SunHeight {
+            column: column as u32,
+            fx: (x - column) as f32,
+            mu_horizon: mu_horizon as f32,
+            inverse_span: (1.0 / (1.0 - mu_horizon)) as f32,
+        }
+    }
+
+    /// Transmittance toward a light whose direction has cosine `mu` with the
+    /// vertical, at a point placed by `height`.
+    fn at(&self, height: &SunHeight, mu: f32) -> [f32; 3] {
+        if mu < height.mu_horizon {
+            return [0.0; 3];
+        }
+        let y = (((mu - height.mu_horizon) * height.inverse_span).min(1.0)).sqrt()
+            * (SUN_ROWS - 1) as f32;
+        let row = y.floor().min((SUN_ROWS - 2) as f32);
+        let fy = y - row;
+        let at = height.column as usize * SUN_ROWS + row as usize;
+        let [a, b, d, e] = [at, at + 1, at + SUN_ROWS, at + SUN_ROWS + 1].map(|i| self.texels[i]);
+        each(|c| {
+            let near = a[c] + (b[c] - a[c]) * fy;
+            let far = d[c] + (e[c] - d[c]) * fy;
+            near + (far - near) * height.fx
+        })
+    }
+}
+
+/// One node along a ray from a texel, in the frame of the texel: vertical
+/// `up`, horizontal `sun_h` toward the light's azimuth, and `side`.
+#[derive(Clone, Copy, Default)]
+struct Node {
+    /// The node's vertical is `(a cos phi, a sin phi, b)` for a ray of
+    /// azimuth `phi` from `sun_h`.
+    a: f32,
+    b: f32,
+    /// Component along the node's vertical of the direction back toward the
+    /// texel.
+    back_up: f32,
+    /// The table column left of the node, and its fraction of the way to
+    /// the next.
+    column: u32,
+    fx: f32,
+    sun: SunHeight,
+    /// Quadrature weight (metres) times the transmittance back to the texel
+    /// times the Rayleigh and the Mie scattering coefficient (1/m), RGB.
+    rayleigh: [f32; 3],
+    mie: [f32; 3],
+}
+
+/// Where a ray meets the ground.
+#[derive(Clone, Copy)]
+struct Ground {
+    /// as [`Node::a`] and [`Node::b`]
+    a: f32,
+    b: f32,
+    /// transmittance from the ground back to the texel, RGB
+    transmittance: [f32; 3],
+}
+
+/// One zenith angle of the direction quadrature from one column's height.
+struct Ray {
+    /// cosine and sine of the angle from the vertical
+    cos: f32,
+    sin: f32,
+    /// weight of the rule in the cosine
+    weight: f32,
+    nodes: Vec<Node>,
+    ground: Option<Ground>,
+}
+
+/// One column of texels: its height and the rays of its direction quadrature.
+struct Column {
+    /// metres
+    radius: f64,
+    rays: Vec<Ray>,
+}
+
+impl Column {
+    fn new(build: &Build, radius: f64) -> Self {
+        let medium = &build.medium;
+        let horizon = medium.horizon(radius);
+        let mut rays = Vec::new();
+        for (from, to, nodes) in [
+            (0.0, 1.0, SKY_NODES),
+            (horizon, 0.0, LIMB_NODES),
+            (-1.0, horizon, GROUND_NODES),
+        ] {
+            for (u, w) in gauss_legendre(nodes) {
+                let mu = from + (to - from) * u;
+                rays.push(Self::ray(build, radius, mu, (to - from) * w));
+            }
+        }
+        Self { radius, rays }
+    }
+
+    /// The ray from radius `r` whose direction has cosine `mu` with the
+    /// vertical, with its quadrature weight `weight` in the cosine.
+    ///
+    /// The nodes are the midpoints of an even division of
+    /// `s(t) = 1 - T(t) + e t / length`, with `T` the transmittance of the
+    /// channel with the least extinction and `e` a tenth of `s`'s range:
+    /// each node carries about the same share of the light the ray gathers,
+    /// however thick the air, and some go evenly over the whole ray.
+    fn ray(build: &Build, r: f64, mu: f64, weight: f64) -> Ray {
+        let medium = &build.medium;
+        let sin = (1.0 - mu * mu).max(0.0).sqrt();
+        let ground = medium.to_ground(r, mu);
+        let length = ground.unwrap_or_else(|| medium.to_top(r, mu)).max(0.0);
+        let mut ray = Ray {
+            cos: mu as f32,
+            sin: sin as f32,
+            weight: weight as f32,
+            nodes: Vec::with_capacity(RAY_NODES),
+            ground: None,
+        };
+        let clearest = build.clearest;
+        // The fine profile: distance, optical depth per channel.
+        let distance = |i: usize| length * (i as f64 / PROFILE_STEPS as f64).powi(3);
+        let extinction = |t: f64| {
+            let density = medium.densities(medium.height_along(r, mu, t));
+            medium.depth(density)
+        };
+        let mut profile = Vec::with_capacity(PROFILE_STEPS + 1);
+        let (mut depth, mut previous) = ([0.0f64; 3], extinction(0.0));
+        profile.push((0.0, depth));
+        for i in 1..=PROFILE_STEPS {
+            let (t, sigma) = (distance(i), extinction(distance(i)));
+            let dt = t - distance(i - 1);
+            depth = each(|c| depth[c] + 0.5 * (sigma[c] + previous[c]) * dt);
+            previous = sigma;
+            profile.push((t, depth));
+        }
+        let total = 1.0 - (-depth[clearest]).exp();
+        let even = EVEN_SHARE * total + 1e-12;
+        let s = |t: f64, depth: &[f64; 3]| {
+            1.0 - (-depth[clearest]).exp() + even * t / length.max(f64::MIN_POSITIVE)
+        };
+        let s_total = s(length, &depth);
+        if length > 0.0 {
+            let mut i = 0;
+            for k in 0..RAY_NODES {
+                let target = (k as f64 + 0.5) / RAY_NODES as f64 * s_total;
+                while i + 1 < PROFILE_STEPS && s(profile[i + 1].0, &profile[i + 1].1) < target {
+                    i += 1;
+                }
+                let (t0, d0) = profile[i];
+                let (t1, d1) = profile[i + 1];
+                let (s0, s1) = (s(t0, &d0), s(t1, &d1));
+                let f = if s1 > s0 {
+                    ((target - s0) / (s1 - s0)).clamp(0.0, 1.0)
+                } else {
+                    0.5
+                };
+                let t = t0 + (t1 - t0) * f;
+                let depth: [f64; 3] = each(|c| d0[c] + (d1[c] - d0[c]) * f);
+                let slope = extinction(t)[clearest] * (-depth[clearest]).exp() + even / length;
+                let step = s_total / RAY_NODES as f64 / slope;
+                ray.nodes.push(build.node(r, mu, sin, t, step, depth));
+            }
+        }
+        if ground.is_some() {
+            let ground_radius = medium.planet_radius;
+            ray.ground = Some(Ground {
+                a: (length * sin / ground_radius) as f32,
+                b: ((r + length * mu) / ground_radius) as f32,
+                transmittance: depth.map(|d| (-d).exp() as f32),
+            });
+        }
+        ray
+    }
+}
+
+/// Everything the orders share.
+struct Build {
+    medium: Medium,
+    sun: SunTable,
+    /// the channel with the least extinction at the ground
+    clearest: usize,
+    width: usize,
+    height: usize,
+    columns: Vec<Column>,
+    /// albedo / pi, RGB
+    ground_reflectance: [f32; 3],
+    mie_g: f32,
+    k1: f32,
+    /// Rayleigh and Mie scattering, 1/m, RGB
+    rayleigh: [f32; 3],
+    mie: [f32; 3],
+    length_rule: Vec<(f64, f64)>,
+}
+
+/// What a texel's rays need of the light's direction in every order, worked
+/// out in the first: per ray, azimuth and node the node's row in the table,
+/// and per ray and azimuth that of the ground it meets.
+struct Light {
+    nodes: Vec<LitNode>,
+    ground_rows: Vec<Row>,
+}
+
+/// A row coordinate: the row above it and the fraction of the way to the next.
+#[derive(Clone, Copy)]
+struct Row {
+    row: u32,
+    fy: f32,
+}
+
+/// A node as one texel's light sees it.
+#[derive(Clone, Copy)]
+struct LitNode {
+    row: Row,
+    /// The component, along the horizontal toward the light at the node,
+    /// of the direction back to the texel.
+    back_sun: f32,
+}
+
+impl Build {
+    fn new(atmosphere: &Atmosphere, albedo: Vec3, width: usize, height: usize) -> Self {
+        let medium = Medium::new(atmosphere);
+        let length_rule = gauss_legendre(LENGTH_NODES);
+        let sun = SunTable::new(&medium, &length_rule);
+        let ground_extinction = medium.depth(medium.densities(0.0));
+        let clearest = (0..3)
+            .min_by(|&a, &b| ground_extinction[a].total_cmp(&ground_extinction[b]))
+            .unwrap_or(0);
+        let mut build = Self {
+            medium,
+            sun,
+            clearest,
+            width,
+            height,
+            columns: Vec::new(),
+            ground_reflectance: (albedo / std::f32::consts::PI).to_array(),
+            mie_g: atmosphere.mie_g,
+            k1: mie_first_moment(atmosphere.mie_g),
+            rayleigh: atmosphere.rayleigh_scattering.to_array(),
+            mie: atmosphere.mie_scattering.to_array(),
+            length_rule,
+        };
+        let columns = (0..width)
+            .into_par_iter()
+            .map(|column| Column::new(&build, build.column_radius(column)))
+            .collect();
+        build.columns = columns;
+        build
+    }
+
+    fn column_radius(&self, column: usize) -> f64 {
+        let u = column as f64 / (self.width - 1) as f64;
+        let thickness = self.medium.top_radius - self.medium.planet_radius;
+        self.medium.planet_radius + u * u * thickness
+    }
+
+    fn row_cos(&self, row: usize) -> f64 {
+        row_mu(row as f64 / (self.height - 1) as f64)
+    }
+
+    /// The node at distance `t` along the ray from radius `r` with direction
+    /// cosine `mu` (sine `sin`), of quadrature weight `step` metres and
+    /// optical depth `depth` back to the texel.
+    fn node(&self, r: f64, mu: f64, sin: f64, t: f64, step: f64, depth: [f64; 3]) -> Node {
+        let medium = &self.medium;
+        let radius = (r * r + t * t + 2.0 * r * t * mu).sqrt();
+        let [rayleigh, mie, _] = medium.densities(radius - medium.planet_radius);
+        let weight = depth.map(|d| step * (-d).exp());
+        let thickness = medium.top_radius - medium.planet_radius;
+        let height = (radius - medium.planet_radius).clamp(0.0, thickness);
+        let x = (height / thickness).sqrt() * (self.width - 1) as f64;
+        let column = x.floor().min((self.width - 2) as f64);
+        Node {
+            a: (t * sin / radius) as f32,
+            b: ((r + t * mu) / radius) as f32,
+            back_up: (-(t + r * mu) / radius) as f32,
+            column: column as u32,
+            fx: (x - column) as f32,
+            sun: self.sun.height(radius),
+            rayleigh: each(|c| (weight[c] * rayleigh) as f32 * self.rayleigh[c]),
+            mie: each(|c| (weight[c] * mie) as f32 * self.mie[c]),
+        }
+    }
+
+    /// Every order, summed: the solution of `(I - K) x = first`, with `K`
+    /// the step from one order to the next, by restarted GMRES per colour.
+    /// The plain series converges as the ratio of successive orders, which
+    /// is close to 1 deep in thick haze; GMRES needs far fewer steps of `K`
+    /// there, and as many as the series in thin air.
+    fn run(&self, max_steps: usize) -> Vec<Texel> {
+        let (first, lights): (Vec<Texel>, Vec<Light>) = (0..self.width * self.height)
+            .into_par_iter()
+            .map(|cell| self.first_order(cell))
+            .unzip();
+        let step = |x: &[Texel]| -> Vec<Texel> {
+            lights
+                .par_iter()
+                .enumerate()
+                .map(|(cell, light)| self.next_order(cell, light, x))
+                .collect()
+        };
+        solve(&first, step, max_steps)
+    }
+
+    /// The column and row of a cell.
+    fn cell(&self, cell: usize) -> (usize, usize) {
+        (cell % self.width, cell / self.width)
+    }
+
+    /// The first order at one texel: sunlight scattered once, and the
+    /// ground's reflection of the direct light.
+    fn first_order(&self, cell: usize) -> (Texel, Light) {
+        let (column_index, row) = self.cell(cell);
+        let column = &self.columns[column_index];
+        let mu_s = self.row_cos(row) as f32;
+        let sin_s = (1.0 - mu_s * mu_s).max(0.0).sqrt();
+        let mut moments = Moments::default();
+        let mut light = Light {
+            nodes: Vec::new(),
+            ground_rows: Vec::new(),
+        };
+        // How much of each phase function the directions catch: the rest is
+        // the forward peak between them, added along the light below.
+        let (mut caught_rayleigh, mut caught_mie) = (0.0, 0.0);
+        for ray in &column.rays {
+            for (cos_phi, weight) in azimuths() {
+                let weight = weight * ray.weight;
+                let w_sun = ray.sin * cos_phi;
+                let cos_light = w_sun * sin_s + ray.cos * mu_s;
+                let (mut rayleigh, mut mie) = ([0.0f32; 3], [0.0f32; 3]);
+                for node in &ray.nodes {
+                    let node_mu = (node.a * cos_phi * sin_s + node.b * mu_s).clamp(-1.0, 1.0);
+                    let sun = self.sun.at(&node.sun, node_mu);
+                    for c in 0..3 {
+                        rayleigh[c] += sun[c] * node.rayleigh[c];
+                        mie[c] += sun[c] * node.mie[c];
+                    }
+                    light.nodes.push(LitNode {
+                        row: self.row(node_mu),
+                        back_sun: back_sun(-cos_light, node_mu, node.back_up),
+                    });
+                }
+                let (phase_r, phase_m) =
+                    (rayleigh_phase(cos_light), mie_phase(cos_light, self.mie_g));
+                caught_rayleigh += weight * phase_r;
+                caught_mie += weight * phase_m;
+                let mut radiance: [f32; 3] = each(|c| phase_r * rayleigh[c] + phase_m * mie[c]);
+                if let Some(ground) = &ray.ground {
+                    let ground_mu = (ground.a * cos_phi * sin_s + ground.b * mu_s).clamp(-1.0, 1.0);
+                    light.ground_rows.push(self.row(ground_mu));
+                    if ground_mu > 0.0 {
+                        let sun = self
+                            .sun
+                            .at(&self.sun.height(self.medium.planet_radius), ground_mu);
+                        for c in 0..3 {
+                            radiance[c] += self.ground_reflectance[c]
+                                * ground_mu
+                                * sun[c]
+                                * ground.transmittance[c];
+                        }
+                    }
+                }
+                moments.add(radiance, weight, ray.cos, w_sun);
+            }
+        }
+        // Toward the light itself the transmittance back to the texel times
+        // the light's at each node is the light's at the texel, so that ray
+        // has a closed form from its optical lengths.
+        let radius = column.radius;
+        if f64::from(mu_s) >= self.medium.horizon(radius) {
+            let lengths = self
+                .medium
+                .lengths_to_top(&self.length_rule, radius, f64::from(mu_s));
+            let sun = self.sun.at(&self.sun.height(radius), mu_s);
+            let missed_r = 1.0 - caught_rayleigh;
+            let missed_m = 1.0 - caught_mie;
+            let radiance = each(|c| {
+                sun[c]
+                    * (missed_r * self.rayleigh[c] * lengths[0] as f32
+                        + missed_m * self.mie[c] * lengths[1] as f32)
+            });
+            moments.add_upper(radiance, 1.0, mu_s, sin_s, mu_s > 0.0);
+        }
+        (moments.texel(), light)
+    }
+
+    /// The next order at one texel from the previous order's table.
+    fn next_order(&self, cell: usize, light: &Light, previous: &[Texel]) -> Texel {
+        let (column_index, _) = self.cell(cell);
+        let column = &self.columns[column_index];
+        let mut moments = Moments::default();
+        let (mut nodes, mut ground_rows) = (0, 0);
+        let k1 = self.k1;
+        for ray in &column.rays {
+            for (cos_phi, weight) in azimuths() {
+                let mut radiance = [0.0f32; 3];
+                let lights = &light.nodes[nodes..nodes + ray.nodes.len()];
+                nodes += ray.nodes.len();
+                for (node, lit) in ray.nodes.iter().zip(lights) {
+                    let field = self.sample(previous, node.column, node.fx, lit.row);
+                    let back_sun = lit.back_sun;
+                    for c in 0..3 {
+                        let dipole = node.back_up * field[3 + c] + back_sun * field[6 + c];
+                        radiance[c] +=
+                            node.rayleigh[c] * field[c] + node.mie[c] * (field[c] - k1 * dipole);
+                    }
+                }
+                if let Some(ground) = &ray.ground {
+                    let field = self.sample(previous, 0, 0.0, light.ground_rows[ground_rows]);
+                    ground_rows += 1;
+                    for c in 0..3 {
+                        radiance[c] +=
+                            self.ground_reflectance[c] * field[9 + c] * ground.transmittance[c];
+                    }
+                }
+                moments.add(radiance, weight * ray.weight, ray.cos, ray.sin * cos_phi);
+            }
+        }
+        moments.texel()
+    }
+
+    fn row(&self, mu: f32) -> Row {
+        let y = row_coord(Lanes([mu])).0[0] * (self.height - 1) as f32;
+        let row = y.floor().clamp(0.0, (self.height - 2) as f32);
+        Row {
+            row: row as u32,
+            fy: y - row,
+        }
+    }
+
+    /// A table bilinearly between column `column` and the next, at fraction
+    /// `fx`, and the rows of `row`.
+    #[inline(always)]
+    fn sample(&self, texels: &[Texel], column: u32, fx: f32, row: Row) -> Texel {
+        let at = row.row as usize * self.width + column as usize;
+        let corners = &texels[at..at + self.width + 2];
+        let [a, b, d, e] = [0, 1, self.width, self.width + 1].map(|i| &corners[i]);
+        let fy = row.fy;
+        each(|c| {
+            let left = a[c] + (d[c] - a[c]) * fy;
+            let right = b[c] + (e[c] - b[c]) * fy;
+            left + (right - left) * fx
+        })
+    }
+}
+
+/// Cosine and weight (radians) of each azimuth node, the weights doubled
+/// for the mirror half.
+fn azimuths() -> impl Iterator<Item = (f32, f32)> {
+    (0..AZIMUTH_NODES).map(|i| {
+        let phi = (i as f64 + 0.5) * PI / AZIMUTH_NODES as f64;
+        (phi.cos() as f32, (2.0 * PI / AZIMUTH_NODES as f64) as f32)
+    })
+}
+
+/// The component along the horizontal toward the light at a node of a
+/// direction whose component along the light is `along_light` and along the
+/// node's vertical `up`, with `mu` the light's cosine there.
+fn back_sun(along_light: f32, mu: f32, up: f32) -> f32 {
+    let horizontal = (1.0 - mu * mu).max(0.0).sqrt();
+    if horizontal < 1e-4 {
+        0.0
+    } else {
+        (along_light - mu * up) / horizontal
+    }
+}
+
+/// The sums over directions that make a texel.
+#[derive(Default)]
+struct Moments {
+    /// integral of L, of L w_up, of L w_sun, and of L w_up over the upper
+    /// hemisphere; RGB
+    sums: [[f32; 3]; 4],
+}
+
+impl Moments {
+    /// Radiance from a direction with weight (steradians) `weight` and
+    /// components `up` and `sun` along the vertical and the light's
+    /// horizontal.
+    fn add(&mut self, radiance: [f32; 3], weight: f32, up: f32, sun: f32) {
+        self.add_upper(radiance, weight, up, sun, up > 0.0);
+    }
+
+    fn add_upper(&mut self, radiance: [f32; 3], weight: f32, up: f32, sun: f32, upper: bool) {
+        let factors = [1.0, up, sun, if upper { up } else { 0.0 }];
+        for (sum, factor) in self.sums.iter_mut().zip(factors) {
+            for c in 0..3 {
+                sum[c] += radiance[c] * weight * factor;
+            }
+        }
+    }
+
+    fn texel(&self) -> Texel {
+        let scale = [1.0 / (4.0 * PI), 3.0 / (4.0 * PI), 3.0 / (4.0 * PI), 1.0];
+        each(|i| self.sums[i / 3][i % 3] * scale[i / 3] as f32)
+    }
+}
+
+/// Per colour, the inner product of two tables over the channels of that
+/// colour.
+fn dot(a: &[Texel], b: &[Texel]) -> [f64; 3] {
+    let mut sums = [0.0f64; 3];
+    for (a, b) in a.iter().zip(b) {
+        for (i, (a, b)) in a.iter().zip(b).enumerate() {
+            sums[i % 3] += f64::from(*a) * f64::from(*b);
+        }
+    }
+    sums
+}
+
+/// `y += a x`, with `a` per colour.
+fn add_scaled(y: &mut [Texel], a: [f64; 3], x: &[Texel]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        for (i, (y, x)) in y.iter_mut().zip(x).enumerate() {
+            *y += (a[i % 3] * f64::from(*x)) as f32;
+        }
+    }
+}
+
+/// Solves `(I - K) x = b` per colour by GMRES restarted every
+/// [`KRYLOV_DIMENSION`] steps, with `step` applying `K`; at most
+/// `max_steps` applications of `K` in all.
+fn solve(b: &[Texel], step: impl Fn(&[Texel]) -> Vec<Texel>, max_steps: usize) -> Vec<Texel> {
+    let norm = |v: &[Texel]| dot(v, v).map(f64::sqrt);
+    let target = norm(b).map(|n| n * SOLVE_TOLERANCE);
+    let converged = |residual: [f64; 3]| (0..3).all(|c| residual[c] <= target[c]);
+    let mut x = b.to_vec();
+    let mut steps = 0;
+    while steps < max_steps {
+        // r = b - (x - K x)
+        let mut r = step(&x);
+        steps += 1;
+        for ((r, b), x) in r.iter_mut().zip(b).zip(&x) {
+            for ((r, b), x) in r.iter_mut().zip(b).zip(x) {
+                *r += b - x;
+            }
+        }
+        let beta = norm(&r);
+        if converged(beta) {
+            break;
+        }
+        let inverse = |n: f64| if n > 0.0 { 1.0 / n } else { 0.0 };
+        let mut basis = vec![vec![[0.0; CHANNELS]; b.len()]];
+        add_scaled(&mut basis[0], beta.map(inverse), &r);
+        // Per colour: the Hessenberg columns, the Givens rotations that
+        // make them triangular, and the rotated right-hand side.
+        let mut h: Vec<[Vec<f64>; 3]> = Vec::new();
+        let mut rotations: Vec<[(f64, f64); 3]> = Vec::new();
+        let mut g: Vec<[f64; 3]> = vec![beta];
+        while basis.len() <= KRYLOV_DIMENSION && steps < max_steps {
+            let j = basis.len() - 1;
+            let kv = step(&basis[j]);
+            steps += 1;
+            let mut w = basis[j].clone();
+            add_scaled(&mut w, [-1.0; 3], &kv);
+            let mut column: [Vec<f64>; 3] = Default::default();
+            for v in &basis {
+                let projection = dot(&w, v);
+                add_scaled(&mut w, projection.map(|p| -p), v);
+                for c in 0..3 {
+                    column[c].push(projection[c]);
+                }
+            }
+            let w_norm = norm(&w);
+            let mut rotation = [(1.0, 0.0); 3];
+            let mut next_g = [0.0; 3];
+            for c in 0..3 {
+                column[c].push(w_norm[c]);
+                for (i, previous) in rotations.iter().enumerate() {
+                    let (cos, sin) = previous[c];
+                    let (a, b) = (column[c][i], column[c][i + 1]);
+                    column[c][i] = cos * a + sin * b;
+                    column[c][i + 1] = -sin * a + cos * b;
+                }
+                let (a, b) = (column[c][j], column[c][j + 1]);
+                let radius = a.hypot(b);
+                let (cos, sin) = if radius > 0.0 {
+                    (a / radius, b / radius)
+                } else {
+                    (1.0, 0.0)
+                };
+                rotation[c] = (cos, sin);
+                column[c][j] = radius;
+                column[c][j + 1] = 0.0;
+                next_g[c] = -sin * g[j][c];
+                g[j][c] *= cos;
+            }
+            rotations.push(rotation);
+            h.push(column);
+            g.push(next_g);
+            let mut v = vec![[0.0; CHANNELS]; b.len()];
+            add_scaled(&mut v, w_norm.map(inverse), &w);
+            basis.push(v);
+            if converged(next_g.map(f64::abs)) {
+                break;
+            }
+        }
+        // Back-substitution of the triangular system, then x += V y.
+        let n = h.len();
+        let mut y = vec![[0.0f64; 3]; n];
+        for c in 0..3 {
+            for i in (0..n).rev() {
+                let mut sum = g[i][c];
+                for k in i + 1..n {
+                    sum -= h[k][c][i] * y[k][c];
+                }
+                y[i][c] = if h[i][c][i] != 0.0 {
+                    sum / h[i][c][i]
+                } else {
+                    0.0
+                };
+            }
+        }
+        for (y, v) in y.iter().zip(&basis) {
+            add_scaled(&mut x, *y, v);
+        }
+        if converged(g[n].map(f64::abs)) {
+            break;
+        }
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_moment_matches_the_phase_function() {
+        for g in [0.0f32, 0.3, 0.65, 0.8, 0.99] {
+            let steps = 400_000;
+            let moment: f64 = (0..steps)
+                .map(|i| {
+                    let mu = -1.0 + 2.0 * (i as f64 + 0.5) / steps as f64;
+                    mu * f64::from(mie_phase(mu as f32, g)) * 2.0 / steps as f64
+                })
+                .sum::<f64>()
+                * 2.0
+                * PI;
+            let k1 = f64::from(mie_first_moment(g));
+            assert!((moment - k1).abs() < 2e-3, "g = {g}: {moment} against {k1}");
+        }
+    }
+
+    #[test]
+    fn rows_map_back_to_their_cosines() {
+        for i in 0..=20 {
+            let mu = -1.0 + i as f32 / 10.0;
+            let v = row_coord(Lanes([mu])).0[0];
+            assert!((row_mu(f64::from(v)) as f32 - mu).abs() < 1e-6, "{mu}");
+        }
+    }
+}
