@@ -46,9 +46,10 @@ fn world_position(position: vec3<f32>) -> vec3<f32> {
 // Light scattered toward the camera along the segment whose unit-intensity
 // integrals are `rayleigh` and `mie`, with `world` the far end of the
 // segment relative to the camera. The phase is evaluated here, per pixel,
-// so that the Mie halo around the light stays sharp on a coarse mesh.
-fn in_scattered(rayleigh: vec3<f32>, mie: vec3<f32>, world: vec3<f32>) -> vec3<f32> {
+// so that the Mie halo around the light stays sharp on a coarse mesh; the
+// higher orders, `multiple`, come with theirs applied.
+fn in_scattered(rayleigh: vec3<f32>, mie: vec3<f32>, multiple: vec3<f32>, world: vec3<f32>) -> vec3<f32> {
     let mu = dot(normalize(world), light.to_light.xyz);
     return light.irradiance.rgb
-        * (rayleigh * rayleigh_phase(mu) + mie * mie_phase(mu, body.shape.z));
+        * (rayleigh * rayleigh_phase(mu) + mie * mie_phase(mu, body.shape.z) + multiple);
 }

@@ -8,8 +8,11 @@ struct GroundIn {
     @location(1) rayleigh: vec3<f32>,
     @location(2) mie: vec3<f32>,
     @location(3) transmittance: vec3<f32>,
+    @location(5) multiple: vec3<f32>,
     // Transmittance from the vertex toward the light, zero in shadow.
     @location(4) sunlight: vec3<f32>,
+    // Irradiance from the sky for unit irradiance, zero with one order.
+    @location(6) skylight: vec3<f32>,
 }
 
 struct GroundOut {
@@ -25,6 +28,8 @@ struct GroundOut {
     @location(5) sunlight: vec3<f32>,
     // Distance from the camera to the vertex, metres, interpolated.
     @location(6) vertex_distance: f32,
+    @location(7) multiple: vec3<f32>,
+    @location(8) skylight: vec3<f32>,
 }
 
 struct DepthOut {
@@ -54,6 +59,8 @@ fn vs_lit(in: GroundIn) -> GroundOut {
     out.mie = in.mie;
     out.transmittance = in.transmittance;
     out.sunlight = in.sunlight;
+    out.multiple = in.multiple;
+    out.skylight = in.skylight;
     out.vertex_distance = length(world);
     return out;
 }
@@ -68,6 +75,7 @@ fn vs_lit(in: GroundIn) -> GroundOut {
 struct Shortened {
     rayleigh: vec3<f32>,
     mie: vec3<f32>,
+    multiple: vec3<f32>,
     transmittance: vec3<f32>,
 }
 
@@ -78,7 +86,7 @@ fn shorten(in: GroundOut) -> Shortened {
     let opaque = 1.0 - t;
     // Where the air is almost clear, the fraction tends to r itself.
     let fraction = select((1.0 - t_r) / max(opaque, vec3<f32>(1e-30)), vec3<f32>(r), opaque < vec3<f32>(1e-4));
-    return Shortened(in.rayleigh * fraction, in.mie * fraction, t_r);
+    return Shortened(in.rayleigh * fraction, in.mie * fraction, in.multiple * fraction, t_r);
 }
 
 @fragment
@@ -87,9 +95,11 @@ fn fs_lit(in: GroundOut) -> @location(0) vec4<f32> {
     let irradiance = light.irradiance.rgb;
     let cosine = max(dot(n, light.to_light.xyz), 0.0);
     // Lambertian surface: radiance albedo / pi times the irradiance that
-    // gets through the air, dimmed again on the way to the camera.
+    // gets through the air, from the light and from the sky, dimmed again
+    // on the way to the camera.
     let air = shorten(in);
-    let reflected = body.albedo.rgb / PI * irradiance * in.sunlight * cosine * air.transmittance;
-    let scattered = in_scattered(air.rayleigh, air.mie, in.world);
+    let received = in.sunlight * cosine + in.skylight;
+    let reflected = body.albedo.rgb / PI * irradiance * received * air.transmittance;
+    let scattered = in_scattered(air.rayleigh, air.mie, air.multiple, in.world);
     return vec4<f32>(reflected + scattered, 0.0);
 }

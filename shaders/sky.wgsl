@@ -9,6 +9,7 @@ struct SkyIn {
     @location(1) rayleigh: vec3<f32>,
     @location(2) mie: vec3<f32>,
     @location(3) transmittance: vec3<f32>,
+    @location(5) multiple: vec3<f32>,
 }
 
 struct SkyOut {
@@ -18,6 +19,7 @@ struct SkyOut {
     @location(1) rayleigh: vec3<f32>,
     @location(2) mie: vec3<f32>,
     @location(3) transmittance: vec3<f32>,
+    @location(4) multiple: vec3<f32>,
 }
 
 @vertex
@@ -29,6 +31,7 @@ fn vs_main(in: SkyIn) -> SkyOut {
         in.rayleigh,
         in.mie,
         in.transmittance,
+        in.multiple,
     );
 }
 
@@ -40,5 +43,5 @@ fn fs_transmit(in: SkyOut) -> @location(0) vec4<f32> {
 
 @fragment
 fn fs_light(in: SkyOut) -> @location(0) vec4<f32> {
-    return vec4<f32>(in_scattered(in.rayleigh, in.mie, in.world), 0.0);
+    return vec4<f32>(in_scattered(in.rayleigh, in.mie, in.multiple, in.world), 0.0);
 }

@@ -161,6 +161,8 @@ fn scene(placement: &Placement, revision: u64) -> FrameData {
                 ground: Arc::new(colours(&ground)),
                 sky: Arc::new(colours(&sky)),
                 ground_sunlight: Arc::new(sunlight),
+                // Single scattering: the ground is lit by the light alone.
+                ground_skylight: Arc::default(),
                 revision,
             }],
         }],

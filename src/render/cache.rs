@@ -21,16 +21,21 @@ pub(crate) const POSITION_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::Vert
     attributes: &wgpu::vertex_attr_array![0 => Float32x3],
 };
 
-/// Vertex buffer 1 of the ground and the sky: `Scattering`'s rayleigh, mie
-/// and transmittance.
+/// Vertex buffer 1 of the ground and the sky: `Scattering`'s rayleigh, mie,
+/// transmittance and multiple, at locations 1, 2, 3 and 5.
 pub(crate) const SCATTERING_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
     array_stride: size_of::<Scattering>() as u64,
     step_mode: wgpu::VertexStepMode::Vertex,
-    attributes: &wgpu::vertex_attr_array![1 => Float32x3, 2 => Float32x3, 3 => Float32x3],
+    attributes: &wgpu::vertex_attr_array![
+        1 => Float32x3,
+        2 => Float32x3,
+        3 => Float32x3,
+        5 => Float32x3,
+    ],
 };
 
-// The layout above reads three tightly packed RGB triples.
-const _: () = assert!(size_of::<Scattering>() == 9 * size_of::<f32>());
+// The layout above reads four tightly packed RGB triples.
+const _: () = assert!(size_of::<Scattering>() == 12 * size_of::<f32>());
 
 /// A sphere mesh on the GPU, with the `Arc` it came from so that a new mesh
 /// is told from the same one by pointer.
@@ -79,6 +84,9 @@ pub(crate) struct LightGpu {
     pub ground: wgpu::Buffer,
     /// Per ground vertex sunlight, RGB (one when airless).
     pub sunlight: wgpu::Buffer,
+    /// Per ground vertex skylight for unit irradiance, RGB (zero when
+    /// airless or scattering once).
+    pub skylight: wgpu::Buffer,
     /// Per sky vertex `Scattering`; `None` without a sky.
     pub sky: Option<wgpu::Buffer>,
 }
@@ -166,6 +174,7 @@ impl BodyCache {
 struct Colours<'a> {
     ground: std::borrow::Cow<'a, [Scattering]>,
     sunlight: std::borrow::Cow<'a, [Vec3]>,
+    skylight: std::borrow::Cow<'a, [Vec3]>,
     sky: Option<&'a [Scattering]>,
 }
 
@@ -204,6 +213,13 @@ impl<'a> Colours<'a> {
             count(ColourKind::Sunlight, light.ground_sunlight.len(), vertices)?;
             light.ground_sunlight.as_slice().into()
         };
+        // No skylight with one order, nor without air.
+        let skylight = if light.ground_skylight.is_empty() {
+            vec![Vec3::ZERO; vertices].into()
+        } else {
+            count(ColourKind::Skylight, light.ground_skylight.len(), vertices)?;
+            light.ground_skylight.as_slice().into()
+        };
         let sky = match sky {
             Some(sky) => {
                 count(ColourKind::Sky, light.sky.len(), sky.vertex_count())?;
@@ -214,6 +230,7 @@ impl<'a> Colours<'a> {
         Ok(Self {
             ground: ground_colours,
             sunlight,
+            skylight,
             sky,
         })
     }
@@ -224,6 +241,7 @@ impl<'a> Colours<'a> {
             revision: light.revision,
             ground: vertex_buffer(device, "ground colours", bytemuck::cast_slice(&self.ground)),
             sunlight: vertex_buffer(device, "sunlight", bytemuck::cast_slice(&self.sunlight)),
+            skylight: vertex_buffer(device, "skylight", bytemuck::cast_slice(&self.skylight)),
             sky: self
                 .sky
                 .map(|sky| vertex_buffer(device, "sky colours", bytemuck::cast_slice(sky))),
@@ -236,6 +254,7 @@ impl<'a> Colours<'a> {
     fn upload(&self, queue: &wgpu::Queue, gpu: &LightGpu) {
         queue.write_buffer(&gpu.ground, 0, bytemuck::cast_slice(&self.ground));
         queue.write_buffer(&gpu.sunlight, 0, bytemuck::cast_slice(&self.sunlight));
+        queue.write_buffer(&gpu.skylight, 0, bytemuck::cast_slice(&self.skylight));
         if let (Some(buffer), Some(sky)) = (&gpu.sky, self.sky) {
             queue.write_buffer(buffer, 0, bytemuck::cast_slice(sky));
         }

@@ -15,6 +15,12 @@ const SUNLIGHT_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLay
     attributes: &wgpu::vertex_attr_array![4 => Float32x3],
 };
 
+/// Vertex buffer 3 of the ground: the sky's irradiance on each vertex, RGB.
+const SKYLIGHT_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+    attributes: &wgpu::vertex_attr_array![6 => Float32x3],
+    ..SUNLIGHT_LAYOUT
+};
+
 pub(crate) struct Ground {
     depth: wgpu::RenderPipeline,
     lit: wgpu::RenderPipeline,
@@ -51,7 +57,12 @@ impl Ground {
                     layouts: &[&layouts.globals, &layouts.body, &layouts.light],
                     vertex: "vs_lit",
                     fragment: "fs_lit",
-                    buffers: &[POSITION_LAYOUT, SCATTERING_LAYOUT, SUNLIGHT_LAYOUT],
+                    buffers: &[
+                        POSITION_LAYOUT,
+                        SCATTERING_LAYOUT,
+                        SUNLIGHT_LAYOUT,
+                        SKYLIGHT_LAYOUT,
+                    ],
                     cull,
                     depth: Some((wgpu::CompareFunction::Equal, false)),
                     blend: Some(ADDITIVE),
@@ -78,6 +89,7 @@ impl Ground {
             pass.set_bind_group(2, &light.uniform.bind_group, &[]);
             pass.set_vertex_buffer(1, light.ground.slice(..));
             pass.set_vertex_buffer(2, light.sunlight.slice(..));
+            pass.set_vertex_buffer(3, light.skylight.slice(..));
             pass.draw_indexed(0..body.ground.index_count, 0, 0..1);
         }
     }

@@ -198,6 +198,7 @@ pub enum FrameProblem {
 pub enum ColourKind {
     Ground,
     Sunlight,
+    Skylight,
     Sky,
 }
 
@@ -222,6 +223,7 @@ impl fmt::Display for FrameError {
                 let what = match colours {
                     ColourKind::Ground => "ground",
                     ColourKind::Sunlight => "sunlight",
+                    ColourKind::Skylight => "skylight",
                     ColourKind::Sky => "sky",
                 };
                 write!(

@@ -9,14 +9,15 @@ use glam::{DQuat, DVec3, Mat3, Vec3};
 use rayon::prelude::*;
 
 use crate::atmosphere::{
-    Atmosphere, OpticalDepthTable, Scattering, scatter_many, transmittance_many,
+    Atmosphere, MultipleScatteringTable, OpticalDepthTable, Scattering, scatter_all_orders_many,
+    scatter_many, sky_irradiance_many, transmittance_many,
 };
 use crate::body::{Light, Orientation, WorldPosition};
 use crate::camera::{Camera, Viewport, sphere_visible};
 use crate::light::{CustomLight, LightSelection, LightSource, incident_lights};
 use crate::mesh::{Shell, ShellKind};
 use crate::system::SolarSystem;
-use crate::tables::ScatterSettings;
+use crate::tables::{Orders, ScatterSettings};
 use crate::timings::Timings;
 
 /// Bodies smaller than this on screen, in pixels across, get no colours and
@@ -42,17 +43,22 @@ pub struct LightColours {
     /// Per-vertex transmittance toward the light, zero in the planet's
     /// shadow; only ground shells fill it.
     pub sunlight: Arc<Vec<Vec3>>,
+    /// Per-vertex irradiance from the sky on the ground, every order, for
+    /// unit irradiance; only ground shells fill it, and only with every
+    /// order on.
+    pub skylight: Arc<Vec<Vec3>>,
     /// Changes whenever the colours change; unique across all shells.
     pub revision: u64,
     /// The inputs the colours were computed from, to skip unchanged work.
     inputs: Option<ColourInputs>,
-    /// The vertices `scattering` and `sunlight` hold colours for; the rest
-    /// have none and full sunlight.
+    /// The vertices `scattering`, `sunlight` and `skylight` hold colours
+    /// for; the rest have none, full sunlight and no skylight.
     written: Vec<u32>,
-    /// The arrays written before `scattering` and `sunlight`, and the
-    /// vertices they hold colours for: see [`LightColours::write`].
+    /// The arrays written before `scattering`, `sunlight` and `skylight`,
+    /// and the vertices they hold colours for: see [`LightColours::write`].
     spare_scattering: Arc<Vec<Scattering>>,
     spare_sunlight: Arc<Vec<Vec3>>,
+    spare_skylight: Arc<Vec<Vec3>>,
     spare_written: Vec<u32>,
 }
 
@@ -61,6 +67,7 @@ struct ColourInputs {
     sight: Sight,
     to_light: Vec3,
     samples: u32,
+    orders: Orders,
 }
 
 /// The camera as one body sees it: which of its vertices can be on screen.
@@ -122,6 +129,8 @@ fn next_revision() -> u64 {
 struct Job<'a> {
     atmosphere: &'a Atmosphere,
     table: &'a OpticalDepthTable,
+    /// the higher orders' table, with every order on
+    ms: Option<&'a MultipleScatteringTable>,
     shell: &'a Shell,
     sight: Sight,
     colours: &'a mut LightColours,
@@ -144,6 +153,7 @@ pub fn update_vertex_colours(
         &Orientation,
         &Atmosphere,
         Ref<OpticalDepthTable>,
+        Option<Ref<MultipleScatteringTable>>,
     )>,
     stars: Query<(&WorldPosition, &Light)>,
     mut shells: Query<(&Shell, &mut VertexColours)>,
@@ -152,7 +162,7 @@ pub fn update_vertex_colours(
     let start = std::time::Instant::now();
     let mut jobs = Vec::new();
     for (shell, colours) in shells.iter_mut() {
-        let Ok((position, orientation, atmosphere, table)) = bodies.get(shell.body) else {
+        let Ok((position, orientation, atmosphere, table, ms)) = bodies.get(shell.body) else {
             continue;
         };
         if !sphere_visible(
@@ -167,8 +177,11 @@ pub fn update_vertex_colours(
         let to_body = orientation.0.inverse();
         let sight = Sight::new(&camera, &viewport, position.0, orientation.0);
         let lights = incident_lights(*selection, &custom, &system, &stars, position.0);
-        let table_changed = table.is_changed();
+        // Without its table (still building, or refused) a body scatters once.
+        let ms = ms.filter(|_| settings.orders == Orders::All);
+        let table_changed = table.is_changed() || ms.as_ref().is_some_and(|ms| ms.is_changed());
         let table = table.into_inner();
+        let ms = ms.map(Ref::into_inner);
         let colours = colours.into_inner();
         colours
             .lights
@@ -191,6 +204,7 @@ pub fn update_vertex_colours(
                 sight,
                 to_light,
                 samples: settings.samples,
+                orders: settings.orders,
             };
             if entry.inputs == Some(inputs) && !table_changed {
                 continue;
@@ -200,6 +214,7 @@ pub fn update_vertex_colours(
             jobs.push(Job {
                 atmosphere,
                 table,
+                ms,
                 shell,
                 sight,
                 colours: entry,
@@ -224,29 +239,27 @@ impl Job<'_> {
         let gathered: Vec<Vec3> = visible.iter().map(|&i| positions[i as usize]).collect();
         let mut out = vec![Scattering::NONE; gathered.len()];
         let to_light = self.colours.to_light;
-        scatter_many(
-            self.atmosphere,
-            self.table,
-            self.sight.camera,
-            to_light,
-            samples,
-            &gathered,
-            &mut out,
-        );
-        let sunlight = (self.shell.kind == ShellKind::Ground).then(|| {
+        let (atmosphere, table, camera) = (self.atmosphere, self.table, self.sight.camera);
+        match self.ms {
+            Some(ms) => scatter_all_orders_many(
+                atmosphere, table, ms, camera, to_light, samples, &gathered, &mut out,
+            ),
+            None => scatter_many(
+                atmosphere, table, camera, to_light, samples, &gathered, &mut out,
+            ),
+        }
+        let ground = (self.shell.kind == ShellKind::Ground).then(|| {
             let mut sunlight = vec![Vec3::ZERO; gathered.len()];
-            transmittance_many(
-                self.atmosphere,
-                self.table,
-                to_light,
-                &gathered,
-                &mut sunlight,
-            );
-            sunlight
+            transmittance_many(atmosphere, table, to_light, &gathered, &mut sunlight);
+            let mut skylight = vec![Vec3::ZERO; gathered.len()];
+            if let Some(ms) = self.ms {
+                sky_irradiance_many(atmosphere, table, ms, to_light, &gathered, &mut skylight);
+            }
+            GroundLight { sunlight, skylight }
         });
         let coloured = visible.len() as u64;
         self.colours
-            .write(visible, &out, sunlight.as_deref(), positions.len());
+            .write(visible, &out, ground.as_ref(), positions.len());
         coloured
     }
 }
@@ -326,18 +339,20 @@ impl LightColours {
             irradiance: Vec3::ZERO,
             scattering: Arc::new(vec![Scattering::NONE; vertices]),
             sunlight: Arc::new(Vec::new()),
+            skylight: Arc::new(Vec::new()),
             revision: next_revision(),
             inputs: None,
             written: Vec::new(),
             spare_scattering: Arc::default(),
             spare_sunlight: Arc::default(),
+            spare_skylight: Arc::default(),
             spare_written: Vec::new(),
         }
     }
 
-    /// Makes `scattering`, and `sunlight` where given (ground shells), hold
-    /// the values at the vertices `indices` of `vertices`, and no colours
-    /// and full sunlight elsewhere.
+    /// Makes `scattering`, and `sunlight` and `skylight` where given
+    /// (ground shells), hold the values at the vertices `indices` of
+    /// `vertices`, and no colours, full sunlight and no skylight elsewhere.
     ///
     /// The last frame handed to the renderer holds the arrays of the last
     /// write, so this one goes into those of the write before, which nothing
@@ -348,11 +363,12 @@ impl LightColours {
         &mut self,
         indices: Vec<u32>,
         scattering: &[Scattering],
-        sunlight: Option<&[Vec3]>,
+        ground: Option<&GroundLight>,
         vertices: usize,
     ) {
         std::mem::swap(&mut self.scattering, &mut self.spare_scattering);
         std::mem::swap(&mut self.sunlight, &mut self.spare_sunlight);
+        std::mem::swap(&mut self.skylight, &mut self.spare_skylight);
         let stale = std::mem::replace(
             &mut self.spare_written,
             std::mem::replace(&mut self.written, indices),
@@ -365,12 +381,23 @@ impl LightColours {
             &self.written,
             scattering,
         );
-        if let Some(sunlight) = sunlight {
+        if let Some(ground) = ground {
+            let (written, sunlight) = (&self.written, &ground.sunlight);
             let target = Arc::make_mut(&mut self.sunlight);
-            fill(target, vertices, Vec3::ONE, &stale, &self.written, sunlight);
+            fill(target, vertices, Vec3::ONE, &stale, written, sunlight);
+            let target = Arc::make_mut(&mut self.skylight);
+            fill(target, vertices, Vec3::ZERO, &stale, written, &ground.skylight);
         }
         self.revision = next_revision();
     }
+}
+
+/// The light that reaches the visible ground vertices, in their order.
+struct GroundLight {
+    /// transmittance toward the light
+    sunlight: Vec<Vec3>,
+    /// the sky's irradiance for unit irradiance, zero scattering once
+    skylight: Vec<Vec3>,
 }
 
 /// Sizes `target` to `vertices` entries, resets those at `stale` to `none`

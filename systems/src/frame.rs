@@ -85,6 +85,10 @@ pub struct BodyLight {
     /// the planet's shadow: the sunlight that reaches the surface. Empty for
     /// airless bodies, whose surface gets the full irradiance.
     pub ground_sunlight: Arc<Vec<Vec3>>,
+    /// Irradiance from the sky on each ground vertex for unit irradiance,
+    /// RGB, every order scattered; empty for airless bodies and with a
+    /// single order, which leave the ground lit by the light alone.
+    pub ground_skylight: Arc<Vec<Vec3>>,
     /// Changes whenever `ground` or `sky` changes, so unchanged colours are
     /// not uploaded again.
     pub revision: u64,
@@ -212,6 +216,9 @@ pub fn extract_frame(
                     ground_sunlight: ground_light
                         .as_ref()
                         .map_or(no_sunlight.clone(), |l| l.sunlight.clone()),
+                    ground_skylight: ground_light
+                        .as_ref()
+                        .map_or(no_sunlight.clone(), |l| l.skylight.clone()),
                     // Revisions only grow, so the larger one changes
                     // whenever either shell's colours do.
                     revision: ground_light

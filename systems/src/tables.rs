@@ -1,13 +1,51 @@
-//! Each body's own optical-depth lookup table, rebuilt when its atmosphere
+//! Each body's own lookup tables, the optical depths' and the higher
+//! orders of scattering's, rebuilt when its atmosphere, its ground's albedo
 //! or the table settings change.
 
 use bevy_ecs::prelude::*;
+use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::atmosphere::{
-    Atmosphere, AtmosphereError, DEFAULT_SAMPLES, OpticalDepthTable, TableLayout,
+    Atmosphere, AtmosphereError, DEFAULT_SAMPLES, MultipleScatteringTable, OpticalDepthTable,
+    TableLayout,
 };
+use crate::body::Surface;
 use crate::timings::Timings;
+
+/// Which orders of scattering the vertex colours carry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Orders {
+    /// Light scattered once, as O'Neil's method has it.
+    Single,
+    /// Every order, and the sky's light on the ground.
+    #[default]
+    All,
+}
+
+impl Orders {
+    /// The name the command line and the interface use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Orders::Single => "single",
+            Orders::All => "all",
+        }
+    }
+}
+
+impl std::str::FromStr for Orders {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "single" => Ok(Orders::Single),
+            "all" => Ok(Orders::All),
+            other => Err(format!(
+                "orders must be `single` or `all`, not `{other}`"
+            )),
+        }
+    }
+}
 
 /// How vertex colours are computed.
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
@@ -18,6 +56,8 @@ pub struct ScatterSettings {
     pub table_width: usize,
     pub table_height: usize,
     pub table_layout: TableLayout,
+    /// Which orders of scattering the colours carry.
+    pub orders: Orders,
 }
 
 impl Default for ScatterSettings {
@@ -27,6 +67,25 @@ impl Default for ScatterSettings {
             table_width: 256,
             table_height: 256,
             table_layout: TableLayout::Horizon,
+            orders: Orders::All,
+        }
+    }
+}
+
+/// What the tables are built with, of the [`ScatterSettings`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TableSettings {
+    width: usize,
+    height: usize,
+    layout: TableLayout,
+}
+
+impl TableSettings {
+    fn of(settings: &ScatterSettings) -> Self {
+        Self {
+            width: settings.table_width,
+            height: settings.table_height,
+            layout: settings.table_layout,
         }
     }
 }
@@ -35,19 +94,34 @@ impl Default for ScatterSettings {
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct TableError(pub AtmosphereError);
 
-/// Builds the table of every body whose `Atmosphere` changed (which
-/// includes newly spawned ones), or of every body when the settings change.
+/// The ground's albedo that a body without a [`Surface`] reflects into its
+/// sky: black, so that its sky is what its air alone scatters.
+const NO_SURFACE_ALBEDO: Vec3 = Vec3::ZERO;
+
+/// Builds the tables of every body whose `Atmosphere` or `Surface` changed
+/// (which includes newly spawned ones), or of every body when the table
+/// settings change.
 pub fn rebuild_lookup_tables(
     mut commands: Commands,
     settings: Res<ScatterSettings>,
-    all: Query<(Entity, Ref<Atmosphere>)>,
+    all: Query<(Entity, Ref<Atmosphere>, Option<Ref<Surface>>)>,
+    mut built_for: Local<Option<TableSettings>>,
     mut timings: ResMut<Timings>,
 ) {
     let start = std::time::Instant::now();
-    let stale: Vec<(Entity, Atmosphere)> = all
+    // Samples and orders change the colours, not the tables.
+    let table_settings = TableSettings::of(&settings);
+    let resized = *built_for != Some(table_settings);
+    *built_for = Some(table_settings);
+    let stale: Vec<(Entity, Atmosphere, Vec3)> = all
         .iter()
-        .filter(|(_, atmosphere)| settings.is_changed() || atmosphere.is_changed())
-        .map(|(entity, atmosphere)| (entity, *atmosphere))
+        .filter(|(_, atmosphere, surface)| {
+            resized || atmosphere.is_changed() || surface.as_ref().is_some_and(|s| s.is_changed())
+        })
+        .map(|(entity, atmosphere, surface)| {
+            let albedo = surface.map_or(NO_SURFACE_ALBEDO, |s| s.albedo);
+            (entity, *atmosphere, albedo)
+        })
         .collect();
     timings.tables_built = 0;
     if stale.is_empty() {
@@ -55,29 +129,31 @@ pub fn rebuild_lookup_tables(
         return;
     }
     // Bodies build side by side; each build is itself parallel over rows.
-    let built: Vec<(Entity, Result<OpticalDepthTable, AtmosphereError>)> = stale
+    type Built = Result<(OpticalDepthTable, MultipleScatteringTable), AtmosphereError>;
+    let built: Vec<(Entity, Built)> = stale
         .into_par_iter()
-        .map(|(entity, atmosphere)| {
-            let table = OpticalDepthTable::with_size(
+        .map(|(entity, atmosphere, albedo)| {
+            let tables = OpticalDepthTable::with_size(
                 &atmosphere,
                 settings.table_width,
                 settings.table_height,
                 settings.table_layout,
-            );
-            (entity, table)
+            )
+            .and_then(|table| Ok((table, MultipleScatteringTable::new(&atmosphere, albedo)?)));
+            (entity, tables)
         })
         .collect();
-    for (entity, table) in built {
+    for (entity, tables) in built {
         timings.tables_built += 1;
-        match table {
-            Ok(table) => {
-                commands.entity(entity).insert(table).remove::<TableError>();
+        match tables {
+            Ok(tables) => {
+                commands.entity(entity).insert(tables).remove::<TableError>();
             }
             Err(error) => {
                 commands
                     .entity(entity)
                     .insert(TableError(error))
-                    .remove::<OpticalDepthTable>();
+                    .remove::<(OpticalDepthTable, MultipleScatteringTable)>();
             }
         }
     }

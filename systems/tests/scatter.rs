@@ -443,16 +443,19 @@ fn a_view_that_misses_the_atmosphere_sees_nothing() {
 }
 
 #[test]
-fn radiance_applies_both_phase_functions() {
+fn radiance_applies_both_phase_functions_and_adds_the_higher_orders() {
     let s = Scattering {
         rayleigh: Vec3::new(1.0, 2.0, 3.0),
         mie: Vec3::splat(0.5),
         transmittance: Vec3::ONE,
+        multiple: Vec3::new(0.25, 0.125, 0.0625),
     };
     let view = Vec3::X;
     let light = Vec3::new(0.6, 0.8, 0.0);
     let got = s.radiance(view, light, 0.8, Vec3::splat(2.0));
-    let want = 2.0 * (s.rayleigh * rayleigh_phase(0.6) + s.mie * mie_phase(0.6, 0.8));
+    // The higher orders come with their phase applied.
+    let want = 2.0
+        * (s.rayleigh * rayleigh_phase(0.6) + s.mie * mie_phase(0.6, 0.8) + s.multiple);
     assert!((got - want).abs().max_element() < 1e-6, "{got} vs {want}");
 }
 

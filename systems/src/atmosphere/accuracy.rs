@@ -209,6 +209,7 @@ pub fn scatter_errors(
             rayleigh: Vec3::ZERO,
             mie: Vec3::ZERO,
             transmittance: Vec3::ZERO,
+            multiple: Vec3::ZERO,
         };
         for r in &view.reference {
             floor.rayleigh = floor

@@ -159,16 +159,18 @@ impl<const N: usize> Lanes<N> {
     }
 }
 
-/// Writes lane i of nine channels as `rows[i]`, for every row (at most N).
+/// Writes lane i of C channels (at least eight) as `rows[i]`, for every row
+/// (at most N).
 ///
 /// With AVX2 (of which this needs only AVX), eight rows at a time: their
 /// first eight channels by an 8x8 transpose in registers and one store a
 /// row, instead of a load and a store a value.
 #[inline(always)]
-pub fn store_rows<S: Instructions, const N: usize>(
-    channels: &[Lanes<N>; 9],
-    rows: &mut [[f32; 9]],
+pub fn store_rows<S: Instructions, const N: usize, const C: usize>(
+    channels: &[Lanes<N>; C],
+    rows: &mut [[f32; C]],
 ) {
+    const { assert!(C >= 8, "the transpose fills eight channels a row") };
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
     if S::AVX2 {
@@ -193,10 +195,10 @@ pub fn store_rows<S: Instructions, const N: usize>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[inline]
-unsafe fn store8_avx<const N: usize>(
-    channels: &[Lanes<N>; 9],
+unsafe fn store8_avx<const N: usize, const C: usize>(
+    channels: &[Lanes<N>; C],
     first: usize,
-    rows: &mut [[f32; 9]; 8],
+    rows: &mut [[f32; C]; 8],
 ) {
     use std::arch::x86_64::*;
     // SAFETY: the caller keeps every read inside the channels' lanes.
@@ -221,9 +223,12 @@ unsafe fn store8_avx<const N: usize>(
         } else {
             _mm256_permute2f128_ps::<0x31>(front, back)
         };
-        // SAFETY: a row holds nine f32, of which this writes the first eight.
+        // SAFETY: a row holds at least eight f32 (`store_rows`), of which
+        // this writes the first eight.
         unsafe { _mm256_storeu_ps(row.as_mut_ptr(), lane) };
-        row[8] = channels[8].0[first + i];
+        for (value, channel) in row.iter_mut().zip(channels).skip(8) {
+            *value = channel.0[first + i];
+        }
     }
 }
 
@@ -544,14 +549,14 @@ mod tests {
 
     /// [`store_rows`] of lanes whose value tells their channel and lane.
     struct StoreRows<'a> {
-        rows: &'a mut [[f32; 9]],
+        rows: &'a mut [[f32; 12]],
     }
 
     impl Batches for StoreRows<'_> {
         #[inline(always)]
         fn run<const N: usize, S: Instructions>(self) {
-            let channels: [Lanes<N>; 9] = each(|c| Lanes(each(|l| (l * 10 + c) as f32)));
-            store_rows::<S, N>(&channels, self.rows);
+            let channels: [Lanes<N>; 12] = each(|c| Lanes(each(|l| (l * 100 + c) as f32)));
+            store_rows::<S, N, 12>(&channels, self.rows);
         }
     }
 
@@ -596,10 +601,10 @@ mod tests {
         // Whole groups of eight rows, and a short tail after them.
         for set in InstructionSet::supported() {
             for rows in [BATCH_LANES, 13, 5] {
-                let mut out = vec![[-1.0f32; 9]; rows];
+                let mut out = vec![[-1.0f32; 12]; rows];
                 set.run(StoreRows { rows: &mut out });
                 for (l, row) in out.iter().enumerate() {
-                    let expected: [f32; 9] = each(|c| (l * 10 + c) as f32);
+                    let expected: [f32; 12] = each(|c| (l * 100 + c) as f32);
                     assert_eq!(*row, expected, "{set:?}, {rows} rows, row {l}");
                 }
             }

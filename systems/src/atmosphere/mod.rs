@@ -23,5 +23,8 @@ pub use multiple::{MultipleSample, MultipleScatteringTable};
 pub use parameters::{Atmosphere, AtmosphereError};
 pub use phase::{mie_phase, rayleigh_phase};
 pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};
-pub use scatter::{DEFAULT_SAMPLES, Scattering, scatter, scatter_many, transmittance_many};
+pub use scatter::{
+    DEFAULT_SAMPLES, Scattering, scatter, scatter_all_orders, scatter_all_orders_many,
+    scatter_many, sky_irradiance, sky_irradiance_many, transmittance_many,
+};
 pub use table::{OpticalDepthTable, TableLayout};

@@ -146,6 +146,7 @@ pub fn scatter_reference_at(
         } else {
             (-model.depth(depth)).exp().as_vec3()
         },
+        multiple: Vec3::ZERO,
     }
 }
 

@@ -39,6 +39,7 @@ use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet, Instructions};
 use super::lanes::{Lanes, Lanes3, Mask, any, each, store_rows};
+use super::multiple::{MultipleScatteringTable, mie_first_moment};
 use super::nodes::{Nodes, Rules, pieces, placement_height};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
@@ -58,12 +59,12 @@ pub(crate) const OPAQUE_DEPTH: f32 = 30.0;
 /// Sample counts outside this range are clamped into it.
 pub const SAMPLE_RANGE: std::ops::RangeInclusive<u32> = 1..=quadrature::MAX_RULE as u32;
 
-/// Single scattering toward the camera at one vertex, for a light of unit
-/// intensity and before the phase functions, which the renderer applies per
-/// pixel.
+/// The light scattered toward the camera at one vertex, for a light of unit
+/// intensity: single scattering before the phase functions, which the
+/// renderer applies per pixel, and the higher orders after them.
 ///
-/// The layout is `#[repr(C)]` and `Pod`, nine f32 in this order, so that a
-/// slice of it uploads to the GPU as a vertex buffer without copying.
+/// The layout is `#[repr(C)]` and `Pod`, twelve f32 in this order, so that
+/// a slice of it uploads to the GPU as a vertex buffer without copying.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Scattering {
@@ -73,6 +74,10 @@ pub struct Scattering {
     pub mie: Vec3,
     /// Transmittance from the vertex to the camera, RGB in [0, 1].
     pub transmittance: Vec3,
+    /// Radiance toward the camera of the second and higher orders along the
+    /// segment, for unit irradiance, the phase already applied, 1/sr, RGB;
+    /// zero from [`scatter`] and [`scatter_many`], which scatter once.
+    pub multiple: Vec3,
 }
 
 impl Scattering {
@@ -81,6 +86,7 @@ impl Scattering {
         rayleigh: Vec3::ZERO,
         mie: Vec3::ZERO,
         transmittance: Vec3::ONE,
+        multiple: Vec3::ZERO,
     };
 
     /// In-scattered radiance toward the camera, in the light's units, for a
@@ -88,7 +94,8 @@ impl Scattering {
     /// the vertex and `to_light` toward the light, both unit vectors.
     pub fn radiance(&self, view_dir: Vec3, to_light: Vec3, mie_g: f32, intensity: Vec3) -> Vec3 {
         let mu = view_dir.dot(to_light);
-        intensity * (self.rayleigh * rayleigh_phase(mu) + self.mie * mie_phase(mu, mie_g))
+        intensity
+            * (self.rayleigh * rayleigh_phase(mu) + self.mie * mie_phase(mu, mie_g) + self.multiple)
     }
 }
 
@@ -142,10 +149,124 @@ pub fn scatter_many(
         "scatter_many needs one output per vertex"
     );
     let view = View::new(atmosphere, camera, to_light, samples);
+    colour_on_all_cores(&view, table, None, vertices, out);
+}
+
+/// Every order of scattering at `vertex` seen from `camera`: [`scatter`],
+/// with [`Scattering::multiple`] from the body's multiple-scattering table
+/// `ms`, integrated over the whole view segment, the planet's shadow
+/// included, where the sky's light still reaches.
+pub fn scatter_all_orders(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    ms: &MultipleScatteringTable,
+    camera: Vec3,
+    vertex: Vec3,
+    to_light: Vec3,
+    samples: u32,
+) -> Scattering {
+    let mut out = [Scattering::NONE];
+    scatter_all_orders_many(
+        atmosphere,
+        table,
+        ms,
+        camera,
+        to_light,
+        samples,
+        &[vertex],
+        &mut out,
+    );
+    out[0]
+}
+
+/// [`scatter_all_orders`] for every vertex, as [`scatter_many`] runs.
+///
+/// # Panics
+/// If `out` and `vertices` differ in length.
+#[allow(clippy::too_many_arguments)]
+pub fn scatter_all_orders_many(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    ms: &MultipleScatteringTable,
+    camera: Vec3,
+    to_light: Vec3,
+    samples: u32,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
+    assert_eq!(
+        vertices.len(),
+        out.len(),
+        "scatter_all_orders_many needs one output per vertex"
+    );
+    let view = View::new(atmosphere, camera, to_light, samples);
+    colour_on_all_cores(&view, table, Some(ms), vertices, out);
+}
+
+/// Diffuse irradiance from the sky (every order, the direct light excluded)
+/// on a horizontal surface at `point` (metres from the body's centre), for
+/// unit irradiance from the unit vector `to_light`; W/m² per W/m², RGB.
+pub fn sky_irradiance(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    ms: &MultipleScatteringTable,
+    point: Vec3,
+    to_light: Vec3,
+) -> Vec3 {
+    let mut out = [Vec3::ZERO];
+    sky_irradiance_many(atmosphere, table, ms, to_light, &[point], &mut out);
+    out[0]
+}
+
+/// [`sky_irradiance`] at every point, beside [`transmittance_many`] for the
+/// ground's vertices; `out[i]` receives the result for `points[i]`.
+///
+/// The table is not read: the sky's light comes from `ms` alone. It is
+/// taken so that the ground's two lights are asked for alike.
+///
+/// # Panics
+/// If `out` and `points` differ in length.
+pub fn sky_irradiance_many(
+    atmosphere: &Atmosphere,
+    _table: &OpticalDepthTable,
+    ms: &MultipleScatteringTable,
+    to_light: Vec3,
+    points: &[Vec3],
+    out: &mut [Vec3],
+) {
+    assert_eq!(
+        points.len(),
+        out.len(),
+        "sky_irradiance_many needs one output per point"
+    );
+    let to_light = to_light.normalize_or_zero();
+    let lit = to_light != Vec3::ZERO;
+    for (point, out) in points.iter().zip(out.iter_mut()) {
+        let radius = point.length();
+        // Above the top no sky is overhead.
+        let under_sky = radius > 0.0 && radius <= atmosphere.top_radius;
+        *out = if lit && under_sky {
+            ms.at(radius, point.dot(to_light) / radius).irradiance
+        } else {
+            Vec3::ZERO
+        };
+    }
+}
+
+/// Colours `vertices` into `out` for `view`, with every order where `ms` is
+/// given, on all cores.
+fn colour_on_all_cores(
+    view: &View,
+    table: &OpticalDepthTable,
+    ms: Option<&MultipleScatteringTable>,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
     on_all_cores(vertices, out, |instructions, vertices, out| {
         instructions.run(ScatterChunk {
-            view: &view,
+            view,
             table,
+            ms,
             vertices,
             out,
         })
@@ -280,6 +401,8 @@ fn optical_depth<const N: usize>(
 struct ScatterChunk<'a> {
     view: &'a View,
     table: &'a OpticalDepthTable,
+    /// the higher orders' table, for every order; none for single scattering
+    ms: Option<&'a MultipleScatteringTable>,
     vertices: &'a [Vec3],
     out: &'a mut [Scattering],
 }
@@ -293,7 +416,8 @@ impl Batches for ScatterChunk<'_> {
                 Ok(&full) => full,
                 Err(_) => each(|i| vertices[i.min(vertices.len() - 1)]),
             };
-            self.view.scatter_lanes::<N, S>(self.table, &batch, out);
+            self.view
+                .scatter_lanes::<N, S>(self.table, self.ms, &batch, out);
         }
     }
 }
@@ -325,6 +449,10 @@ struct View {
     mie_scattering: Vec3,
     /// see [`extinction_coefficients`]
     extinction: [Vec3; 3],
+    /// -1 / the Rayleigh and Mie scale heights, 1/m
+    inverse_scale_heights: [f32; 2],
+    /// Mie's dipole factor on the field (see [`mie_first_moment`])
+    mie_dipole: f32,
     /// false for a non-finite camera: every vertex gets [`Scattering::NONE`]
     valid: bool,
     rules: Rules,
@@ -352,6 +480,11 @@ impl View {
             rayleigh_scattering: atmosphere.rayleigh_scattering,
             mie_scattering: atmosphere.mie_scattering,
             extinction: extinction_coefficients(atmosphere),
+            inverse_scale_heights: [
+                -1.0 / atmosphere.rayleigh_scale_height,
+                -1.0 / atmosphere.mie_scale_height,
+            ],
+            mie_dipole: mie_first_moment(atmosphere.mie_g),
             valid: camera.is_finite(),
             rules: Rules::default(),
         }
@@ -385,6 +518,7 @@ impl View {
     fn scatter_lanes<const N: usize, S: Instructions>(
         &self,
         table: &OpticalDepthTable,
+        ms: Option<&MultipleScatteringTable>,
         vertices: &[Vec3; N],
         out: &mut [Scattering],
     ) {
@@ -405,15 +539,94 @@ impl View {
         let at_vertex = mean(vertex_depth);
         let at_cuts = self.depths_at_cuts::<N, S>(table, &segment, &cuts, at_vertex);
         let stretches = segment.stretches(&cuts, at_vertex, at_cuts);
-        let pieces = pieces::<N, S>(
+        let lit_pieces = pieces::<N, S>(
             &stretches,
             &segment.line,
             self.planet_radius,
             self.placement_height,
         );
-        let nodes = Nodes::new(pieces, self.nodes, &self.rules);
+        let nodes = Nodes::new(lit_pieces, self.nodes, &self.rules);
         let columns = self.columns::<N, S>(table, &segment, &vertex, light, &nodes);
-        self.store::<N, S>(&segment, columns, transmittance, out);
+        let multiple = match ms {
+            None => Lanes3::splat(Vec3::ZERO),
+            Some(ms) => {
+                // The sky's light reaches into the planet's shadow too, so
+                // the higher orders take the whole segment, cut only at the
+                // perigee.
+                let whole = Cuts {
+                    gap_lo: segment.t_camera,
+                    gap_hi: segment.t_camera,
+                    perigee: cuts.perigee,
+                };
+                let zero = Lanes::splat(0.0);
+                let stretches = segment.stretches(&whole, at_vertex, [at_cuts[0], zero, zero]);
+                let whole_pieces = pieces::<N, S>(
+                    &stretches,
+                    &segment.line,
+                    self.planet_radius,
+                    self.placement_height,
+                );
+                let nodes = Nodes::new(whole_pieces, self.nodes, &self.rules);
+                self.higher_orders::<N, S>(table, ms, &segment, &vertex, light, &nodes)
+            }
+        };
+        self.store::<N, S>(&segment, columns, multiple, transmittance, out);
+    }
+
+    /// The quadrature of the second and higher orders over `nodes`: at each
+    /// node, the light of every scattered order arriving there (from `ms`, its
+    /// mean and dipole) scattered once more toward the camera, times the
+    /// camera's transmittance; radiance per unit irradiance, RGB.
+    #[inline(always)]
+    fn higher_orders<const N: usize, S: Instructions>(
+        &self,
+        table: &OpticalDepthTable,
+        ms: &MultipleScatteringTable,
+        segment: &Segment<N>,
+        vertex: &Lanes3<N>,
+        light: Lanes3<N>,
+        nodes: &Nodes<N>,
+    ) -> Lanes3<N> {
+        let line = &segment.line;
+        // toward the camera, as the scattered light leaves each node
+        let toward_camera = segment.direction;
+        let view_light = toward_camera.dot(light);
+        let mut sum = Lanes3::splat(Vec3::ZERO);
+        for node in 0..self.nodes {
+            let (t, weight) = nodes.place::<S>(node);
+            let r = line.radius_at(t);
+            let point = vertex.add(toward_camera.scale(t));
+            let height = table.height_lanes(r);
+            let mu_light = point.dot(light) * height.inverse_radius;
+            let view_up = point.dot(toward_camera) * height.inverse_radius;
+            // The view's component along the horizontal toward the light.
+            let sin_light = (-(mu_light * mu_light) + 1.0)
+                .max(Lanes::splat(1e-12))
+                .sqrt();
+            let view_sun = (view_light - mu_light * view_up) / sin_light;
+            let field = ms.lookup_lanes::<N, S>(r, mu_light);
+            let camera = self
+                .depth_from_camera(line, line.lengths::<S>(table, t, &height))
+                .exp_neg::<S>();
+            let above = (r - self.planet_radius).max(Lanes::splat(0.0));
+            let density_r = (above * self.inverse_scale_heights[0]).exp::<S>();
+            let density_m = (above * self.inverse_scale_heights[1]).exp::<S>();
+            // Rayleigh sees only the mean; the phase's dipole turns Mie's.
+            let dipole = field.up.scale(view_up).add(field.sun.scale(view_sun));
+            let mie_field = field.mean.sub(dipole.scale(Lanes::splat(self.mie_dipole)));
+            let source = field
+                .mean
+                .times(self.rayleigh_scattering)
+                .scale(density_r)
+                .add(mie_field.times(self.mie_scattering).scale(density_m));
+            sum = sum.add(Lanes3 {
+                x: source.x * camera.x,
+                y: source.y * camera.y,
+                z: source.z * camera.z,
+            }
+            .scale(weight));
+        }
+        sum
     }
 
     /// The camera's optical depth (the mean of RGB) at the perigee and at
@@ -497,6 +710,7 @@ impl View {
         &self,
         segment: &Segment<N>,
         [column_r, column_m]: [Lanes3<N>; 2],
+        multiple: Lanes3<N>,
         transmittance: Lanes3<N>,
         out: &mut [Scattering],
     ) {
@@ -505,12 +719,13 @@ impl View {
         let none = Lanes3::splat(Vec3::ZERO);
         let rayleigh = Lanes3::select(scattered, column_r.times(self.rayleigh_scattering), none);
         let mie = Lanes3::select(scattered, column_m.times(self.mie_scattering), none);
+        let multiple = Lanes3::select(scattered, multiple, none);
         let transmittance = Lanes3::select(
             hidden,
             none,
             Lanes3::select(inside, transmittance, Lanes3::splat(Vec3::ONE)),
         );
-        // `Scattering` is these nine f32 in this order (`repr(C)`).
+        // `Scattering` is these twelve f32 in this order (`repr(C)`).
         let channels = [
             rayleigh.x,
             rayleigh.y,
@@ -521,8 +736,11 @@ impl View {
             transmittance.x,
             transmittance.y,
             transmittance.z,
+            multiple.x,
+            multiple.y,
+            multiple.z,
         ];
-        store_rows::<S, N>(&channels, bytemuck::cast_slice_mut::<_, [f32; 9]>(out));
+        store_rows::<S, N, 12>(&channels, bytemuck::cast_slice_mut::<_, [f32; 12]>(out));
     }
 }
 
