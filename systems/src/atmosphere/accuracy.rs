@@ -1,11 +1,13 @@
 //! How far the table path is from the reference: a fixed set of views and
 //! the error statistics over them. Tests assert on these, the benchmark and
-//! `orrery accuracy` print them.
+//! `orrery accuracy` print them. The same views traced with every order
+//! score all-orders methods, and single scattering alone, by the radiance.
 
 use glam::Vec3;
 use rayon::prelude::*;
 
 use super::parameters::Atmosphere;
+use super::path_tracer::{TracedScattering, trace_segment};
 use super::reference::scatter_reference;
 use super::scatter::{Scattering, scatter};
 use super::table::OpticalDepthTable;
@@ -241,17 +243,165 @@ pub fn scatter_errors(
 impl ErrorStats {
     pub fn of(mut errors: Vec<f32>) -> Self {
         errors.sort_by(f32::total_cmp);
-        let at = |q: f32| {
-            errors
-                .get(((errors.len() as f32 - 1.0) * q).round() as usize)
-                .copied()
-                .unwrap_or(0.0)
-        };
+        let at = |q| quantile(&errors, q);
         Self {
             median: at(0.5),
             p99: at(0.99),
             worst: at(1.0),
             vertices: errors.len(),
         }
+    }
+}
+
+/// The `q` quantile of `sorted` (ascending), the nearest rank; 0 if empty.
+fn quantile(sorted: &[f32], q: f32) -> f32 {
+    sorted
+        .get(((sorted.len() as f32 - 1.0) * q).round() as usize)
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// A view with the all-orders reference at each of its vertices.
+#[derive(Clone, Debug)]
+pub struct TracedView {
+    pub view: View,
+    /// The ground's albedo the reference was traced with, RGB.
+    pub ground_albedo: Vec3,
+    /// The path tracer's in-scatter at each of `view.vertices`.
+    pub traced: Vec<TracedScattering>,
+}
+
+/// [`standard_views`] with the all-orders reference traced at every vertex
+/// from `paths` paths per channel, over a ground of `ground_albedo`; on all
+/// cores, and the same on every run.
+pub fn traced_views(
+    atmosphere: &Atmosphere,
+    ground_albedo: Vec3,
+    directions: usize,
+    paths: u32,
+) -> Vec<TracedView> {
+    standard_views(atmosphere, directions)
+        .into_iter()
+        .enumerate()
+        .map(|(index, view)| {
+            let traced = view
+                .vertices
+                .par_iter()
+                .enumerate()
+                .map(|(vertex_index, &vertex)| {
+                    let seed = ((index as u64) << 32) | vertex_index as u64;
+                    let to_light = view.to_light;
+                    trace_segment(
+                        atmosphere,
+                        ground_albedo,
+                        view.camera,
+                        vertex,
+                        to_light,
+                        paths,
+                        seed,
+                    )
+                })
+                .collect();
+            TracedView {
+                view,
+                ground_albedo,
+                traced,
+            }
+        })
+        .collect()
+}
+
+/// Median and 90th percentile over vertices and RGB channels of a
+/// radiance's relative error against the all-orders reference, counting a
+/// channel only where its reference is above a thousandth of the median
+/// reference over all the views (the targets are set so).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RadianceErrors {
+    pub median: f32,
+    pub p90: f32,
+    pub worst: f32,
+    /// Channels counted.
+    pub channels: usize,
+}
+
+/// Errors of the total radiance (in-scatter toward the camera, phase
+/// applied, for unit irradiance; one per vertex) that `radiance` gives for
+/// each view, against the traced single plus multiple scattering.
+pub fn total_radiance_errors(
+    views: &[TracedView],
+    radiance: impl Fn(&View) -> Vec<Vec3>,
+) -> RadianceErrors {
+    let results: Vec<Vec<Vec3>> = views.iter().map(|traced| radiance(&traced.view)).collect();
+    over_counted_channels(views, |view, vertex, channel, reference| {
+        (results[view][vertex][channel] - reference).abs() / reference
+    })
+}
+
+/// [`total_radiance_errors`] of single scattering alone: `scatter` with
+/// `table` and `samples`, its phase functions applied.
+pub fn single_scattering_errors(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    samples: u32,
+    views: &[TracedView],
+) -> RadianceErrors {
+    total_radiance_errors(views, |view| {
+        view.vertices
+            .iter()
+            .map(|&vertex| {
+                let (camera, to_light) = (view.camera, view.to_light);
+                let single = scatter(atmosphere, table, camera, vertex, to_light, samples);
+                let dir = (vertex - camera).normalize();
+                single.radiance(dir, to_light, atmosphere.mie_g, Vec3::ONE)
+            })
+            .collect()
+    })
+}
+
+/// The share of the reference's radiance that the second and higher orders
+/// carry, over the counted channels: the error of exact single scattering.
+pub fn multiple_share(views: &[TracedView]) -> RadianceErrors {
+    over_counted_channels(views, |view, vertex, channel, reference| {
+        views[view].traced[vertex].multiple[channel] / reference
+    })
+}
+
+/// The reference's own relative standard error over the counted channels,
+/// the noise under every error measured against it.
+pub fn traced_noise(views: &[TracedView]) -> RadianceErrors {
+    over_counted_channels(views, |view, vertex, channel, reference| {
+        views[view].traced[vertex].error[channel] / reference
+    })
+}
+
+/// Statistics of `error(view, vertex, channel, reference)` over every
+/// counted channel, `reference` being its total traced radiance.
+fn over_counted_channels(
+    views: &[TracedView],
+    error: impl Fn(usize, usize, usize, f32) -> f32,
+) -> RadianceErrors {
+    let total = |traced: &TracedScattering| traced.single + traced.multiple;
+    let mut references: Vec<f32> = views
+        .iter()
+        .flat_map(|view| view.traced.iter().flat_map(|t| total(t).to_array()))
+        .collect();
+    references.sort_by(f32::total_cmp);
+    let floor = 1e-3 * quantile(&references, 0.5);
+    let mut errors = Vec::new();
+    for (v, view) in views.iter().enumerate() {
+        for (i, traced) in view.traced.iter().enumerate() {
+            for (c, reference) in total(traced).to_array().into_iter().enumerate() {
+                if reference > floor && reference > 0.0 {
+                    errors.push(error(v, i, c, reference));
+                }
+            }
+        }
+    }
+    errors.sort_by(f32::total_cmp);
+    RadianceErrors {
+        median: quantile(&errors, 0.5),
+        p90: quantile(&errors, 0.9),
+        worst: quantile(&errors, 1.0),
+        channels: errors.len(),
     }
 }

@@ -1,5 +1,6 @@
 //! Single-scattering atmospheres (Nishita 1993) rendered per vertex with
-//! O'Neil's (2004) optical-depth lookup table, beside a brute-force reference.
+//! O'Neil's (2004) optical-depth lookup table, beside a brute-force reference
+//! and a path tracer of every order.
 
 pub mod accuracy;
 mod descriptors;
@@ -7,6 +8,7 @@ mod instructions;
 mod lanes;
 mod nodes;
 mod parameters;
+mod path_tracer;
 mod phase;
 mod quadrature;
 mod reference;
@@ -19,6 +21,10 @@ pub use descriptors::{
 };
 pub use instructions::{BATCH_LANES, InstructionSet};
 pub use parameters::{Atmosphere, AtmosphereError};
+pub use path_tracer::{
+    TracedScattering, trace_irradiance, trace_radiance, trace_segment, trace_sky_irradiance,
+    trace_transmittance,
+};
 pub use phase::{mie_phase, rayleigh_phase};
 pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};
 pub use scatter::{DEFAULT_SAMPLES, Scattering, scatter, scatter_many, transmittance_many};
