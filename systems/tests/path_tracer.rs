@@ -28,14 +28,14 @@ fn vacuum() -> Atmosphere {
 }
 
 /// A thin, non-absorbing shell on a planet so large that it is locally
-/// plane-parallel, of vertical optical depth about 0.3, 0.9 and 2.5 in the
-/// three channels, Rayleigh and forward-scattering Mie mixed.
-fn thin_conservative_shell() -> Atmosphere {
-    let mie = Vec3::new(0.2, 0.5, 1.0) / 1_000.0;
+/// plane-parallel, of vertical optical depth `depth` (RGB), Rayleigh and
+/// forward-scattering Mie mixed one to two.
+fn thin_conservative_shell(depth: Vec3) -> Atmosphere {
+    let mie = depth * 2.0 / 3.0 / 1_000.0;
     Atmosphere {
         planet_radius: 1.0e8,
         top_radius: 1.0e8 + 20_000.0,
-        rayleigh_scattering: Vec3::new(0.1, 0.4, 1.5) / 2_000.0,
+        rayleigh_scattering: depth / 3.0 / 2_000.0,
         rayleigh_scale_height: 2_000.0,
         mie_scattering: mie,
         mie_extinction: mie,
@@ -109,48 +109,55 @@ fn single_scattering_matches_the_reference() {
 
 /// With nothing to absorb light and a black ground, what comes in through
 /// the top leaves again through the top or is absorbed by the ground.
+fn assert_energy_is_conserved(depth: Vec3, zenith_deg: f32, paths: u32) {
+    let atmosphere = thin_conservative_shell(depth);
+    let black = Vec3::ZERO;
+    let to_light = sun_at_zenith_angle(zenith_deg);
+    let incident = to_light.z;
+    let top = Vec3::Z * atmosphere.top_radius;
+    let ground = Vec3::Z * atmosphere.planet_radius;
+
+    let (up, up_error) = trace_irradiance(&atmosphere, black, top, -Vec3::Z, to_light, paths, 1);
+    let (sky, sky_error) = trace_sky_irradiance(&atmosphere, black, ground, to_light, paths, 2);
+    let direct = incident * trace_transmittance(&atmosphere, ground, to_light);
+
+    // The direct beam through a plane-parallel layer: Beer-Lambert along
+    // the slant path (the curvature shortens it by about 1e-4 here).
+    let beer = incident * (-depth / incident).exp();
+    for c in 0..3 {
+        assert!(
+            (direct[c] - beer[c]).abs() <= 5e-4 * beer[c] + 1e-7,
+            "depth {depth}, zenith {zenith_deg}°, channel {c}: direct {} vs Beer-Lambert {}",
+            direct[c],
+            beer[c]
+        );
+        let total = up[c] + sky[c] + direct[c];
+        let error = (up_error[c].powi(2) + sky_error[c].powi(2)).sqrt();
+        assert!(
+            (total - incident).abs() <= 4.0 * error + 2e-3 * incident,
+            "depth {depth}, zenith {zenith_deg}°, channel {c}: up {} + sky {} + direct {} \
+             = {total}, incident {incident} (± {error})",
+            up[c],
+            sky[c],
+            direct[c]
+        );
+        // Every part carries a real share of the light.
+        assert!(up[c] > 0.02 && sky[c] > 0.02, "channel {c}: {up} {sky}");
+    }
+}
+
 #[test]
 fn a_conservative_layer_over_a_black_ground_conserves_energy() {
-    const PATHS: u32 = 4_000;
-    let atmosphere = thin_conservative_shell();
-    let black = Vec3::ZERO;
-    for zenith_deg in [0.0, 60.0] {
-        let to_light = sun_at_zenith_angle(zenith_deg);
-        let incident = to_light.z;
-        let top = Vec3::Z * atmosphere.top_radius;
-        let ground = Vec3::Z * atmosphere.planet_radius;
+    let depth = Vec3::new(0.3, 0.9, 2.5);
+    assert_energy_is_conserved(depth, 0.0, 4_000);
+    assert_energy_is_conserved(depth, 60.0, 4_000);
+}
 
-        let (up, up_error) =
-            trace_irradiance(&atmosphere, black, top, -Vec3::Z, to_light, PATHS, 1);
-        let (sky, sky_error) = trace_sky_irradiance(&atmosphere, black, ground, to_light, PATHS, 2);
-        let direct = incident * trace_transmittance(&atmosphere, ground, to_light);
-
-        // The direct beam through a plane-parallel layer: Beer-Lambert along
-        // the slant path (the curvature shortens it by about 1e-4 here).
-        let vertical_depth = atmosphere.rayleigh_scattering * atmosphere.rayleigh_scale_height
-            + atmosphere.mie_extinction * atmosphere.mie_scale_height;
-        let beer = incident * (-vertical_depth / incident).exp();
-        for c in 0..3 {
-            assert!(
-                (direct[c] - beer[c]).abs() <= 5e-4 * beer[c] + 1e-7,
-                "zenith {zenith_deg}°, channel {c}: direct {} vs Beer-Lambert {}",
-                direct[c],
-                beer[c]
-            );
-            let total = up[c] + sky[c] + direct[c];
-            let error = (up_error[c].powi(2) + sky_error[c].powi(2)).sqrt();
-            assert!(
-                (total - incident).abs() <= 4.0 * error + 2e-3 * incident,
-                "zenith {zenith_deg}°, channel {c}: up {} + sky {} + direct {} = {total}, \
-                 incident {incident} (± {error})",
-                up[c],
-                sky[c],
-                direct[c]
-            );
-            // Every part carries a real share of the light.
-            assert!(up[c] > 0.02 && sky[c] > 0.02, "channel {c}: {up} {sky}");
-        }
-    }
+/// Light that diffuses through tens of mean free paths, as in Venus's
+/// clouds, is conserved too.
+#[test]
+fn a_thick_conservative_layer_conserves_energy() {
+    assert_energy_is_conserved(Vec3::new(5.0, 12.0, 30.0), 30.0, 2_000);
 }
 
 #[test]
