@@ -386,7 +386,14 @@ impl LightColours {
             let target = Arc::make_mut(&mut self.sunlight);
             fill(target, vertices, Vec3::ONE, &stale, written, sunlight);
             let target = Arc::make_mut(&mut self.skylight);
-            fill(target, vertices, Vec3::ZERO, &stale, written, &ground.skylight);
+            fill(
+                target,
+                vertices,
+                Vec3::ZERO,
+                &stale,
+                written,
+                &ground.skylight,
+            );
         }
         self.revision = next_revision();
     }

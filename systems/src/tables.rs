@@ -40,9 +40,7 @@ impl std::str::FromStr for Orders {
         match text {
             "single" => Ok(Orders::Single),
             "all" => Ok(Orders::All),
-            other => Err(format!(
-                "orders must be `single` or `all`, not `{other}`"
-            )),
+            other => Err(format!("orders must be `single` or `all`, not `{other}`")),
         }
     }
 }
@@ -147,7 +145,10 @@ pub fn rebuild_lookup_tables(
         timings.tables_built += 1;
         match tables {
             Ok(tables) => {
-                commands.entity(entity).insert(tables).remove::<TableError>();
+                commands
+                    .entity(entity)
+                    .insert(tables)
+                    .remove::<TableError>();
             }
             Err(error) => {
                 commands

@@ -454,8 +454,7 @@ fn radiance_applies_both_phase_functions_and_adds_the_higher_orders() {
     let light = Vec3::new(0.6, 0.8, 0.0);
     let got = s.radiance(view, light, 0.8, Vec3::splat(2.0));
     // The higher orders come with their phase applied.
-    let want = 2.0
-        * (s.rayleigh * rayleigh_phase(0.6) + s.mie * mie_phase(0.6, 0.8) + s.multiple);
+    let want = 2.0 * (s.rayleigh * rayleigh_phase(0.6) + s.mie * mie_phase(0.6, 0.8) + s.multiple);
     assert!((got - want).abs().max_element() < 1e-6, "{got} vs {want}");
 }
 

@@ -6,10 +6,11 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use super::multiple::MultipleScatteringTable;
 use super::parameters::Atmosphere;
 use super::path_tracer::{TracedScattering, trace_segment};
 use super::reference::scatter_reference;
-use super::scatter::{Scattering, scatter};
+use super::scatter::{Scattering, scatter, scatter_all_orders};
 use super::table::OpticalDepthTable;
 
 /// Every preset the accuracy is measured on, by name: the two thin ones
@@ -354,6 +355,30 @@ pub fn single_scattering_errors(
                 let single = scatter(atmosphere, table, camera, vertex, to_light, samples);
                 let dir = (vertex - camera).normalize();
                 single.radiance(dir, to_light, atmosphere.mie_g, Vec3::ONE)
+            })
+            .collect()
+    })
+}
+
+/// [`total_radiance_errors`] of every order: [`scatter_all_orders`] with
+/// `table`, `ms` and `samples`, its phase functions applied. `ms` must have
+/// been built for the views' ground albedo.
+pub fn all_orders_errors(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    ms: &MultipleScatteringTable,
+    samples: u32,
+    views: &[TracedView],
+) -> RadianceErrors {
+    total_radiance_errors(views, |view| {
+        view.vertices
+            .iter()
+            .map(|&vertex| {
+                let (camera, to_light) = (view.camera, view.to_light);
+                let all =
+                    scatter_all_orders(atmosphere, table, ms, camera, vertex, to_light, samples);
+                let dir = (vertex - camera).normalize();
+                all.radiance(dir, to_light, atmosphere.mie_g, Vec3::ONE)
             })
             .collect()
     })

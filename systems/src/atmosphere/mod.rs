@@ -28,7 +28,9 @@ pub use path_tracer::{
     trace_transmittance,
 };
 pub use phase::{mie_phase, rayleigh_phase};
-pub use reference::{REFERENCE_RESOLUTION, scatter_reference, scatter_reference_at};
+pub use reference::{
+    REFERENCE_RESOLUTION, scatter_all_orders_reference, scatter_reference, scatter_reference_at,
+};
 pub use scatter::{
     DEFAULT_SAMPLES, Scattering, scatter, scatter_all_orders, scatter_all_orders_many,
     scatter_many, sky_irradiance, sky_irradiance_many, transmittance_many,

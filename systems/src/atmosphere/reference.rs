@@ -1,10 +1,13 @@
 //! The brute-force single-scattering integral, with no lookup table: the
-//! yardstick for the table path. Everything runs in f64, and the nodes of
+//! yardstick for the table path; and with the higher orders of a
+//! multiple-scattering table integrated just as finely, the yardstick for
+//! the vertex path's quadrature of every order. Everything runs in f64, and the nodes of
 //! both the outer (view) and inner (light) integrals crowd toward the lowest
 //! point of each stretch of ray, where the density peaks.
 
 use glam::{DVec3, Vec3};
 
+use super::multiple::{MultipleScatteringTable, mie_first_moment};
 use super::parameters::Atmosphere;
 use super::scatter::{OPAQUE_DEPTH, Scattering};
 use super::table::OzoneLayer;
@@ -33,6 +36,41 @@ pub fn scatter_reference_at(
     to_light: Vec3,
     resolution: usize,
 ) -> Scattering {
+    integrate(atmosphere, None, camera, vertex, to_light, resolution)
+}
+
+/// [`scatter_reference`] with [`Scattering::multiple`]: the higher orders
+/// that `ms` gives at each node, scattered toward the camera, integrated on
+/// the same fine nodes in f64 (the planet's shadow included, where the
+/// sky's light still reaches). It checks the quadrature of
+/// [`scatter_all_orders`](super::scatter_all_orders), not the table, which
+/// the path tracer checks.
+pub fn scatter_all_orders_reference(
+    atmosphere: &Atmosphere,
+    ms: &MultipleScatteringTable,
+    camera: Vec3,
+    vertex: Vec3,
+    to_light: Vec3,
+) -> Scattering {
+    integrate(
+        atmosphere,
+        Some(ms),
+        camera,
+        vertex,
+        to_light,
+        REFERENCE_RESOLUTION,
+    )
+}
+
+fn integrate(
+    atmosphere: &Atmosphere,
+    ms: Option<&MultipleScatteringTable>,
+    camera: Vec3,
+    vertex: Vec3,
+    to_light: Vec3,
+    resolution: usize,
+) -> Scattering {
+    let mie_dipole = f64::from(mie_first_moment(atmosphere.mie_g));
     let model = Model::new(atmosphere);
     let ground = model.planet_radius;
     let camera = camera.as_dvec3();
@@ -85,6 +123,7 @@ pub fn scatter_reference_at(
     let mut depth = DVec3::ZERO;
     let mut rayleigh = DVec3::ZERO;
     let mut mie = DVec3::ZERO;
+    let mut multiple = DVec3::ZERO;
     for stretch in cuts.windows(2).rev() {
         let (near, far) = (stretch[0], stretch[1]);
         let low_at_far = (vertex + w * far).length() < (vertex + w * near).length();
@@ -105,7 +144,8 @@ pub fn scatter_reference_at(
         let dark =
             light == DVec3::ZERO || in_shadow(vertex + w * (0.5 * (near + far)), light, ground);
         let mut previous_t = far;
-        let (mut stretch_r, mut stretch_m) = (DVec3::ZERO, DVec3::ZERO);
+        let (mut stretch_r, mut stretch_m, mut stretch_ms) =
+            (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
         for i in 0..=n {
             let u = u_at(i);
             let t = t_of(u);
@@ -133,9 +173,14 @@ pub fn scatter_reference_at(
             let weight = simpson * jacobian / (3.0 * n as f64);
             stretch_r += attenuation * densities.x * weight;
             stretch_m += attenuation * densities.y * weight;
+            if let Some(ms) = ms {
+                let source = model.higher_orders(ms, point, w, light, densities, mie_dipole);
+                stretch_ms += (-model.depth(depth)).exp() * source * weight;
+            }
         }
         rayleigh += stretch_r;
         mie += stretch_m;
+        multiple += stretch_ms;
     }
     // Out to the part of the segment outside the atmosphere, nothing changes.
     Scattering {
@@ -146,7 +191,11 @@ pub fn scatter_reference_at(
         } else {
             (-model.depth(depth)).exp().as_vec3()
         },
-        multiple: Vec3::ZERO,
+        multiple: if light == DVec3::ZERO {
+            Vec3::ZERO
+        } else {
+            multiple.as_vec3()
+        },
     }
 }
 
@@ -223,6 +272,30 @@ impl Model {
             (-h / self.mie_height).exp(),
             self.atmosphere.ozone_density_f64(h),
         )
+    }
+
+    /// The light of the higher orders that leaves `point` toward the unit
+    /// vector `toward_camera`, per metre of path (1/(m sr), RGB): the field
+    /// `ms` gives there scattered once more, Rayleigh by its mean, Mie by
+    /// its mean and dipole.
+    fn higher_orders(
+        &self,
+        ms: &MultipleScatteringTable,
+        point: DVec3,
+        toward_camera: DVec3,
+        light: DVec3,
+        densities: DVec3,
+        mie_dipole: f64,
+    ) -> DVec3 {
+        let up = point.normalize();
+        let mu_light = up.dot(light);
+        let field = ms.at(point.length() as f32, mu_light as f32);
+        let view_up = up.dot(toward_camera);
+        let sin_light = (1.0 - mu_light * mu_light).max(1e-12).sqrt();
+        let view_sun = (toward_camera.dot(light) - mu_light * view_up) / sin_light;
+        let mean = field.mean.as_dvec3();
+        let dipole = field.up.as_dvec3() * view_up + field.sun.as_dvec3() * view_sun;
+        self.rayleigh * mean * densities.x + self.mie * (mean - dipole * mie_dipole) * densities.y
     }
 
     /// Optical depth (RGB) of Rayleigh, Mie and ozone optical lengths (metres).

@@ -619,12 +619,14 @@ impl View {
                 .times(self.rayleigh_scattering)
                 .scale(density_r)
                 .add(mie_field.times(self.mie_scattering).scale(density_m));
-            sum = sum.add(Lanes3 {
-                x: source.x * camera.x,
-                y: source.y * camera.y,
-                z: source.z * camera.z,
-            }
-            .scale(weight));
+            sum = sum.add(
+                Lanes3 {
+                    x: source.x * camera.x,
+                    y: source.y * camera.y,
+                    z: source.z * camera.z,
+                }
+                .scale(weight),
+            );
         }
         sum
     }
