@@ -1,4 +1,5 @@
-//! Table build time, vertex colours per second on one core and on all, the
+//! Table build time, vertex colours per second on one core and on all (single
+//! scattering, and every order beside it), the
 //! reference's cost per vertex, and the error against the reference; after
 //! criterion's own report it prints the whole as Markdown tables, with the
 //! speeds for every instruction set the CPU has.
@@ -11,8 +12,8 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
 use orrery_systems::atmosphere::accuracy::{ErrorStats, presets, scatter_errors, standard_views};
 use orrery_systems::atmosphere::{
-    Atmosphere, InstructionSet, OpticalDepthTable, Scattering, TableLayout, scatter_many,
-    scatter_reference,
+    Atmosphere, InstructionSet, MultipleScatteringTable, OpticalDepthTable, Scattering,
+    TableLayout, scatter_all_orders_many, scatter_many, scatter_reference,
 };
 
 const LAYOUTS: [TableLayout; 2] = [TableLayout::Horizon, TableLayout::Uniform];
@@ -56,15 +57,26 @@ fn single_thread() -> rayon::ThreadPool {
         .expect("a one-thread pool")
 }
 
+/// Single scattering without `ms`, every order with it.
 fn colour_all(
     atmosphere: &Atmosphere,
     table: &OpticalDepthTable,
+    ms: Option<&MultipleScatteringTable>,
     samples: u32,
     vertices: &[Vec3],
     out: &mut [Scattering],
 ) {
     let (camera, to_light) = orbit(atmosphere);
-    scatter_many(atmosphere, table, camera, to_light, samples, vertices, out);
+    match ms {
+        None => scatter_many(atmosphere, table, camera, to_light, samples, vertices, out),
+        Some(ms) => scatter_all_orders_many(
+            atmosphere, table, ms, camera, to_light, samples, vertices, out,
+        ),
+    }
+}
+
+fn earth_ms() -> MultipleScatteringTable {
+    MultipleScatteringTable::new(&Atmosphere::earth(), Vec3::splat(0.3)).unwrap()
 }
 
 fn bench(c: &mut Criterion) {
@@ -87,17 +99,25 @@ fn bench(c: &mut Criterion) {
     let vertices = body_vertices(&earth);
     let mut out = vec![Scattering::NONE; vertices.len()];
     let one = single_thread();
-    let mut group = c.benchmark_group("scatter_many");
-    group.throughput(Throughput::Elements(vertices.len() as u64));
-    for samples in SAMPLES {
-        group.bench_function(BenchmarkId::new("all_cores", samples), |b| {
-            b.iter(|| colour_all(&earth, &table, samples, &vertices, &mut out))
-        });
-        group.bench_function(BenchmarkId::new("one_core", samples), |b| {
-            b.iter(|| one.install(|| colour_all(&earth, &table, samples, &vertices, &mut out)))
-        });
+    let ms = earth_ms();
+    for (name, ms) in [
+        ("scatter_many", None),
+        ("scatter_all_orders_many", Some(&ms)),
+    ] {
+        let mut group = c.benchmark_group(name);
+        group.throughput(Throughput::Elements(vertices.len() as u64));
+        for samples in SAMPLES {
+            group.bench_function(BenchmarkId::new("all_cores", samples), |b| {
+                b.iter(|| colour_all(&earth, &table, ms, samples, &vertices, &mut out))
+            });
+            group.bench_function(BenchmarkId::new("one_core", samples), |b| {
+                b.iter(|| {
+                    one.install(|| colour_all(&earth, &table, ms, samples, &vertices, &mut out))
+                })
+            });
+        }
+        group.finish();
     }
-    group.finish();
 
     let (camera, to_light) = orbit(&earth);
     c.bench_function("reference_per_vertex", |b| {
@@ -144,22 +164,22 @@ fn print_summary() {
     let vertices = body_vertices(&earth);
     let mut out = vec![Scattering::NONE; vertices.len()];
     let one = single_thread();
+    let ms = earth_ms();
     println!(
-        "\n| samples | instructions | vertex colours/s, 1 core | all {} cores |\n| --- | --- | --- | --- |",
+        "\n| samples | instructions | orders | vertex colours/s, 1 core | all {} cores |\n| --- | --- | --- | --- | --- |",
         rayon::current_num_threads()
     );
     for samples in SAMPLES {
         for set in InstructionSet::supported() {
-            let rate = |seconds: f64| vertices.len() as f64 / seconds / 1e6;
-            let single = rate(seconds_per_call(|| {
-                one.install(|| {
-                    set.limit(|| colour_all(&earth, &table, samples, &vertices, &mut out))
-                })
-            }));
-            let all = rate(set.limit(|| {
-                seconds_per_call(|| colour_all(&earth, &table, samples, &vertices, &mut out))
-            }));
-            println!("| {samples} | {set:?} | {single:.1} M | {all:.1} M |");
+            for (orders, ms) in [("single", None), ("all", Some(&ms))] {
+                let rate = |seconds: f64| vertices.len() as f64 / seconds / 1e6;
+                let colour = |out: &mut [Scattering]| {
+                    set.limit(|| colour_all(&earth, &table, ms, samples, &vertices, out))
+                };
+                let single = rate(seconds_per_call(|| one.install(|| colour(&mut out))));
+                let all = rate(seconds_per_call(|| colour(&mut out)));
+                println!("| {samples} | {set:?} | {orders} | {single:.1} M | {all:.1} M |");
+            }
         }
     }
 

@@ -194,7 +194,8 @@ fn integrate(
         multiple: if light == DVec3::ZERO {
             Vec3::ZERO
         } else {
-            multiple.as_vec3()
+            // Cut at zero as the vertex path cuts it.
+            multiple.max(DVec3::ZERO).as_vec3()
         },
     }
 }

@@ -628,7 +628,16 @@ impl View {
                 .scale(weight),
             );
         }
-        sum
+        // The two-term expansion of a strongly peaked field (dust seen away
+        // from the sun) can dip below zero at a node; the sum is cut at
+        // zero rather than each node, which would put a kink in the
+        // integrand that few nodes cannot follow.
+        let zero = Lanes::splat(0.0);
+        Lanes3 {
+            x: sum.x.max(zero),
+            y: sum.y.max(zero),
+            z: sum.z.max(zero),
+        }
     }
 
     /// The camera's optical depth (the mean of RGB) at the perigee and at
