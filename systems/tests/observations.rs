@@ -176,7 +176,8 @@ fn the_earth_s_zenith_is_blue_at_sunset() {
     )
     .sky(Vec3::Z, sunset);
     println!("the Earth's zenith at sunset: {zenith}, without ozone {no_ozone}");
-    assert!(zenith.z > zenith.y && zenith.y > zenith.x, "blue: {zenith}");
+    // The ozone takes most from the green, so the blue leads both others.
+    assert!(zenith.z > 1.5 * zenith.x.max(zenith.y), "blue: {zenith}");
     assert!(
         zenith.z / zenith.x > no_ozone.z / no_ozone.x,
         "ozone makes it bluer: {zenith} vs {no_ozone}"
