@@ -7,7 +7,7 @@ use orrery_systems::atmosphere::accuracy::{
     ErrorStats, all_orders_errors, presets, standard_views, traced_noise, traced_views,
 };
 use orrery_systems::atmosphere::{
-    Atmosphere, MultipleScatteringTable, OpticalDepthTable, Scattering, scatter,
+    Atmosphere, InstructionSet, MultipleScatteringTable, OpticalDepthTable, Scattering, scatter,
     scatter_all_orders, scatter_all_orders_many, scatter_all_orders_reference, sky_irradiance,
     trace_sky_irradiance,
 };
@@ -42,6 +42,46 @@ fn the_single_part_is_exactly_scatter_s() {
                 (single.rayleigh, single.mie, single.transmittance),
             );
             assert_eq!(single.multiple, Vec3::ZERO);
+        }
+    }
+}
+
+/// A batch whose lanes all miss the planet's shadow shares its nodes between
+/// the orders; one with a lane in the shadow integrates the higher orders
+/// on nodes of their own. Either way a vertex gets the same colour to the
+/// bit, alone or among any neighbours, on every instruction set.
+#[test]
+fn a_vertex_alone_equals_its_batch_whatever_its_neighbours() {
+    for (name, atmosphere) in presets() {
+        let (table, ms) = tables(&atmosphere, BRIGHT_GROUND);
+        for view in standard_views(&atmosphere, 12) {
+            for set in InstructionSet::supported() {
+                set.limit(|| {
+                    let mut many = vec![Scattering::NONE; view.vertices.len()];
+                    scatter_all_orders_many(
+                        &atmosphere,
+                        &table,
+                        &ms,
+                        view.camera,
+                        view.to_light,
+                        4,
+                        &view.vertices,
+                        &mut many,
+                    );
+                    for (&vertex, batched) in view.vertices.iter().zip(&many) {
+                        let alone = scatter_all_orders(
+                            &atmosphere,
+                            &table,
+                            &ms,
+                            view.camera,
+                            vertex,
+                            view.to_light,
+                            4,
+                        );
+                        assert_eq!(&alone, batched, "{name}, {set:?}, vertex {vertex}");
+                    }
+                });
+            }
         }
     }
 }

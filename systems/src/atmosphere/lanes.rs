@@ -349,6 +349,16 @@ impl<const N: usize> Lanes3<N> {
         }
     }
 
+    /// Each component times the same component of `o`.
+    #[inline(always)]
+    pub fn times_lanes(self, o: Self) -> Self {
+        Self {
+            x: self.x * o.x,
+            y: self.y * o.y,
+            z: self.z * o.z,
+        }
+    }
+
     /// `a` where the mask is set, else `b`.
     #[inline(always)]
     pub fn select(mask: Mask<N>, a: Self, b: Self) -> Self {

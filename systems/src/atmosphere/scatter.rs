@@ -38,7 +38,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet, Instructions};
-use super::lanes::{Lanes, Lanes3, Mask, any, each, store_rows};
+use super::lanes::{Lanes, Lanes3, Mask, all, any, each, store_rows};
 use super::multiple::{MultipleScatteringTable, mie_first_moment};
 use super::nodes::{Nodes, Rules, pieces, placement_height};
 use super::parameters::Atmosphere;
@@ -546,10 +546,14 @@ impl View {
             self.placement_height,
         );
         let nodes = Nodes::new(lit_pieces, self.nodes, &self.rules);
-        let columns = self.columns::<N, S>(table, &segment, &vertex, light, &nodes);
+        // Without a shadow's gap in any lane the lit nodes cover the whole
+        // segment, so the higher orders share them, and their lookups.
+        let no_gap = all(&segment.t_camera.le(cuts.gap_lo));
+        let fused = ms.filter(|_| no_gap);
+        let (columns, fused_multiple) =
+            self.columns::<N, S>(table, fused, &segment, &vertex, light, &nodes);
         let multiple = match ms {
-            None => Lanes3::splat(Vec3::ZERO),
-            Some(ms) => {
+            Some(ms) if !no_gap => {
                 // The sky's light reaches into the planet's shadow too, so
                 // the higher orders take the whole segment, cut only at the
                 // perigee.
@@ -569,6 +573,7 @@ impl View {
                 let nodes = Nodes::new(whole_pieces, self.nodes, &self.rules);
                 self.higher_orders::<N, S>(table, ms, &segment, &vertex, light, &nodes)
             }
+            _ => fused_multiple,
         };
         self.store::<N, S>(&segment, columns, multiple, transmittance, out);
     }
@@ -588,56 +593,60 @@ impl View {
         nodes: &Nodes<N>,
     ) -> Lanes3<N> {
         let line = &segment.line;
-        // toward the camera, as the scattered light leaves each node
-        let toward_camera = segment.direction;
-        let view_light = toward_camera.dot(light);
         let mut sum = Lanes3::splat(Vec3::ZERO);
         for node in 0..self.nodes {
             let (t, weight) = nodes.place::<S>(node);
             let r = line.radius_at(t);
-            let point = vertex.add(toward_camera.scale(t));
+            let point = vertex.add(segment.direction.scale(t));
             let height = table.height_lanes(r);
             let mu_light = point.dot(light) * height.inverse_radius;
-            let view_up = point.dot(toward_camera) * height.inverse_radius;
-            // The view's component along the horizontal toward the light.
-            let sin_light = (-(mu_light * mu_light) + 1.0)
-                .max(Lanes::splat(1e-12))
-                .sqrt();
-            let view_sun = (view_light - mu_light * view_up) / sin_light;
-            let field = ms.lookup_lanes::<N, S>(r, mu_light);
             let camera = self
                 .depth_from_camera(line, line.lengths::<S>(table, t, &height))
                 .exp_neg::<S>();
-            let above = (r - self.planet_radius).max(Lanes::splat(0.0));
-            let density_r = (above * self.inverse_scale_heights[0]).exp::<S>();
-            let density_m = (above * self.inverse_scale_heights[1]).exp::<S>();
-            // Rayleigh sees only the mean; the phase's dipole turns Mie's.
-            let dipole = field.up.scale(view_up).add(field.sun.scale(view_sun));
-            let mie_field = field.mean.sub(dipole.scale(Lanes::splat(self.mie_dipole)));
-            let source = field
-                .mean
-                .times(self.rayleigh_scattering)
-                .scale(density_r)
-                .add(mie_field.times(self.mie_scattering).scale(density_m));
-            sum = sum.add(
-                Lanes3 {
-                    x: source.x * camera.x,
-                    y: source.y * camera.y,
-                    z: source.z * camera.z,
-                }
-                .scale(weight),
+            let source = self.higher_order_source::<N, S>(
+                ms,
+                segment,
+                light,
+                (r, &point, height.inverse_radius, mu_light),
             );
+            sum = sum.add(source.times_lanes(camera).scale(weight));
         }
-        // The two-term expansion of a strongly peaked field (dust seen away
-        // from the sun) can dip below zero at a node; the sum is cut at
-        // zero rather than each node, which would put a kink in the
-        // integrand that few nodes cannot follow.
-        let zero = Lanes::splat(0.0);
-        Lanes3 {
-            x: sum.x.max(zero),
-            y: sum.y.max(zero),
-            z: sum.z.max(zero),
-        }
+        non_negative(sum)
+    }
+
+    /// The light of the higher orders that leaves a point toward the camera
+    /// per metre of path (1/(m sr), RGB, for unit irradiance): the field `ms`
+    /// gives there scattered once more, Rayleigh by its mean, Mie by its
+    /// mean and dipole. The point is its radius (metres), its position, the
+    /// inverse of its radius and the light's zenith cosine there.
+    #[inline(always)]
+    fn higher_order_source<const N: usize, S: Instructions>(
+        &self,
+        ms: &MultipleScatteringTable,
+        segment: &Segment<N>,
+        light: Lanes3<N>,
+        (r, point, inverse_radius, mu_light): (Lanes<N>, &Lanes3<N>, Lanes<N>, Lanes<N>),
+    ) -> Lanes3<N> {
+        // toward the camera, as the scattered light leaves the point
+        let toward_camera = segment.direction;
+        let view_up = point.dot(toward_camera) * inverse_radius;
+        // The view's component along the horizontal toward the light.
+        let sin_light = (-(mu_light * mu_light) + 1.0)
+            .max(Lanes::splat(1e-12))
+            .sqrt();
+        let view_sun = (toward_camera.dot(light) - mu_light * view_up) / sin_light;
+        let field = ms.lookup_lanes::<N, S>(r, mu_light);
+        let above = (r - self.planet_radius).max(Lanes::splat(0.0));
+        let density_r = (above * self.inverse_scale_heights[0]).exp::<S>();
+        let density_m = (above * self.inverse_scale_heights[1]).exp::<S>();
+        // Rayleigh sees only the mean; the phase's dipole turns Mie's.
+        let dipole = field.up.scale(view_up).add(field.sun.scale(view_sun));
+        let mie_field = field.mean.sub(dipole.scale(Lanes::splat(self.mie_dipole)));
+        field
+            .mean
+            .times(self.rayleigh_scattering)
+            .scale(density_r)
+            .add(mie_field.times(self.mie_scattering).scale(density_m))
     }
 
     /// The camera's optical depth (the mean of RGB) at the perigee and at
@@ -679,19 +688,23 @@ impl View {
 
     /// The quadrature over the nodes: the Rayleigh and Mie columns,
     /// `integral(rho T ds)` (metres, RGB), with T the transmittance along
-    /// the light's path and the camera's.
+    /// the light's path and the camera's; and with `ms`, on nodes that cover
+    /// the whole segment, the higher orders as [`Self::higher_orders`] sums
+    /// them (zero without).
     #[inline(always)]
     fn columns<const N: usize, S: Instructions>(
         &self,
         table: &OpticalDepthTable,
+        ms: Option<&MultipleScatteringTable>,
         segment: &Segment<N>,
         vertex: &Lanes3<N>,
         light: Lanes3<N>,
         nodes: &Nodes<N>,
-    ) -> [Lanes3<N>; 2] {
+    ) -> ([Lanes3<N>; 2], Lanes3<N>) {
         let line = &segment.line;
         let mut column_r = Lanes3::splat(Vec3::ZERO);
         let mut column_m = column_r;
+        let mut multiple = column_r;
         for node in 0..self.nodes {
             let (t, weight) = nodes.place::<S>(node);
             let r = line.radius_at(t);
@@ -701,15 +714,26 @@ impl View {
             let mu_light = point.dot(light) * height.inverse_radius;
             let ([density_r, light_r, density_m, light_m], light_o) =
                 table.lookup_with_ozone::<N, 4, S>(&height, mu_light, [0, 1, 2, 3]);
-            let tau = self
-                .optical_depth([light_r, light_m, light_o])
-                .add(self.depth_from_camera(line, line.lengths::<S>(table, t, &height)));
-            let attenuation = tau.exp_neg::<S>();
+            let to_light = self.optical_depth([light_r, light_m, light_o]);
+            let to_camera = self.depth_from_camera(line, line.lengths::<S>(table, t, &height));
+            // One exponential of the sum, as without `ms`, so that the
+            // single scattering is the same to the bit either way.
+            let attenuation = to_light.add(to_camera).exp_neg::<S>();
+            if let Some(ms) = ms {
+                let camera = to_camera.exp_neg::<S>();
+                let source = self.higher_order_source::<N, S>(
+                    ms,
+                    segment,
+                    light,
+                    (r, &point, height.inverse_radius, mu_light),
+                );
+                multiple = multiple.add(source.times_lanes(camera).scale(weight));
+            }
             // The seed's shadow skip is implicit: channels 0 and 2 are zero there.
             column_r = column_r.add(attenuation.scale(density_r * weight));
             column_m = column_m.add(attenuation.scale(density_m * weight));
         }
-        [column_r, column_m]
+        ([column_r, column_m], non_negative(multiple))
     }
 
     /// Writes the colours of the segments into `out`, at most N: the
@@ -752,6 +776,20 @@ impl View {
             multiple.z,
         ];
         store_rows::<S, N, 12>(&channels, bytemuck::cast_slice_mut::<_, [f32; 12]>(out));
+    }
+}
+
+/// `sum` cut at zero: the two-term expansion of a strongly peaked field
+/// (dust seen away from the sun) can dip below zero at a node, so the sum
+/// is cut rather than each node, which would put a kink in the integrand
+/// that few nodes cannot follow.
+#[inline(always)]
+fn non_negative<const N: usize>(sum: Lanes3<N>) -> Lanes3<N> {
+    let zero = Lanes::splat(0.0);
+    Lanes3 {
+        x: sum.x.max(zero),
+        y: sum.y.max(zero),
+        z: sum.z.max(zero),
     }
 }
 
