@@ -51,20 +51,46 @@ type Texel = [f32; CHANNELS];
 /// `1 + c` times it.
 const MU_CROWDING: f32 = 1.5;
 
-/// Zenith-angle nodes of the direction quadrature: Gauss-Legendre in the
-/// cosine on the sky above the horizontal, on the sky below it down to the
-/// ground's horizon, and on the ground, so that no rule straddles a
-/// discontinuity of the field.
-const SKY_NODES: usize = 6;
-const LIMB_NODES: usize = 3;
-const GROUND_NODES: usize = 3;
-/// Azimuth nodes over a half turn (the field is symmetric about the plane of
-/// the vertical and the light); the midpoint rule is exact for the low
-/// harmonics of a smooth periodic field.
-const AZIMUTH_NODES: usize = 6;
-/// Nodes along each ray, spread evenly in the transmittance of its clearest
-/// channel (see [`Column::ray`]).
-const RAY_NODES: usize = 16;
+/// How finely one pass samples the directions from a texel and the rays
+/// along them.
+#[derive(Clone, Copy)]
+struct Quadrature {
+    /// Zenith-angle nodes: Gauss-Legendre in the cosine on the sky above
+    /// the horizontal, on the sky below it down to the ground's horizon,
+    /// and on the ground, so that no rule straddles a discontinuity of the
+    /// field.
+    sky: usize,
+    limb: usize,
+    ground: usize,
+    /// Azimuth nodes over a half turn (the field is symmetric about the
+    /// plane of the vertical and the light); the midpoint rule is exact for
+    /// the low harmonics of a smooth periodic field.
+    azimuths: usize,
+    /// Nodes along each ray, spread evenly in the transmittance of its
+    /// clearest channel (see [`Column::ray`]).
+    ray_nodes: usize,
+}
+
+/// The first order, whose source is the sunlight with its sharp phase
+/// functions and the planet's shadow.
+const FIRST_ORDER: Quadrature = Quadrature {
+    sky: 6,
+    limb: 3,
+    ground: 3,
+    azimuths: 6,
+    ray_nodes: 16,
+};
+
+/// The step from one order to the next, whose source is the smooth field
+/// of the orders before it: mean and dipole only.
+const LATER_ORDERS: Quadrature = Quadrature {
+    sky: 6,
+    limb: 3,
+    ground: 3,
+    azimuths: 6,
+    ray_nodes: 16,
+};
+
 /// Intervals of the fine profile each ray's nodes are placed on.
 const PROFILE_STEPS: usize = 128;
 /// Share of each ray's node placement spread evenly in distance rather than
@@ -511,24 +537,31 @@ struct Column {
     /// metres
     radius: f64,
     rays: Vec<Ray>,
+    /// azimuth nodes over a half turn, per ray
+    azimuths: usize,
 }
 
 impl Column {
-    fn new(build: &Build, radius: f64) -> Self {
+    fn new(build: &Build, radius: f64, quadrature: Quadrature) -> Self {
         let medium = &build.medium;
         let horizon = medium.horizon(radius);
         let mut rays = Vec::new();
         for (from, to, nodes) in [
-            (0.0, 1.0, SKY_NODES),
-            (horizon, 0.0, LIMB_NODES),
-            (-1.0, horizon, GROUND_NODES),
+            (0.0, 1.0, quadrature.sky),
+            (horizon, 0.0, quadrature.limb),
+            (-1.0, horizon, quadrature.ground),
         ] {
             for (u, w) in gauss_legendre(nodes) {
                 let mu = from + (to - from) * u;
-                rays.push(Self::ray(build, radius, mu, (to - from) * w));
+                let weight = (to - from) * w;
+                rays.push(Self::ray(build, radius, mu, weight, quadrature.ray_nodes));
             }
         }
-        Self { radius, rays }
+        Self {
+            radius,
+            rays,
+            azimuths: quadrature.azimuths,
+        }
     }
 
     /// The ray from radius `r` whose direction has cosine `mu` with the
@@ -539,7 +572,7 @@ impl Column {
     /// channel with the least extinction and `e` a tenth of `s`'s range:
     /// each node carries about the same share of the light the ray gathers,
     /// however thick the air, and some go evenly over the whole ray.
-    fn ray(build: &Build, r: f64, mu: f64, weight: f64) -> Ray {
+    fn ray(build: &Build, r: f64, mu: f64, weight: f64, nodes: usize) -> Ray {
         let medium = &build.medium;
         let sin = (1.0 - mu * mu).max(0.0).sqrt();
         let ground = medium.to_ground(r, mu);
@@ -548,7 +581,7 @@ impl Column {
             cos: mu as f32,
             sin: sin as f32,
             weight: weight as f32,
-            nodes: Vec::with_capacity(RAY_NODES),
+            nodes: Vec::with_capacity(nodes),
             ground: None,
         };
         let clearest = build.clearest;
@@ -574,10 +607,11 @@ impl Column {
             1.0 - (-depth[clearest]).exp() + even * t / length.max(f64::MIN_POSITIVE)
         };
         let s_total = s(length, &depth);
+        let mut caught = [0.0f64; 3];
         if length > 0.0 {
             let mut i = 0;
-            for k in 0..RAY_NODES {
-                let target = (k as f64 + 0.5) / RAY_NODES as f64 * s_total;
+            for k in 0..nodes {
+                let target = (k as f64 + 0.5) / nodes as f64 * s_total;
                 while i + 1 < PROFILE_STEPS && s(profile[i + 1].0, &profile[i + 1].1) < target {
                     i += 1;
                 }
@@ -591,9 +625,31 @@ impl Column {
                 };
                 let t = t0 + (t1 - t0) * f;
                 let depth: [f64; 3] = each(|c| d0[c] + (d1[c] - d0[c]) * f);
-                let slope = extinction(t)[clearest] * (-depth[clearest]).exp() + even / length;
-                let step = s_total / RAY_NODES as f64 / slope;
+                let sigma = extinction(t);
+                let slope = sigma[clearest] * (-depth[clearest]).exp() + even / length;
+                let step = s_total / nodes as f64 / slope;
+                for c in 0..3 {
+                    caught[c] += step * sigma[c] * (-depth[c]).exp();
+                }
                 ray.nodes.push(build.node(r, mu, sin, t, step, depth));
+            }
+        }
+        // The nodes are scaled to catch exactly the light the ray does not
+        // let through, so that every step from one order to the next keeps
+        // the energy it should: in thick haze light scatters hundreds of
+        // times, and a small excess or shortfall per step compounds.
+        let scale: [f32; 3] = each(|c| {
+            let absorbed = 1.0 - (-depth[c]).exp();
+            if caught[c] > 0.0 {
+                (absorbed / caught[c]) as f32
+            } else {
+                1.0
+            }
+        });
+        for node in &mut ray.nodes {
+            for c in 0..3 {
+                node.rayleigh[c] *= scale[c];
+                node.mie[c] *= scale[c];
             }
         }
         if ground.is_some() {
@@ -616,6 +672,9 @@ struct Build {
     clearest: usize,
     width: usize,
     height: usize,
+    /// per column of texels, the rays of the first order and of the step
+    /// from one order to the next
+    first_columns: Vec<Column>,
     columns: Vec<Column>,
     /// albedo / pi, RGB
     ground_reflectance: [f32; 3],
@@ -666,6 +725,7 @@ impl Build {
             clearest,
             width,
             height,
+            first_columns: Vec::new(),
             columns: Vec::new(),
             ground_reflectance: (albedo / std::f32::consts::PI).to_array(),
             mie_g: atmosphere.mie_g,
@@ -674,11 +734,14 @@ impl Build {
             mie: atmosphere.mie_scattering.to_array(),
             length_rule,
         };
-        let columns = (0..width)
-            .into_par_iter()
-            .map(|column| Column::new(&build, build.column_radius(column)))
-            .collect();
-        build.columns = columns;
+        let columns = |quadrature| {
+            (0..width)
+                .into_par_iter()
+                .map(|column| Column::new(&build, build.column_radius(column), quadrature))
+                .collect()
+        };
+        build.first_columns = columns(FIRST_ORDER);
+        build.columns = columns(LATER_ORDERS);
         build
     }
 
@@ -722,10 +785,15 @@ impl Build {
     /// is close to 1 deep in thick haze; GMRES needs far fewer steps of `K`
     /// there, and as many as the series in thin air.
     fn run(&self, max_steps: usize) -> Vec<Texel> {
-        let (first, lights): (Vec<Texel>, Vec<Light>) = (0..self.width * self.height)
+        let cells = self.width * self.height;
+        let first: Vec<Texel> = (0..cells)
             .into_par_iter()
             .map(|cell| self.first_order(cell))
-            .unzip();
+            .collect();
+        let lights: Vec<Light> = (0..cells)
+            .into_par_iter()
+            .map(|cell| self.light(cell))
+            .collect();
         let step = |x: &[Texel]| -> Vec<Texel> {
             lights
                 .par_iter()
@@ -743,21 +811,16 @@ impl Build {
 
     /// The first order at one texel: sunlight scattered once, and the
     /// ground's reflection of the direct light.
-    fn first_order(&self, cell: usize) -> (Texel, Light) {
+    fn first_order(&self, cell: usize) -> Texel {
         let (column_index, row) = self.cell(cell);
-        let column = &self.columns[column_index];
-        let mu_s = self.row_cos(row) as f32;
-        let sin_s = (1.0 - mu_s * mu_s).max(0.0).sqrt();
+        let column = &self.first_columns[column_index];
+        let (mu_s, sin_s) = self.light_cos_sin(row);
         let mut moments = Moments::default();
-        let mut light = Light {
-            nodes: Vec::new(),
-            ground_rows: Vec::new(),
-        };
         // How much of each phase function the directions catch: the rest is
         // the forward peak between them, added along the light below.
         let (mut caught_rayleigh, mut caught_mie) = (0.0, 0.0);
         for ray in &column.rays {
-            for (cos_phi, weight) in azimuths() {
+            for (cos_phi, weight) in azimuths(column.azimuths) {
                 let weight = weight * ray.weight;
                 let w_sun = ray.sin * cos_phi;
                 let cos_light = w_sun * sin_s + ray.cos * mu_s;
@@ -769,10 +832,6 @@ impl Build {
                         rayleigh[c] += sun[c] * node.rayleigh[c];
                         mie[c] += sun[c] * node.mie[c];
                     }
-                    light.nodes.push(LitNode {
-                        row: self.row(node_mu),
-                        back_sun: back_sun(-cos_light, node_mu, node.back_up),
-                    });
                 }
                 let (phase_r, phase_m) =
                     (rayleigh_phase(cos_light), mie_phase(cos_light, self.mie_g));
@@ -781,7 +840,6 @@ impl Build {
                 let mut radiance: [f32; 3] = each(|c| phase_r * rayleigh[c] + phase_m * mie[c]);
                 if let Some(ground) = &ray.ground {
                     let ground_mu = (ground.a * cos_phi * sin_s + ground.b * mu_s).clamp(-1.0, 1.0);
-                    light.ground_rows.push(self.row(ground_mu));
                     if ground_mu > 0.0 {
                         let sun = self
                             .sun
@@ -815,7 +873,42 @@ impl Build {
             });
             moments.add_upper(radiance, 1.0, mu_s, sin_s, mu_s > 0.0);
         }
-        (moments.texel(), light)
+        moments.texel()
+    }
+
+    /// The cosine and sine of the light's zenith angle at a row.
+    fn light_cos_sin(&self, row: usize) -> (f32, f32) {
+        let mu_s = self.row_cos(row) as f32;
+        (mu_s, (1.0 - mu_s * mu_s).max(0.0).sqrt())
+    }
+
+    /// Where the light falls at the nodes of a texel's rays of the later
+    /// orders.
+    fn light(&self, cell: usize) -> Light {
+        let (column_index, row) = self.cell(cell);
+        let column = &self.columns[column_index];
+        let (mu_s, sin_s) = self.light_cos_sin(row);
+        let mut light = Light {
+            nodes: Vec::new(),
+            ground_rows: Vec::new(),
+        };
+        for ray in &column.rays {
+            for (cos_phi, _) in azimuths(column.azimuths) {
+                let cos_light = ray.sin * cos_phi * sin_s + ray.cos * mu_s;
+                for node in &ray.nodes {
+                    let node_mu = (node.a * cos_phi * sin_s + node.b * mu_s).clamp(-1.0, 1.0);
+                    light.nodes.push(LitNode {
+                        row: self.row(node_mu),
+                        back_sun: back_sun(-cos_light, node_mu, node.back_up),
+                    });
+                }
+                if let Some(ground) = &ray.ground {
+                    let ground_mu = (ground.a * cos_phi * sin_s + ground.b * mu_s).clamp(-1.0, 1.0);
+                    light.ground_rows.push(self.row(ground_mu));
+                }
+            }
+        }
+        light
     }
 
     /// The next order at one texel from the previous order's table.
@@ -826,7 +919,7 @@ impl Build {
         let (mut nodes, mut ground_rows) = (0, 0);
         let k1 = self.k1;
         for ray in &column.rays {
-            for (cos_phi, weight) in azimuths() {
+            for (cos_phi, weight) in azimuths(column.azimuths) {
                 let mut radiance = [0.0f32; 3];
                 let lights = &light.nodes[nodes..nodes + ray.nodes.len()];
                 nodes += ray.nodes.len();
@@ -880,10 +973,10 @@ impl Build {
 
 /// Cosine and weight (radians) of each azimuth node, the weights doubled
 /// for the mirror half.
-fn azimuths() -> impl Iterator<Item = (f32, f32)> {
-    (0..AZIMUTH_NODES).map(|i| {
-        let phi = (i as f64 + 0.5) * PI / AZIMUTH_NODES as f64;
-        (phi.cos() as f32, (2.0 * PI / AZIMUTH_NODES as f64) as f32)
+fn azimuths(count: usize) -> impl Iterator<Item = (f32, f32)> {
+    (0..count).map(move |i| {
+        let phi = (i as f64 + 0.5) * PI / count as f64;
+        (phi.cos() as f32, (2.0 * PI / count as f64) as f32)
     })
 }
 
