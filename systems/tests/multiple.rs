@@ -1,10 +1,17 @@
-//! The multiple-scattering table: its validation, its flux budget and the
-//! ground's part in it.
+//! The multiple-scattering table: its validation, its flux budget, the
+//! ground's part in it, its sign on every preset, and the path tracer.
+
+mod support {
+    pub mod traced_mean;
+}
 
 use std::f32::consts::PI;
 
 use glam::Vec3;
-use orrery_systems::atmosphere::{Atmosphere, MultipleScatteringTable};
+use orrery_systems::atmosphere::accuracy::presets;
+use orrery_systems::atmosphere::{Atmosphere, MultipleScatteringTable, trace_sky_irradiance};
+use rayon::prelude::*;
+use support::traced_mean::traced_mean;
 
 #[test]
 fn an_albedo_outside_zero_to_one_or_not_finite_is_rejected() {
@@ -110,4 +117,116 @@ fn the_display_texels_hold_the_mean_and_the_irradiance_luminance() {
     assert_eq!(&last[..3], &sample.mean.to_array());
     let luminance = sample.irradiance.dot(Vec3::new(0.2126, 0.7152, 0.0722));
     assert!((last[3] - luminance).abs() <= 1e-6 * luminance.max(1e-6));
+}
+
+/// Every texel of every preset, over a black and a grey ground, is finite,
+/// its mean and irradiance are not negative, and its dipole is no longer
+/// than a non-negative field's can be (three times its mean).
+#[test]
+fn every_texel_of_every_preset_is_finite_and_not_negative() {
+    for (name, atmosphere) in presets() {
+        for albedo in [0.0, 0.3] {
+            let table = MultipleScatteringTable::new(&atmosphere, Vec3::splat(albedo)).unwrap();
+            for (i, texel) in table.texels().chunks(4).enumerate() {
+                assert!(
+                    texel.iter().all(|v| v.is_finite() && *v >= 0.0),
+                    "{name}, albedo {albedo}, texel {i}: {texel:?}"
+                );
+            }
+            // Finer than the table, so that every texel's channels show.
+            for i in 0..=96 {
+                let radius =
+                    atmosphere.planet_radius + (i as f32 / 96.0).powi(2) * atmosphere.thickness();
+                for j in 0..=96 {
+                    let mu = -1.0 + j as f32 / 48.0;
+                    let s = table.at(radius, mu);
+                    let at = format!("{name}, albedo {albedo}, radius {radius}, mu {mu}: {s:?}");
+                    assert!(
+                        [s.mean, s.up, s.sun, s.irradiance]
+                            .iter()
+                            .all(|v| v.is_finite()),
+                        "{at}"
+                    );
+                    assert!(s.mean.min_element() >= 0.0, "{at}");
+                    assert!(s.irradiance.min_element() >= 0.0, "{at}");
+                    // hypot, as squares of the night's radiances underflow
+                    let dipole = Vec3::from_array(std::array::from_fn(|c| s.up[c].hypot(s.sun[c])));
+                    assert!(dipole.cmple(s.mean * 3.0001 + 1e-30).all(), "{at}");
+                }
+            }
+        }
+    }
+}
+
+/// How far the table may be from the path tracer on one preset, as a share
+/// of the traced value, on top of three standard errors of the tracer and a
+/// floor of a thousandth of the brightest channel at that point: with the
+/// light above the horizon and just below it, and the lowest height (a
+/// fraction of the thickness) the table is held to at all.
+struct ModelError {
+    day: f32,
+    twilight: f32,
+    lowest: f32,
+}
+
+/// Measured with `ms_vs_tracer`. Deep in thick haze (Venus below 30 % of
+/// its shell, Titan at the ground) 32 columns over tens of optical depths
+/// spread the light too far: there the table is up to twice (Titan) or
+/// twenty times (Venus, green) too bright, and is not held to the tracer.
+fn model_error(name: &str) -> ModelError {
+    let (day, twilight, lowest) = match name {
+        "Earth" => (0.05, 0.3, 0.0),
+        "O'Neil 2004" => (0.06, 0.3, 0.0),
+        "Mars-like" => (0.15, 0.4, 0.0),
+        "Venus-like" => (0.15, 1.2, 0.3),
+        "Titan-like" => (0.25, 1.2, 0.05),
+        _ => panic!("no model error for {name}"),
+    };
+    ModelError {
+        day,
+        twilight,
+        lowest,
+    }
+}
+
+/// Within its model error of the path tracer, the table's irradiance and
+/// mean radiance at the ground, low and high in the shell, with the light
+/// high, low and just below the horizon. At the ground the tracer's mean
+/// leaves out the ground's own radiance, which the table's holds, so there
+/// only the irradiance is compared.
+#[test]
+fn the_table_matches_the_path_tracer_on_every_preset() {
+    let albedo = Vec3::splat(0.3);
+    for (name, atmosphere) in presets() {
+        let table = MultipleScatteringTable::new(&atmosphere, albedo).unwrap();
+        let error = model_error(name);
+        let points: Vec<(f32, f32)> = [0.0, 0.05, 0.3]
+            .into_iter()
+            .filter(|&h| h >= error.lowest)
+            .flat_map(|h| [1.0, 0.5, 0.2, -0.05].map(|mu| (h, mu)))
+            .collect();
+        let failures: Vec<String> = points
+            .par_iter()
+            .filter_map(|&(h, mu)| {
+                let radius = atmosphere.planet_radius + h * atmosphere.thickness();
+                let point = Vec3::new(0.0, 0.0, radius);
+                let to_light = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                let share = if mu < 0.0 { error.twilight } else { error.day };
+                let off = |table: Vec3, (traced, sigma): (Vec3, Vec3)| {
+                    let allowed = sigma * 3.0 + traced * share + traced.max_element() * 1e-3;
+                    (table - traced).abs().cmpgt(allowed).any()
+                };
+                let sample = table.at(radius, mu);
+                let e = trace_sky_irradiance(&atmosphere, albedo, point, to_light, 400, 1);
+                let mean = traced_mean(&atmosphere, albedo, point, to_light, 32, 40);
+                (off(sample.irradiance, e) || (h > 0.0 && off(sample.mean, mean))).then(|| {
+                    format!(
+                        "h {h} mu {mu}: irradiance {} against {:?}, mean {} against {:?}",
+                        sample.irradiance, e, sample.mean, mean
+                    )
+                })
+            })
+            .collect();
+        assert!(failures.is_empty(), "{name}:\n{}", failures.join("\n"));
+    }
 }

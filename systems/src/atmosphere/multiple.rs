@@ -740,8 +740,8 @@ impl Build {
                 .map(|column| Column::new(&build, build.column_radius(column), quadrature))
                 .collect()
         };
-        build.first_columns = columns(FIRST_ORDER);
-        build.columns = columns(LATER_ORDERS);
+        let (first, later) = (columns(FIRST_ORDER), columns(LATER_ORDERS));
+        (build.first_columns, build.columns) = (first, later);
         build
     }
 
@@ -780,10 +780,17 @@ impl Build {
     }
 
     /// Every order, summed: the solution of `(I - K) x = first`, with `K`
-    /// the step from one order to the next, by restarted GMRES per colour.
-    /// The plain series converges as the ratio of successive orders, which
-    /// is close to 1 deep in thick haze; GMRES needs far fewer steps of `K`
-    /// there, and as many as the series in thin air.
+    /// the step from one order to the next, by GMRES per colour,
+    /// preconditioned with the part of `I - K` within each row (see
+    /// [`RowBlocks`]). Deep in thick haze successive orders shrink by
+    /// little more than the single-scattering albedo and light crosses the
+    /// haze only after hundreds of orders: unpreconditioned, a few dozen
+    /// steps of `K` leave the ground's texels far from converged, of either
+    /// sign.
+    ///
+    /// The last order is scattered from the sum clipped to fields that a
+    /// mean and a dipole can carry without negative radiance, so that no
+    /// texel's mean or irradiance is negative however small it is.
     fn run(&self, max_steps: usize) -> Vec<Texel> {
         let cells = self.width * self.height;
         let first: Vec<Texel> = (0..cells)
@@ -801,7 +808,118 @@ impl Build {
                 .map(|(cell, light)| self.next_order(cell, light, x))
                 .collect()
         };
-        solve(&first, step, max_steps)
+        let blocks = RowBlocks::new(self, &lights);
+        let sum = solve(
+            &widen(&first),
+            |x| widen(&step(&narrow(x))),
+            |x| blocks.solve(x),
+            max_steps,
+        );
+        let admissible: Vec<Texel> = sum.iter().map(|t| self.admissible(t)).collect();
+        let last = step(&admissible);
+        first
+            .iter()
+            .zip(&last)
+            .map(|(b, k)| each(|i| b[i] + k[i]))
+            .collect()
+    }
+
+    /// A texel of the sum as the last order sees it: mean and irradiance
+    /// not below zero, and the dipole no longer than the Mie phase
+    /// function's first moment allows before the radiance it scatters
+    /// from the mean and the dipole turns negative.
+    fn admissible(&self, texel: &Wide) -> Texel {
+        let k1 = f64::from(self.k1.abs());
+        let mut out = texel.map(|v| v as f32);
+        for c in 0..3 {
+            let mean = texel[c].max(0.0);
+            let dipole = texel[3 + c].hypot(texel[6 + c]);
+            let shrink = if k1 * dipole > mean {
+                mean / (k1 * dipole)
+            } else {
+                1.0
+            };
+            out[c] = mean as f32;
+            out[3 + c] = (texel[3 + c] * shrink) as f32;
+            out[6 + c] = (texel[6 + c] * shrink) as f32;
+            out[9 + c] = texel[9 + c].max(0.0) as f32;
+        }
+        out
+    }
+
+    /// The coefficients of the step from one order to the next at one
+    /// texel on the texels of its own row: per colour and output channel
+    /// (mean, up, sun, irradiance), per input column and channel;
+    /// `[(colour * 4 + output) * 4 * width + column * 4 + input]`. The
+    /// same sums as [`Self::next_order`], kept apart per input.
+    fn row_coefficients(&self, cell: usize, light: &Light) -> Vec<f64> {
+        let (column_index, row) = self.cell(cell);
+        let column = &self.columns[column_index];
+        let size = 4 * self.width;
+        let mut k = vec![0.0f64; 3 * 4 * size];
+        let row_weight = |r: Row| {
+            if r.row as usize == row {
+                Some(1.0 - f64::from(r.fy))
+            } else if r.row as usize + 1 == row {
+                Some(f64::from(r.fy))
+            } else {
+                None
+            }
+        };
+        let (mut nodes, mut ground_rows) = (0, 0);
+        let k1 = f64::from(self.k1);
+        for ray in &column.rays {
+            for (cos_phi, weight) in azimuths(column.azimuths) {
+                let w = f64::from(weight * ray.weight);
+                let (up, sun) = (f64::from(ray.cos), f64::from(ray.sin * cos_phi));
+                let dipole = 3.0 / (4.0 * PI);
+                let factors = [
+                    w / (4.0 * PI),
+                    w * up * dipole,
+                    w * sun * dipole,
+                    if up > 0.0 { w * up } else { 0.0 },
+                ];
+                let lights = &light.nodes[nodes..nodes + ray.nodes.len()];
+                nodes += ray.nodes.len();
+                for (node, lit) in ray.nodes.iter().zip(lights) {
+                    let Some(wy) = row_weight(lit.row) else {
+                        continue;
+                    };
+                    let fx = f64::from(node.fx);
+                    let (back_up, back_sun) = (f64::from(node.back_up), f64::from(lit.back_sun));
+                    for (input_column, wx) in [
+                        (node.column as usize, 1.0 - fx),
+                        (node.column as usize + 1, fx),
+                    ] {
+                        for c in 0..3 {
+                            let (rayleigh, mie) =
+                                (f64::from(node.rayleigh[c]), f64::from(node.mie[c]));
+                            let a = [rayleigh + mie, -mie * k1 * back_up, -mie * k1 * back_sun];
+                            for (o, factor) in factors.iter().enumerate() {
+                                let out = (c * 4 + o) * size + input_column * 4;
+                                for (input, a) in a.iter().enumerate() {
+                                    k[out + input] += factor * wy * wx * a;
+                                }
+                            }
+                        }
+                    }
+                }
+                if let Some(ground) = &ray.ground {
+                    let rows = light.ground_rows[ground_rows];
+                    ground_rows += 1;
+                    let Some(wy) = row_weight(rows) else {
+                        continue;
+                    };
+                    for c in 0..3 {
+                        let a = f64::from(self.ground_reflectance[c] * ground.transmittance[c]);
+                        for (o, factor) in factors.iter().enumerate() {
+                            k[(c * 4 + o) * size + 3] += factor * wy * a;
+                        }
+                    }
+                }
+            }
+        }
+        k
     }
 
     /// The column and row of a cell.
@@ -864,8 +982,10 @@ impl Build {
                 .medium
                 .lengths_to_top(&self.length_rule, radius, f64::from(mu_s));
             let sun = self.sun.at(&self.sun.height(radius), mu_s);
-            let missed_r = 1.0 - caught_rayleigh;
-            let missed_m = 1.0 - caught_mie;
+            // A quadrature that catches more than the whole phase
+            // function has missed nothing.
+            let missed_r = (1.0 - caught_rayleigh).max(0.0);
+            let missed_m = (1.0 - caught_mie).max(0.0);
             let radiance = each(|c| {
                 sun[c]
                     * (missed_r * self.rayleigh[c] * lengths[0] as f32
@@ -1023,35 +1143,186 @@ impl Moments {
     }
 }
 
+/// A texel in f64, for the solver's vectors.
+type Wide = [f64; CHANNELS];
+
+fn widen(x: &[Texel]) -> Vec<Wide> {
+    x.iter().map(|t| t.map(f64::from)).collect()
+}
+
+fn narrow(x: &[Wide]) -> Vec<Texel> {
+    x.iter().map(|t| t.map(|v| v as f32)).collect()
+}
+
+/// The part of `I - K` that stays within one row of the table (one light
+/// angle), per colour, factored. Deep in thick haze light travels a few
+/// mean free paths between scatterings, far too little for the light's
+/// angle to change by a row, so the slow diffusion of light down through
+/// the haze lives almost wholly within the rows: with these blocks
+/// inverted, what is left for GMRES is the coupling across rows and the
+/// fast modes.
+struct RowBlocks {
+    width: usize,
+    /// unknowns per block: columns times (mean, up, sun, irradiance)
+    size: usize,
+    /// per row and colour (`row * 3 + colour`), the LU factors row-major
+    /// and the pivots
+    factors: Vec<(Vec<f64>, Vec<usize>)>,
+}
+
+impl RowBlocks {
+    fn new(build: &Build, lights: &[Light]) -> Self {
+        let (width, height) = (build.width, build.height);
+        let size = 4 * width;
+        let coefficients: Vec<Vec<f64>> = lights
+            .par_iter()
+            .enumerate()
+            .map(|(cell, light)| build.row_coefficients(cell, light))
+            .collect();
+        let factors = (0..height * 3)
+            .into_par_iter()
+            .map(|block| {
+                let (row, c) = (block / 3, block % 3);
+                let mut a = vec![0.0; size * size];
+                for column in 0..width {
+                    let k = &coefficients[row * width + column];
+                    for o in 0..4 {
+                        let out = column * 4 + o;
+                        let from = (c * 4 + o) * size;
+                        for (a, k) in a[out * size..(out + 1) * size]
+                            .iter_mut()
+                            .zip(&k[from..from + size])
+                        {
+                            *a = -k;
+                        }
+                        a[out * size + out] += 1.0;
+                    }
+                }
+                let pivots = lu_factor(&mut a, size);
+                (a, pivots)
+            })
+            .collect();
+        Self {
+            width,
+            size,
+            factors,
+        }
+    }
+
+    /// `x` with every row's block solved, per colour.
+    fn solve(&self, x: &[Wide]) -> Vec<Wide> {
+        let solved: Vec<Vec<f64>> = self
+            .factors
+            .par_iter()
+            .enumerate()
+            .map(|(block, (a, pivots))| {
+                let (row, c) = (block / 3, block % 3);
+                let mut v: Vec<f64> = (0..self.size)
+                    .map(|i| x[row * self.width + i / 4][(i % 4) * 3 + c])
+                    .collect();
+                lu_solve(a, pivots, &mut v);
+                v
+            })
+            .collect();
+        let mut out = x.to_vec();
+        for (block, v) in solved.iter().enumerate() {
+            let (row, c) = (block / 3, block % 3);
+            for (i, v) in v.iter().enumerate() {
+                out[row * self.width + i / 4][(i % 4) * 3 + c] = *v;
+            }
+        }
+        out
+    }
+}
+
+/// LU factors of the `n` by `n` row-major matrix `a` in place, with
+/// partial pivoting; the row swapped with each row in turn.
+fn lu_factor(a: &mut [f64], n: usize) -> Vec<usize> {
+    let mut pivots = Vec::with_capacity(n);
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs()))
+            .unwrap_or(k);
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+        }
+        pivots.push(p);
+        let pivot = a[k * n + k];
+        if pivot == 0.0 {
+            continue;
+        }
+        for i in k + 1..n {
+            let f = a[i * n + k] / pivot;
+            a[i * n + k] = f;
+            if f != 0.0 {
+                for j in k + 1..n {
+                    a[i * n + j] -= f * a[k * n + j];
+                }
+            }
+        }
+    }
+    pivots
+}
+
+/// Solves `A x = b` in place from [`lu_factor`]'s output.
+fn lu_solve(a: &[f64], pivots: &[usize], x: &mut [f64]) {
+    let n = pivots.len();
+    for (k, &p) in pivots.iter().enumerate() {
+        x.swap(k, p);
+    }
+    for i in 0..n {
+        let sum: f64 = (0..i).map(|j| a[i * n + j] * x[j]).sum();
+        x[i] -= sum;
+    }
+    for i in (0..n).rev() {
+        let sum: f64 = (i + 1..n).map(|j| a[i * n + j] * x[j]).sum();
+        let pivot = a[i * n + i];
+        x[i] = if pivot != 0.0 {
+            (x[i] - sum) / pivot
+        } else {
+            0.0
+        };
+    }
+}
+
 /// Per colour, the inner product of two tables over the channels of that
 /// colour.
-fn dot(a: &[Texel], b: &[Texel]) -> [f64; 3] {
+fn dot(a: &[Wide], b: &[Wide]) -> [f64; 3] {
     let mut sums = [0.0f64; 3];
     for (a, b) in a.iter().zip(b) {
         for (i, (a, b)) in a.iter().zip(b).enumerate() {
-            sums[i % 3] += f64::from(*a) * f64::from(*b);
+            sums[i % 3] += a * b;
         }
     }
     sums
 }
 
 /// `y += a x`, with `a` per colour.
-fn add_scaled(y: &mut [Texel], a: [f64; 3], x: &[Texel]) {
+fn add_scaled(y: &mut [Wide], a: [f64; 3], x: &[Wide]) {
     for (y, x) in y.iter_mut().zip(x) {
         for (i, (y, x)) in y.iter_mut().zip(x).enumerate() {
-            *y += (a[i % 3] * f64::from(*x)) as f32;
+            *y += a[i % 3] * x;
         }
     }
 }
 
 /// Solves `(I - K) x = b` per colour by GMRES restarted every
-/// [`KRYLOV_DIMENSION`] steps, with `step` applying `K`; at most
-/// `max_steps` applications of `K` in all.
-fn solve(b: &[Texel], step: impl Fn(&[Texel]) -> Vec<Texel>, max_steps: usize) -> Vec<Texel> {
-    let norm = |v: &[Texel]| dot(v, v).map(f64::sqrt);
+/// [`KRYLOV_DIMENSION`] steps, right-preconditioned by `precondition`
+/// (an approximate inverse of `I - K`), with `step` applying `K`; at most
+/// `max_steps` applications of `K` in all. The basis is orthogonalised
+/// twice, as one pass loses orthogonality when `I - K` is nearly singular.
+fn solve(
+    b: &[Wide],
+    step: impl Fn(&[Wide]) -> Vec<Wide>,
+    precondition: impl Fn(&[Wide]) -> Vec<Wide>,
+    max_steps: usize,
+) -> Vec<Wide> {
+    let norm = |v: &[Wide]| dot(v, v).map(f64::sqrt);
     let target = norm(b).map(|n| n * SOLVE_TOLERANCE);
     let converged = |residual: [f64; 3]| (0..3).all(|c| residual[c] <= target[c]);
-    let mut x = b.to_vec();
+    let mut x = precondition(b);
     let mut steps = 0;
     while steps < max_steps {
         // r = b - (x - K x)
@@ -1076,16 +1347,18 @@ fn solve(b: &[Texel], step: impl Fn(&[Texel]) -> Vec<Texel>, max_steps: usize) -
         let mut g: Vec<[f64; 3]> = vec![beta];
         while basis.len() <= KRYLOV_DIMENSION && steps < max_steps {
             let j = basis.len() - 1;
-            let kv = step(&basis[j]);
+            let mut w = precondition(&basis[j]);
+            let kw = step(&w);
             steps += 1;
-            let mut w = basis[j].clone();
-            add_scaled(&mut w, [-1.0; 3], &kv);
-            let mut column: [Vec<f64>; 3] = Default::default();
-            for v in &basis {
-                let projection = dot(&w, v);
-                add_scaled(&mut w, projection.map(|p| -p), v);
-                for c in 0..3 {
-                    column[c].push(projection[c]);
+            add_scaled(&mut w, [-1.0; 3], &kw);
+            let mut column: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; basis.len()]);
+            for _ in 0..2 {
+                for (i, v) in basis.iter().enumerate() {
+                    let projection = dot(&w, v);
+                    add_scaled(&mut w, projection.map(|p| -p), v);
+                    for c in 0..3 {
+                        column[c][i] += projection[c];
+                    }
                 }
             }
             let w_norm = norm(&w);
@@ -1122,7 +1395,7 @@ fn solve(b: &[Texel], step: impl Fn(&[Texel]) -> Vec<Texel>, max_steps: usize) -
                 break;
             }
         }
-        // Back-substitution of the triangular system, then x += V y.
+        // Back-substitution of the triangular system, then x += M^-1 V y.
         let n = h.len();
         let mut y = vec![[0.0f64; 3]; n];
         for c in 0..3 {
@@ -1138,9 +1411,11 @@ fn solve(b: &[Texel], step: impl Fn(&[Texel]) -> Vec<Texel>, max_steps: usize) -
                 };
             }
         }
+        let mut update = vec![[0.0; CHANNELS]; b.len()];
         for (y, v) in y.iter().zip(&basis) {
-            add_scaled(&mut x, *y, v);
+            add_scaled(&mut update, *y, v);
         }
+        add_scaled(&mut x, [1.0; 3], &precondition(&update));
         if converged(g[n].map(f64::abs)) {
             break;
         }
