@@ -647,9 +647,9 @@ impl Column {
             }
         });
         for node in &mut ray.nodes {
-            for c in 0..3 {
-                node.rayleigh[c] *= scale[c];
-                node.mie[c] *= scale[c];
+            for (c, scale) in scale.iter().enumerate() {
+                node.rayleigh[c] *= scale;
+                node.mie[c] *= scale;
             }
         }
         if ground.is_some() {
