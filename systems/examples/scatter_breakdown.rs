@@ -3,9 +3,11 @@
 //! standard view set the tail of the distribution comes from.
 //!
 //! Two floors below which a reference value is not counted: the project's
-//! ([`scatter_errors`]: a thousandth of the view's largest, and nothing
-//! below the visible), and a stricter one, a thousandth of the
-//! atmosphere's median over the whole set with no absolute floor.
+//! ([`scatter_errors`], "view": a thousandth of the view's largest, and
+//! nothing below the visible), and a stricter one ("strict"), a thousandth
+//! of the view's largest alone, which counts the dim skies of thick
+//! atmospheres seen from the ground. With `DUMP` set, every Ground and Low
+//! vertex at 64 samples is printed, its blue reference and error.
 //!
 //! `cargo run --release -p orrery-systems --example scatter_breakdown -- [directions] [preset ...]`
 //!
@@ -20,6 +22,7 @@ use orrery_systems::atmosphere::accuracy::{
 };
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, Scattering, scatter};
 
+/// Sample counts measured unless `SAMPLES` lists others, comma-separated.
 const SAMPLES: [u32; 3] = [4, 16, 64];
 
 /// The value at quantile `q` of sorted `errors`, 0 when there are none.
@@ -33,8 +36,7 @@ fn quantile(errors: &[f32], q: f32) -> f32 {
 /// `standard_views`, from the cache when a run before made them.
 fn views(name: &str, atmosphere: &Atmosphere, directions: usize) -> Vec<View> {
     let slug: String = name.chars().filter(char::is_ascii_alphanumeric).collect();
-    let path: PathBuf =
-        std::env::temp_dir().join(format!("orrery-views-{slug}-{directions}.bin"));
+    let path: PathBuf = std::env::temp_dir().join(format!("orrery-views-{slug}-{directions}.bin"));
     if let Ok(bytes) = std::fs::read(&path) {
         return decode(&bytes);
     }
@@ -46,12 +48,11 @@ fn views(name: &str, atmosphere: &Atmosphere, directions: usize) -> Vec<View> {
 fn encode(views: &[View]) -> Vec<u8> {
     let mut out = Vec::new();
     for view in views {
-        let place = CameraPlace::ALL.iter().position(|&p| p == view.place).unwrap() as f32;
-        let head = [
-            place,
-            view.sun_elevation_deg,
-            view.vertices.len() as f32,
-        ];
+        let place = CameraPlace::ALL
+            .iter()
+            .position(|&p| p == view.place)
+            .unwrap() as f32;
+        let head = [place, view.sun_elevation_deg, view.vertices.len() as f32];
         out.extend_from_slice(bytemuck::cast_slice(&head));
         out.extend_from_slice(bytemuck::cast_slice(&[view.camera, view.to_light]));
         out.extend_from_slice(bytemuck::cast_slice(&view.vertices));
@@ -98,18 +99,15 @@ fn quantities(s: &Scattering) -> [Vec3; 3] {
     [s.rayleigh, s.mie, s.transmittance]
 }
 
-/// A thousandth of the median of each quantity and channel over `views`.
-fn median_floor(views: &[View]) -> [Vec3; 3] {
-    std::array::from_fn(|q| {
-        Vec3::from_array(std::array::from_fn(|c| {
-            let mut values: Vec<f32> = views
-                .iter()
-                .flat_map(|v| v.reference.iter().map(|r| quantities(r)[q][c]))
-                .collect();
-            values.sort_by(f32::total_cmp);
-            quantile(&values, 0.5) * 1e-3
-        }))
-    })
+/// A thousandth of the largest of each quantity and channel in `view`.
+fn view_floor(view: &View) -> [Vec3; 3] {
+    let mut floor = [Vec3::ZERO; 3];
+    for r in &view.reference {
+        for (f, q) in floor.iter_mut().zip(quantities(r)) {
+            *f = f.max(q * 1e-3);
+        }
+    }
+    floor
 }
 
 /// The largest relative error of each vertex of `view` over the quantities
@@ -125,9 +123,20 @@ fn strict_errors(
         .iter()
         .zip(&view.reference)
         .map(|(&vertex, reference)| {
-            let got = scatter(atmosphere, table, view.camera, vertex, view.to_light, samples);
+            let got = scatter(
+                atmosphere,
+                table,
+                view.camera,
+                vertex,
+                view.to_light,
+                samples,
+            );
             let mut error = 0.0f32;
-            for ((x, r), f) in quantities(&got).iter().zip(quantities(reference)).zip(floor) {
+            for ((x, r), f) in quantities(&got)
+                .iter()
+                .zip(quantities(reference))
+                .zip(floor)
+            {
                 for c in 0..3 {
                     if r[c] > f[c] && r[c] > 0.0 {
                         error = error.max((x[c] - r[c]).abs() / r[c]);
@@ -168,29 +177,51 @@ fn main() {
         }
         let views = views(name, &atmosphere, directions);
         let table = OpticalDepthTable::new(&atmosphere).expect("a valid preset");
-        let floor = median_floor(&views);
-        println!("\n{name}, strict floor {floor:?}\n");
+        println!("\n{name}\n");
         println!(
             "| atmosphere | view (floor) | samples | median | 90th | 99th | worst | vertices |\n\
              | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"
         );
-        for samples in SAMPLES {
+        for samples in std::env::var("SAMPLES").map_or(SAMPLES.to_vec(), |s| {
+            s.split(',').map(|x| x.parse().unwrap()).collect()
+        }) {
             let (mut all, mut all_strict) = (Vec::new(), Vec::new());
             for view in &views {
-                let errors = scatter_errors(&atmosphere, &table, samples, std::slice::from_ref(view));
-                let strict = strict_errors(&atmosphere, &table, samples, view, &floor);
+                let errors =
+                    scatter_errors(&atmosphere, &table, samples, std::slice::from_ref(view));
+                let strict = strict_errors(&atmosphere, &table, samples, view, &view_floor(view));
                 let group = format!("{:?} {}°", view.place, view.sun_elevation_deg);
-                println!("{}", row(name, &format!("{group} (view)"), samples, errors.clone()));
+                println!(
+                    "{}",
+                    row(name, &format!("{group} (view)"), samples, errors.clone())
+                );
                 let strict_only: Vec<f32> = strict.iter().map(|e| e.0).collect();
-                println!("{}", row(name, &format!("{group} (strict)"), samples, strict_only.clone()));
-                if dump && samples == 64 && matches!(view.place, CameraPlace::Ground | CameraPlace::Low) {
-                    println!("    {group}: elevation, then per quantity (ref blue, relative error blue)");
-                    for ((_, got), (v, r)) in strict.iter().zip(view.vertices.iter().zip(&view.reference)) {
+                println!(
+                    "{}",
+                    row(
+                        name,
+                        &format!("{group} (strict)"),
+                        samples,
+                        strict_only.clone()
+                    )
+                );
+                if dump
+                    && samples == 64
+                    && matches!(view.place, CameraPlace::Ground | CameraPlace::Low)
+                {
+                    println!(
+                        "    {group}: elevation, then per quantity (ref blue, relative error blue)"
+                    );
+                    for ((_, got), (v, r)) in
+                        strict.iter().zip(view.vertices.iter().zip(&view.reference))
+                    {
                         let up = (*v - view.camera).normalize().dot(view.camera.normalize());
                         let cells: Vec<String> = quantities(got)
                             .iter()
                             .zip(quantities(r))
-                            .map(|(x, r)| format!("{:9.2e} {:>8}", r.z, percent(((x.z - r.z) / r.z).abs())))
+                            .map(|(x, r)| {
+                                format!("{:9.2e} {:>8}", r.z, percent(((x.z - r.z) / r.z).abs()))
+                            })
                             .collect();
                         println!("    {:6.2}° {}", up.asin().to_degrees(), cells.join(" | "));
                     }
@@ -198,8 +229,14 @@ fn main() {
                 all.extend(errors);
                 all_strict.extend(strict_only);
             }
-            println!("{}", row(&format!("**{name}**"), "all (view)", samples, all));
-            println!("{}", row(&format!("**{name}**"), "all (strict)", samples, all_strict));
+            println!(
+                "{}",
+                row(&format!("**{name}**"), "all (view)", samples, all)
+            );
+            println!(
+                "{}",
+                row(&format!("**{name}**"), "all (strict)", samples, all_strict)
+            );
         }
     }
 }

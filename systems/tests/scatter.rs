@@ -581,3 +581,48 @@ fn transmittance_many_matches_an_integral_toward_the_light() {
     }
     assert!(compared > 1000);
 }
+
+/// From the ground of a thick atmosphere under a low sun, the sky is lit
+/// only high up, where the camera's optical depth is largest: the nodes
+/// must go to the far end of the view, not crowd beside the camera, where
+/// the light has long been used up. Before the light's depth turned the
+/// nodes, the in-scatter there was 20 to 10^4 times too small at any
+/// sample count. (Titan's haze, under the same sun, is still off by up to
+/// half at 16 samples, so it is not asserted.)
+#[test]
+fn a_ground_camera_under_a_low_sun_sees_the_sky_lit_high_up() {
+    let atmosphere = Atmosphere::venus_like();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let ground = atmosphere.planet_radius;
+    let camera = Vec3::Z * (ground + 2.0 * atmosphere.thickness() / 60_000.0);
+    let elevation = 5f32.to_radians();
+    let to_light = Vec3::new(elevation.cos(), 0.0, elevation.sin());
+    for view_deg in [40.0f32, 60.0, 75.0, 90.0] {
+        // Toward the sky, away from the sun's azimuth, to the top sphere.
+        let v = view_deg.to_radians();
+        let dir = Vec3::new(0.0, v.cos(), v.sin());
+        let b = camera.dot(dir);
+        let top = atmosphere.top_radius;
+        let distance = -b + (b * b - camera.length_squared() + top * top).sqrt();
+        let vertex = camera + dir * distance;
+        let reference = scatter_reference(&atmosphere, camera, vertex, to_light);
+        assert!(reference.mie.x > 0.0, "{view_deg}°: {reference:?}");
+        for (samples, tolerance) in [(4, 0.15), (16, 0.05)] {
+            let got = scatter(&atmosphere, &table, camera, vertex, to_light, samples);
+            let what = format!("view {view_deg}° up, {samples} samples");
+            // The red channel: the blue is below what f32 holds.
+            assert_close(
+                Vec3::splat(got.mie.x),
+                Vec3::splat(reference.mie.x),
+                tolerance,
+                &what,
+            );
+            assert_close(
+                Vec3::splat(got.rayleigh.x),
+                Vec3::splat(reference.rayleigh.x),
+                tolerance,
+                &what,
+            );
+        }
+    }
+}

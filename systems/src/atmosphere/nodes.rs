@@ -60,13 +60,22 @@ const MIN_TILT: f32 = 3.0;
 /// than it gains.
 const MIN_FITTED_TILT: f32 = 10.0;
 
-/// The camera's optical depths (the mean of RGB) at a piece's low and high
-/// ends, and the least on the whole segment.
+/// The optical depths (the mean of RGB) that tilt a piece's nodes, at its
+/// low and high ends; the camera's at its end nearer the camera, and the
+/// least on the whole segment.
 #[derive(Clone, Copy)]
 struct Seen<const N: usize> {
     low: Lanes<N>,
     high: Lanes<N>,
+    nearest: Lanes<N>,
     least: Lanes<N>,
+}
+
+/// Where a segment whose camera's optical depth (the mean of RGB) is
+/// `depth` at its far end can have a tilted piece.
+#[inline(always)]
+pub(super) fn tilted<const N: usize>(depth: Lanes<N>) -> [bool; N] {
+    Lanes::splat(MIN_TILT).le(depth)
 }
 
 impl<const N: usize> Default for Piece<N> {
@@ -161,8 +170,7 @@ impl<const N: usize> Piece<N> {
                 Lanes::select(flat, Lanes::splat(1.0), tilt_span * inverse_tilt),
             )
         };
-        let bright = seen.low.min(seen.high);
-        let visible = (-(bright - seen.least).max(Lanes::splat(0.0))).exp::<S>();
+        let visible = (-(seen.nearest - seen.least).max(Lanes::splat(0.0))).exp::<S>();
         Self {
             low,
             sign,
@@ -252,10 +260,18 @@ pub(super) fn pieces<const N: usize, S: Instructions>(
             to,
             low_at_to,
             depths: [d_from, d_to],
+            light: [l_from, l_to],
         } = *stretch;
         if all(&to.le(from)) {
             continue;
         }
+        // The nodes follow the camera's transmittance, unless the light's
+        // falls toward the camera's end: then that of the whole path, which
+        // may lean less, not at all, or toward the far end.
+        let opposed: [bool; N] =
+            each(|i| (d_to.0[i] - d_from.0[i]) * (l_to.0[i] - l_from.0[i]) < 0.0);
+        let [d_from, d_to] =
+            [(d_from, l_from), (d_to, l_to)].map(|(d, l)| Lanes::select(opposed, d + l, d));
         let (low, high) = if low_at_to {
             (d_to, d_from)
         } else {
@@ -267,7 +283,12 @@ pub(super) fn pieces<const N: usize, S: Instructions>(
             line,
             planet_radius,
             scale_height,
-            Seen { low, high, least },
+            Seen {
+                low,
+                high,
+                nearest: stretch.depths[0].min(stretch.depths[1]),
+                least,
+            },
         );
     }
     pieces

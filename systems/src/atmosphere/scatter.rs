@@ -39,7 +39,7 @@ use rayon::prelude::*;
 
 use super::instructions::{Batches, InstructionSet, Instructions};
 use super::lanes::{Lanes, Lanes3, Mask, any, each, store_rows};
-use super::nodes::{Nodes, Rules, pieces, placement_height};
+use super::nodes::{Nodes, Rules, pieces, placement_height, tilted};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
@@ -404,7 +404,9 @@ impl View {
         let cuts = segment.cuts(&vertex, light, self.planet_radius);
         let at_vertex = mean(vertex_depth);
         let at_cuts = self.depths_at_cuts::<N, S>(table, &segment, &cuts, at_vertex);
-        let stretches = segment.stretches(&cuts, at_vertex, at_cuts);
+        let light_depths =
+            self.light_depths::<N, S>(table, &segment, &vertex, light, &cuts, at_vertex);
+        let stretches = segment.stretches(&cuts, at_vertex, at_cuts, light_depths);
         let pieces = pieces::<N, S>(
             &stretches,
             &segment.line,
@@ -449,6 +451,44 @@ impl View {
             } else {
                 known
             };
+        }
+        at
+    }
+
+    /// The light's optical depth (the mean of RGB) at the vertex end, the
+    /// perigee, both ends of the shadow's gap and the camera end, which
+    /// turns the tilt of a piece toward its far end where the light is
+    /// dimmer at the camera's end by more than the camera's own depth
+    /// across it (a camera low in thick air under a low light, whose view
+    /// is lit only high up). Only a batch with a segment deep enough to be
+    /// tilted at all (see [`super::nodes`]) looks them up; the rest get
+    /// zero, which changes nothing.
+    #[inline(always)]
+    fn light_depths<const N: usize, S: Instructions>(
+        &self,
+        table: &OpticalDepthTable,
+        segment: &Segment<N>,
+        vertex: &Lanes3<N>,
+        light: Lanes3<N>,
+        cuts: &Cuts<N>,
+        at_vertex: Lanes<N>,
+    ) -> [Lanes<N>; 5] {
+        let mut at = [Lanes::splat(0.0); 5];
+        if !any(&tilted(at_vertex)) {
+            return at;
+        }
+        let points = [
+            segment.t_vertex,
+            cuts.perigee,
+            cuts.gap_lo,
+            cuts.gap_hi,
+            segment.t_camera,
+        ];
+        for (depth, &t) in at.iter_mut().zip(&points) {
+            let height = table.height_lanes(segment.line.radius_at(t));
+            let point = vertex.add(segment.direction.scale(t));
+            let mu_light = point.dot(light) * height.inverse_radius;
+            *depth = mean(self.optical_depth(table.lookup_lengths::<N, S>(&height, mu_light)));
         }
         at
     }

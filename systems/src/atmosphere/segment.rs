@@ -111,6 +111,8 @@ pub(super) struct Stretch<const N: usize> {
     pub low_at_to: bool,
     /// the camera's optical depths (the mean of RGB) at `from` and at `to`
     pub depths: [Lanes<N>; 2],
+    /// the light's optical depths (the mean of RGB) at `from` and at `to`
+    pub light: [Lanes<N>; 2],
 }
 
 impl<const N: usize> Segment<N> {
@@ -268,13 +270,15 @@ impl<const N: usize> Segment<N> {
     /// each cut at the perigee, so that the height is monotonic along
     /// every one, with the camera's optical depths at their ends: `at_vertex`
     /// at the vertex end, `at_cuts` at the perigee, `gap_lo` and `gap_hi`,
-    /// and zero at the camera end.
+    /// and zero at the camera end; and the light's, `light` at the vertex
+    /// end, the three cuts and the camera end.
     #[inline(always)]
     pub fn stretches(
         &self,
         cuts: &Cuts<N>,
         at_vertex: Lanes<N>,
         [at_perigee, at_gap_lo, at_gap_hi]: [Lanes<N>; 3],
+        light: [Lanes<N>; 5],
     ) -> [Stretch<N>; 4] {
         let Cuts {
             perigee,
@@ -283,6 +287,13 @@ impl<const N: usize> Segment<N> {
         } = *cuts;
         let (t_vertex, t_camera) = (self.t_vertex, self.t_camera);
         let at_camera = Lanes::splat(0.0);
+        let [
+            light_vertex,
+            light_perigee,
+            light_gap_lo,
+            light_gap_hi,
+            light_camera,
+        ] = light;
         [
             // Toward the perigee from the vertex side: the low end is the far end.
             Stretch {
@@ -293,6 +304,10 @@ impl<const N: usize> Segment<N> {
                     at_vertex,
                     Lanes::select(gap_lo.lt(perigee), at_gap_lo, at_perigee),
                 ],
+                light: [
+                    light_vertex,
+                    Lanes::select(gap_lo.lt(perigee), light_gap_lo, light_perigee),
+                ],
             },
             Stretch {
                 from: gap_hi.max(t_vertex),
@@ -302,12 +317,17 @@ impl<const N: usize> Segment<N> {
                     Lanes::select(t_vertex.lt(gap_hi), at_gap_hi, at_vertex),
                     at_perigee,
                 ],
+                light: [
+                    Lanes::select(t_vertex.lt(gap_hi), light_gap_hi, light_vertex),
+                    light_perigee,
+                ],
             },
             Stretch {
                 from: perigee,
                 to: gap_lo,
                 low_at_to: false,
                 depths: [at_perigee, at_gap_lo],
+                light: [light_perigee, light_gap_lo],
             },
             Stretch {
                 from: gap_hi.max(perigee),
@@ -316,6 +336,10 @@ impl<const N: usize> Segment<N> {
                 depths: [
                     Lanes::select(perigee.lt(gap_hi), at_gap_hi, at_perigee),
                     at_camera,
+                ],
+                light: [
+                    Lanes::select(perigee.lt(gap_hi), light_gap_hi, light_perigee),
+                    light_camera,
                 ],
             },
         ]
