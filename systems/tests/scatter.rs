@@ -153,10 +153,11 @@ fn table_path_meets_the_accuracy_targets() {
 /// 17 %, Titan's 19 %). Measured after the tilt and the fitted exponential:
 /// at 4 samples, medians 0.08 % (Mars), 0.33 % (Venus) and 3.9 % (Titan)
 /// and 99th percentiles 21 % (Mars) and 34 % (Venus); Venus's falls to 4.9 %
-/// at 16 samples. Titan's stays 100 % at every sample count: views through
-/// hundreds of optical depths of haze, where the table's interpolation
-/// error on the long ray's optical length is several optical depths, so
-/// its tail is not asserted.
+/// at 16 samples. Titan's was 100 % at every sample count until the
+/// light's depth turned the tilt of views whose light is used up near the
+/// camera; it is 97 % at 4 samples and 23 % at 64, views through hundreds
+/// of optical depths of haze, where the table's interpolation error on the
+/// long ray's optical length is several optical depths.
 #[test]
 fn table_path_holds_on_thick_atmospheres() {
     let targets = [
@@ -164,6 +165,7 @@ fn table_path_holds_on_thick_atmospheres() {
         (Atmosphere::venus_like(), 4, 0.01, Some(0.45)),
         (Atmosphere::venus_like(), 16, 0.002, Some(0.07)),
         (Atmosphere::titan_like(), 4, 0.05, None),
+        (Atmosphere::titan_like(), 64, 0.002, Some(0.3)),
     ];
     for (atmosphere, samples, median, p99) in targets {
         let views = standard_views(&atmosphere, 60);

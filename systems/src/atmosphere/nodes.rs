@@ -6,7 +6,8 @@
 //! substitution that gives every node about the same optical length, so the
 //! integrand they sample is nearly flat; where the camera's optical depth
 //! across a piece is large, a second substitution tilts them toward the end
-//! the camera sees (see [`Piece::new`]).
+//! the camera sees, or by the light's and the camera's depth together where
+//! the light is dimmer at the camera's end (see [`Piece::new`], [`pieces`]).
 //!
 //! Everything that a batch runs is `#[inline(always)]`, so that it is
 //! compiled inside the batch code's target-feature functions.

@@ -17,7 +17,9 @@
 //!   substitution that gives every node about the same optical length, so
 //!   the integrand they sample is nearly flat; where the camera's optical
 //!   depth across a piece is large (Venus, Titan), a second substitution
-//!   tilts them toward the end the camera sees, evenly in `rho e^(-tau_cam)`.
+//!   tilts them toward the end the camera sees, evenly in `rho e^(-tau_cam)`,
+//!   or, where the light is dimmer at the camera's end, by the whole
+//!   path's depth, which may turn them toward the far end.
 //!
 //! Where the segment runs through the planet (the vertex is behind it) the
 //! model carries on at the ground's density, as the table does, so that
@@ -421,10 +423,11 @@ impl View {
     /// The camera's optical depth (the mean of RGB) at the perigee and at
     /// both ends of the shadow's gap, which tilts the nodes of the pieces
     /// they end toward the end nearer the camera; `at_vertex` is the depth
-    /// at the vertex end. (The light's depth is left out: near the shadow's
+    /// at the vertex end. (The light's depth turns a tilt only where it
+    /// opposes the camera's, see [`Self::light_depths`]: near the shadow's
     /// edge and along slant light paths it is far from linear along a
-    /// piece, and tilting by it costs more on thin shells than it gains on
-    /// thick ones.)
+    /// piece, and tilting by it everywhere costs more on thin shells than
+    /// it gains on thick ones.)
     #[inline(always)]
     fn depths_at_cuts<const N: usize, S: Instructions>(
         &self,
