@@ -33,10 +33,13 @@ fn quantile(errors: &[f32], q: f32) -> f32 {
         .unwrap_or(0.0)
 }
 
-/// `standard_views`, from the cache when a run before made them.
+/// `standard_views`, from the cache when a run before made them. The
+/// cache's name holds the size of a [`Scattering`], whose bytes it stores.
 fn views(name: &str, atmosphere: &Atmosphere, directions: usize) -> Vec<View> {
     let slug: String = name.chars().filter(char::is_ascii_alphanumeric).collect();
-    let path: PathBuf = std::env::temp_dir().join(format!("orrery-views-{slug}-{directions}.bin"));
+    let bytes = size_of::<Scattering>();
+    let path: PathBuf =
+        std::env::temp_dir().join(format!("orrery-views-{slug}-{directions}-{bytes}.bin"));
     if let Ok(bytes) = std::fs::read(&path) {
         return decode(&bytes);
     }
