@@ -562,22 +562,14 @@ impl View {
                     gap_hi: segment.t_camera,
                     perigee: cuts.perigee,
                 };
-                // Both ends of the empty gap sit at the camera end, and
-                // take its depths, the camera's zero and the light's.
+                // The light of the higher orders is the table's field, which
+                // reaches into the shadow and deep below where the direct
+                // light is used up, so the direct light's depth does not
+                // turn their tilt: with it, Venus's higher orders were off
+                // by 100 % at the 99th percentile, and negative in places.
                 let zero = Lanes::splat(0.0);
-                let [at_vertex_light, at_perigee_light, .., at_camera_light] = light_depths;
-                let stretches = segment.stretches(
-                    &whole,
-                    at_vertex,
-                    [at_cuts[0], zero, zero],
-                    [
-                        at_vertex_light,
-                        at_perigee_light,
-                        at_camera_light,
-                        at_camera_light,
-                        at_camera_light,
-                    ],
-                );
+                let stretches =
+                    segment.stretches(&whole, at_vertex, [at_cuts[0], zero, zero], [zero; 5]);
                 let whole_pieces = pieces::<N, S>(
                     &stretches,
                     &segment.line,
