@@ -153,10 +153,11 @@ fn table_path_meets_the_accuracy_targets() {
 /// 17 %, Titan's 19 %). Measured after the tilt and the fitted exponential:
 /// at 4 samples, medians 0.08 % (Mars), 0.33 % (Venus) and 3.9 % (Titan)
 /// and 99th percentiles 21 % (Mars) and 34 % (Venus); Venus's falls to 4.9 %
-/// at 16 samples. Titan's stays 100 % at every sample count: views through
-/// hundreds of optical depths of haze, where the table's interpolation
-/// error on the long ray's optical length is several optical depths, so
-/// its tail is not asserted.
+/// at 16 samples. Titan's was 100 % at every sample count until the
+/// light's depth turned the tilt of views whose light is used up near the
+/// camera; it is 97 % at 4 samples and 23 % at 64, views through hundreds
+/// of optical depths of haze, where the table's interpolation error on the
+/// long ray's optical length is several optical depths.
 #[test]
 fn table_path_holds_on_thick_atmospheres() {
     let targets = [
@@ -164,6 +165,7 @@ fn table_path_holds_on_thick_atmospheres() {
         (Atmosphere::venus_like(), 4, 0.01, Some(0.45)),
         (Atmosphere::venus_like(), 16, 0.002, Some(0.07)),
         (Atmosphere::titan_like(), 4, 0.05, None),
+        (Atmosphere::titan_like(), 64, 0.002, Some(0.3)),
     ];
     for (atmosphere, samples, median, p99) in targets {
         let views = standard_views(&atmosphere, 60);
@@ -582,4 +584,49 @@ fn transmittance_many_matches_an_integral_toward_the_light() {
         compared += 1;
     }
     assert!(compared > 1000);
+}
+
+/// From the ground of a thick atmosphere under a low sun, the sky is lit
+/// only high up, where the camera's optical depth is largest: the nodes
+/// must go to the far end of the view, not crowd beside the camera, where
+/// the light has long been used up. Before the light's depth turned the
+/// nodes, the in-scatter there was 20 to 10^4 times too small at any
+/// sample count. (Titan's haze, under the same sun, is still off by up to
+/// half at 16 samples, so it is not asserted.)
+#[test]
+fn a_ground_camera_under_a_low_sun_sees_the_sky_lit_high_up() {
+    let atmosphere = Atmosphere::venus_like();
+    let table = OpticalDepthTable::new(&atmosphere).unwrap();
+    let ground = atmosphere.planet_radius;
+    let camera = Vec3::Z * (ground + 2.0 * atmosphere.thickness() / 60_000.0);
+    let elevation = 5f32.to_radians();
+    let to_light = Vec3::new(elevation.cos(), 0.0, elevation.sin());
+    for view_deg in [40.0f32, 60.0, 75.0, 90.0] {
+        // Toward the sky, away from the sun's azimuth, to the top sphere.
+        let v = view_deg.to_radians();
+        let dir = Vec3::new(0.0, v.cos(), v.sin());
+        let b = camera.dot(dir);
+        let top = atmosphere.top_radius;
+        let distance = -b + (b * b - camera.length_squared() + top * top).sqrt();
+        let vertex = camera + dir * distance;
+        let reference = scatter_reference(&atmosphere, camera, vertex, to_light);
+        assert!(reference.mie.x > 0.0, "{view_deg}°: {reference:?}");
+        for (samples, tolerance) in [(4, 0.15), (16, 0.05)] {
+            let got = scatter(&atmosphere, &table, camera, vertex, to_light, samples);
+            let what = format!("view {view_deg}° up, {samples} samples");
+            // The red channel: the blue is below what f32 holds.
+            assert_close(
+                Vec3::splat(got.mie.x),
+                Vec3::splat(reference.mie.x),
+                tolerance,
+                &what,
+            );
+            assert_close(
+                Vec3::splat(got.rayleigh.x),
+                Vec3::splat(reference.rayleigh.x),
+                tolerance,
+                &what,
+            );
+        }
+    }
 }

@@ -17,7 +17,9 @@
 //!   substitution that gives every node about the same optical length, so
 //!   the integrand they sample is nearly flat; where the camera's optical
 //!   depth across a piece is large (Venus, Titan), a second substitution
-//!   tilts them toward the end the camera sees, evenly in `rho e^(-tau_cam)`.
+//!   tilts them toward the end the camera sees, evenly in `rho e^(-tau_cam)`,
+//!   or, where the light is dimmer at the camera's end, by the whole
+//!   path's depth, which may turn them toward the far end.
 //!
 //! Where the segment runs through the planet (the vertex is behind it) the
 //! model carries on at the ground's density, as the table does, so that
@@ -40,7 +42,7 @@ use rayon::prelude::*;
 use super::instructions::{Batches, InstructionSet, Instructions};
 use super::lanes::{Lanes, Lanes3, Mask, all, any, each, store_rows};
 use super::multiple::{MultipleScatteringTable, mie_first_moment};
-use super::nodes::{Nodes, Rules, pieces, placement_height};
+use super::nodes::{Nodes, Rules, pieces, placement_height, tilted};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
@@ -538,7 +540,9 @@ impl View {
         let cuts = segment.cuts(&vertex, light, self.planet_radius);
         let at_vertex = mean(vertex_depth);
         let at_cuts = self.depths_at_cuts::<N, S>(table, &segment, &cuts, at_vertex);
-        let stretches = segment.stretches(&cuts, at_vertex, at_cuts);
+        let light_depths =
+            self.light_depths::<N, S>(table, &segment, &vertex, light, &cuts, at_vertex);
+        let stretches = segment.stretches(&cuts, at_vertex, at_cuts, light_depths);
         let lit_pieces = pieces::<N, S>(
             &stretches,
             &segment.line,
@@ -562,8 +566,14 @@ impl View {
                     gap_hi: segment.t_camera,
                     perigee: cuts.perigee,
                 };
+                // The light of the higher orders is the table's field, which
+                // reaches into the shadow and deep below where the direct
+                // light is used up, so the direct light's depth does not
+                // turn their tilt: with it, Venus's higher orders were off
+                // by 100 % at the 99th percentile, and negative in places.
                 let zero = Lanes::splat(0.0);
-                let stretches = segment.stretches(&whole, at_vertex, [at_cuts[0], zero, zero]);
+                let stretches =
+                    segment.stretches(&whole, at_vertex, [at_cuts[0], zero, zero], [zero; 5]);
                 let whole_pieces = pieces::<N, S>(
                     &stretches,
                     &segment.line,
@@ -652,10 +662,11 @@ impl View {
     /// The camera's optical depth (the mean of RGB) at the perigee and at
     /// both ends of the shadow's gap, which tilts the nodes of the pieces
     /// they end toward the end nearer the camera; `at_vertex` is the depth
-    /// at the vertex end. (The light's depth is left out: near the shadow's
+    /// at the vertex end. (The light's depth turns a tilt only where it
+    /// opposes the camera's, see [`Self::light_depths`]: near the shadow's
     /// edge and along slant light paths it is far from linear along a
-    /// piece, and tilting by it costs more on thin shells than it gains on
-    /// thick ones.)
+    /// piece, and tilting by it everywhere costs more on thin shells than
+    /// it gains on thick ones.)
     #[inline(always)]
     fn depths_at_cuts<const N: usize, S: Instructions>(
         &self,
@@ -682,6 +693,44 @@ impl View {
             } else {
                 known
             };
+        }
+        at
+    }
+
+    /// The light's optical depth (the mean of RGB) at the vertex end, the
+    /// perigee, both ends of the shadow's gap and the camera end, which
+    /// turns the tilt of a piece toward its far end where the light is
+    /// dimmer at the camera's end by more than the camera's own depth
+    /// across it (a camera low in thick air under a low light, whose view
+    /// is lit only high up). Only a batch with a segment deep enough to be
+    /// tilted at all (see [`super::nodes`]) looks them up; the rest get
+    /// zero, which changes nothing.
+    #[inline(always)]
+    fn light_depths<const N: usize, S: Instructions>(
+        &self,
+        table: &OpticalDepthTable,
+        segment: &Segment<N>,
+        vertex: &Lanes3<N>,
+        light: Lanes3<N>,
+        cuts: &Cuts<N>,
+        at_vertex: Lanes<N>,
+    ) -> [Lanes<N>; 5] {
+        let mut at = [Lanes::splat(0.0); 5];
+        if !any(&tilted(at_vertex)) {
+            return at;
+        }
+        let points = [
+            segment.t_vertex,
+            cuts.perigee,
+            cuts.gap_lo,
+            cuts.gap_hi,
+            segment.t_camera,
+        ];
+        for (depth, &t) in at.iter_mut().zip(&points) {
+            let height = table.height_lanes(segment.line.radius_at(t));
+            let point = vertex.add(segment.direction.scale(t));
+            let mu_light = point.dot(light) * height.inverse_radius;
+            *depth = mean(self.optical_depth(table.lookup_lengths::<N, S>(&height, mu_light)));
         }
         at
     }
