@@ -550,9 +550,10 @@ impl View {
             self.placement_height,
         );
         let nodes = Nodes::new(lit_pieces, self.nodes, &self.rules);
-        // Without a shadow's gap in any lane the lit nodes cover the whole
-        // segment, so the higher orders share them, and their lookups.
-        let no_gap = all(&segment.t_camera.le(cuts.gap_lo));
+        // Without a shadow's gap in any lane, and with no lane deep enough
+        // for the light's depth to tilt the nodes, the lit nodes are those
+        // the higher orders would take, so they share them and their lookups.
+        let no_gap = all(&segment.t_camera.le(cuts.gap_lo)) && !any(&tilted(at_vertex));
         let fused = ms.filter(|_| no_gap);
         let (columns, fused_multiple) =
             self.columns::<N, S>(table, fused, &segment, &vertex, light, &nodes);
