@@ -717,7 +717,8 @@ impl View {
         at_vertex: Lanes<N>,
     ) -> [Lanes<N>; 5] {
         let mut at = [Lanes::splat(0.0); 5];
-        if !any(&tilted(at_vertex)) {
+        let deep = tilted(at_vertex);
+        if !any(&deep) {
             return at;
         }
         let points = [
@@ -731,7 +732,11 @@ impl View {
             let height = table.height_lanes(segment.line.radius_at(t));
             let point = vertex.add(segment.direction.scale(t));
             let mu_light = point.dot(light) * height.inverse_radius;
-            *depth = mean(self.optical_depth(table.lookup_lengths::<N, S>(&height, mu_light)));
+            let looked_up =
+                mean(self.optical_depth(table.lookup_lengths::<N, S>(&height, mu_light)));
+            // A lane too shallow to be tilted keeps zero, as it would in a
+            // batch of its own, so that its colour is its neighbours' to none.
+            *depth = Lanes::select(deep, looked_up, Lanes::splat(0.0));
         }
         at
     }
