@@ -7,6 +7,7 @@ use std::str::FromStr;
 
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, TableLayout};
 use orrery_systems::compare::MAX_VIEWPORTS;
+use orrery_systems::tables::Orders;
 
 /// Ray directions per view that `orrery accuracy` uses unless told otherwise.
 pub const DEFAULT_DIRECTIONS: usize = 60;
@@ -38,6 +39,9 @@ pub struct WindowOptions {
     pub compare: Option<Vec<String>>,
     /// Save the last frame drawn to this PNG; only with `frames`.
     pub screenshot: Option<PathBuf>,
+    /// The orders of scattering drawn, in the main view and in every
+    /// compare viewport.
+    pub orders: Option<Orders>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -48,6 +52,8 @@ pub struct RenderOptions {
     /// Image size, pixels.
     pub width: u32,
     pub height: u32,
+    /// The orders of scattering drawn.
+    pub orders: Orders,
     pub out: PathBuf,
 }
 
@@ -128,14 +134,16 @@ pub fn usage() -> String {
 Orrery: a small solar system whose bodies have physically based atmospheres.
 
 Usage:
-  orrery [--scene FILE.ron] [--view FILE.ron] [--compare BODY,BODY,...] [--frames N [--screenshot FILE.png]]
+  orrery [--scene FILE.ron] [--view FILE.ron] [--compare BODY,BODY,...] [--orders single|all] [--frames N [--screenshot FILE.png]]
       Open the window, on the scene (default: the built-in solar system) seen
       from the view (default: the Earth from orbit, as in
       assets/views/earth_orbit.ron). With --compare, open in compare mode:
       the view split into one viewport per body (1 to {max_viewports}), all at
-      sunset from 2 m up. With --frames, close after N frames; with
-      --screenshot as well, save the last frame, UI included, as a PNG.
-      Press F1 in the window for the controls.
+      sunset from 2 m up. --orders draws light scattered once (single) or
+      every order of it and the sky's light on the ground (all, the default),
+      in the view and every compare viewport. With --frames, close after N
+      frames; with --screenshot as well, save the last frame, UI included,
+      as a PNG. Press F1 in the window for the controls.
 
   orrery table --preset earth|oneil-2004|mars-like|venus-like|titan-like [--layout horizon|uniform] [--size WxH] --out FILE.png
       Build an optical-depth lookup table and write its four channels side by
@@ -149,12 +157,12 @@ Usage:
       the brute-force reference, for every preset and both layouts, with
       N ray directions per view (default {directions}).
 
-  orrery render [--scene FILE.ron] --view FILE.ron [--size WxH] --out FILE.png
+  orrery render [--scene FILE.ron] --view FILE.ron [--size WxH] [--orders single|all] --out FILE.png
       Render one view of a scene offscreen, with no window, on any GPU
       adapter including software ones (Mesa's lavapipe or llvmpipe). The
       view file names the focus body, the camera, the light, the time and the
-      exposure; see assets/views/. Defaults: the embedded solar system,
-      --size {render_width}x{render_height}.
+      exposure; see assets/views/. --orders as for the window. Defaults: the
+      embedded solar system, --size {render_width}x{render_height}, --orders all.
 
   orrery help | --help | -h
       Print this help.
@@ -207,6 +215,7 @@ fn parse_window(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
             )?,
             "--compare" => set(&mut options.compare, &flag, body_list(&args.value(&flag)?)?)?,
             "--screenshot" => set(&mut options.screenshot, &flag, args.value_os(&flag)?.into())?,
+            "--orders" => set(&mut options.orders, &flag, orders_named(&args.value(&flag)?)?)?,
             "--help" | "-h" => return Ok(Command::Help),
             other => return Err(invalid(format!("unknown option `{other}`"))),
         }
@@ -267,12 +276,13 @@ fn parse_accuracy(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comm
 }
 
 fn parse_render(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Command, ParseError> {
-    let (mut scene, mut view, mut size, mut out) = (None, None, None, None);
+    let (mut scene, mut view, mut size, mut orders, mut out) = (None, None, None, None, None);
     while let Some(flag) = args.next_flag("render")? {
         match flag.as_str() {
             "--scene" => set(&mut scene, &flag, PathBuf::from(args.value_os(&flag)?))?,
             "--view" => set(&mut view, &flag, PathBuf::from(args.value_os(&flag)?))?,
             "--size" => set(&mut size, &flag, parse_size(&args.value(&flag)?)?)?,
+            "--orders" => set(&mut orders, &flag, orders_named(&args.value(&flag)?)?)?,
             "--out" => set(&mut out, &flag, PathBuf::from(args.value_os(&flag)?))?,
             "--help" | "-h" => return Ok(Command::Help),
             other => return Err(invalid(format!("unknown option `{other}` for `render`"))),
@@ -292,6 +302,7 @@ fn parse_render(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
         view,
         width,
         height,
+        orders: orders.unwrap_or_default(),
         out,
     }))
 }
@@ -380,6 +391,10 @@ fn preset_named(name: &str) -> Result<Preset, ParseError> {
                 "unknown preset `{name}` (expected `earth`, `oneil-2004`, `mars-like`, `venus-like` or `titan-like`)"
             ))
         })
+}
+
+fn orders_named(name: &str) -> Result<Orders, ParseError> {
+    name.parse().map_err(|e| invalid(format!("`--orders`: {e}")))
 }
 
 fn layout_named(name: &str) -> Result<TableLayout, ParseError> {
@@ -502,6 +517,28 @@ mod tests {
     }
 
     #[test]
+    fn orders_flag_for_the_window_and_render() {
+        assert_eq!(
+            parse_strs(&["--orders", "single", "--compare", "Earth"]),
+            Ok(Command::Window(WindowOptions {
+                compare: Some(vec!["Earth".into()]),
+                orders: Some(Orders::Single),
+                ..WindowOptions::default()
+            }))
+        );
+        let render = |extra: &[&str]| {
+            let args = [&["render", "--view", "v.ron", "--out", "r.png"][..], extra].concat();
+            match parse_strs(&args) {
+                Ok(Command::Render(options)) => options.orders,
+                other => panic!("{args:?} parsed as {other:?}"),
+            }
+        };
+        assert_eq!(render(&[]), Orders::All);
+        assert_eq!(render(&["--orders", "single"]), Orders::Single);
+        assert_eq!(render(&["--orders", "all"]), Orders::All);
+    }
+
+    #[test]
     fn help_in_every_spelling() {
         for args in [
             &["help"][..],
@@ -599,6 +636,16 @@ mod tests {
             (&["--frames", "0"], "got `0`"),
             (&["--frames", "ten"], "got `ten`"),
             (&["--frames"], "missing value for `--frames`"),
+            (&["--orders", "double"], "`--orders`: orders must be `single` or `all`, not `double`"),
+            (&["--orders"], "missing value for `--orders`"),
+            (
+                &["--orders", "all", "--orders", "single"],
+                "`--orders` given more than once",
+            ),
+            (
+                &["render", "--view", "v.ron", "--orders", "Single"],
+                "not `Single`",
+            ),
             (
                 &["--view", "a.ron", "--view", "b.ron"],
                 "`--view` given more than once",
@@ -644,6 +691,9 @@ mod tests {
         }
         for preset in Preset::ALL {
             assert_eq!(preset_named(preset.name()), Ok(preset));
+        }
+        for orders in [Orders::Single, Orders::All] {
+            assert_eq!(orders_named(orders.name()), Ok(orders));
         }
     }
 }

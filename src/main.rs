@@ -18,6 +18,7 @@ use orrery::window::{self, AppError};
 use orrery_systems::atmosphere::OpticalDepthTable;
 use orrery_systems::scene::{Scene, SceneError};
 use orrery_systems::simulation::Simulation;
+use orrery_systems::tables::{Orders, ScatterSettings};
 use orrery_systems::view::ViewSpec;
 
 use cli::{Command, ParseError, RenderOptions, TableOptions, WindowOptions};
@@ -78,9 +79,15 @@ fn render(options: &RenderOptions) -> Result<(), Failure> {
     let mut headless = Headless::new(gpu).map_err(|e| Failure::Run(e.to_string()))?;
     let start = Instant::now();
     let size = (options.width, options.height);
-    let image =
-        screenshot::render_view(&mut headless, &scene, &view, size, screenshot::SUBDIVISIONS)
-            .map_err(|e| Failure::Run(format!("{}: {e}", options.view.display())))?;
+    let image = screenshot::render_view(
+        &mut headless,
+        &scene,
+        &view,
+        size,
+        screenshot::SUBDIVISIONS,
+        options.orders,
+    )
+    .map_err(|e| Failure::Run(format!("{}: {e}", options.view.display())))?;
     let seconds = start.elapsed().as_secs_f64();
     image
         .write_png(&options.out)
@@ -130,7 +137,9 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         None => ViewSpec::parse(DEFAULT_VIEW.0, DEFAULT_VIEW.1),
     }
     .map_err(file_error)?;
+    let orders = options.orders.unwrap_or_default();
     let mut sim = Simulation::with_default_meshes(&scene);
+    sim.world.resource_mut::<ScatterSettings>().orders = orders;
     view.apply(&mut sim)
         .map_err(|e| Failure::Run(format!("cannot apply the view: {e}")))?;
     let app_options = window::Options {
@@ -138,7 +147,8 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         screenshot: options.screenshot.clone(),
     };
     if let Some(bodies) = &options.compare {
-        sim.world.insert_resource(compare_mode(&scene, bodies)?);
+        sim.world
+            .insert_resource(compare_mode(&scene, bodies, orders)?);
     }
     sim.world.insert_resource(LoadedScene(scene));
     sim.world.insert_resource(AppInfo {
@@ -155,10 +165,14 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
     })
 }
 
-/// Compare mode open on `bodies`, under the default same view; each name
-/// is the scene's own spelling of it, whatever its case on the command
-/// line.
-fn compare_mode(scene: &Scene, bodies: &[String]) -> Result<CompareState, Failure> {
+/// Compare mode open on `bodies`, each drawing `orders`, under the default
+/// same view; each name is the scene's own spelling of it, whatever its
+/// case on the command line.
+fn compare_mode(
+    scene: &Scene,
+    bodies: &[String],
+    orders: Orders,
+) -> Result<CompareState, Failure> {
     let names = bodies
         .iter()
         .map(|wanted| {
@@ -182,6 +196,9 @@ fn compare_mode(scene: &Scene, bodies: &[String]) -> Result<CompareState, Failur
         })
         .collect::<Result<Vec<&str>, Failure>>()?;
     let mut state = CompareState::with_bodies(&names);
+    for choice in &mut state.choices {
+        choice.orders = orders;
+    }
     state.open = true;
     state.apply(scene);
     match state.error.take() {

@@ -169,6 +169,11 @@ fn bad_input_exits_2_and_names_the_problem() {
         (&["--compare", "Earth,Mars,Titan,Venus,Moon"], "at most 4"),
         (&["--compare", "Earth,,Mars"], "separated by commas"),
         (&["--screenshot", out], "needs `--frames`"),
+        (&["--orders", "every"], "not `every`"),
+        (
+            &["render", "--view", "v.ron", "--orders", "both", "--out", out],
+            "`--orders`",
+        ),
     ];
     for (args, problem) in cases {
         let output = orrery(args);
@@ -279,6 +284,44 @@ fn render_writes_the_view_as_a_png() {
     let file = BufReader::new(fs::File::open(&out).expect("the PNG exists"));
     let reader = png::Decoder::new(file).read_info().expect("a PNG header");
     assert_eq!((reader.info().width, reader.info().height), (64, 36));
+}
+
+/// The RGBA pixels of the Earth's sunset rendered small with `orders`.
+fn sunset_with(orders: &str) -> Vec<u8> {
+    let out = scratch(&format!("render-earth-sunset-{orders}.png"));
+    let view = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/views/earth_sunset.ron");
+    let output = orrery(&[
+        "render",
+        "--view",
+        view,
+        "--size",
+        "64x36",
+        "--orders",
+        orders,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let file = BufReader::new(fs::File::open(&out).expect("the PNG exists"));
+    let mut reader = png::Decoder::new(file).read_info().expect("a PNG header");
+    let mut rgba = vec![0; reader.output_buffer_size().expect("a sane size")];
+    reader.next_frame(&mut rgba).expect("PNG pixels");
+    rgba
+}
+
+#[test]
+fn render_draws_the_orders_it_is_told() {
+    let (single, all) = (sunset_with("single"), sunset_with("all"));
+    // The higher orders and the sky's light on the ground only add light:
+    // no pixel darker (but for rounding), and the picture brighter.
+    for (i, (a, b)) in single.iter().zip(&all).enumerate() {
+        assert!(
+            u16::from(*b) + 1 >= u16::from(*a),
+            "byte {i}: {a} with one order, {b} with all"
+        );
+    }
+    let sum = |p: &[u8]| p.iter().map(|&c| u64::from(c)).sum::<u64>();
+    assert!(sum(&all) > sum(&single), "every order adds no light");
 }
 
 #[test]

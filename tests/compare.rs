@@ -22,10 +22,7 @@ fn comparison(bodies: &[&str], subdivisions: u32) -> Comparison {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/solar_system.ron");
     let choices: Vec<ViewportChoice> = bodies
         .iter()
-        .map(|b| ViewportChoice {
-            body: b.to_string(),
-            variant: None,
-        })
+        .map(|b| ViewportChoice::of(b))
         .collect();
     let mut comparison = Comparison::new(
         &Scene::load(&path).unwrap(),

@@ -15,6 +15,7 @@ use orrery::gpu::{self, Gpu};
 use orrery::offscreen::screenshot::render_view;
 use orrery::offscreen::{Headless, Image};
 use orrery_systems::scene::Scene;
+use orrery_systems::tables::Orders;
 use orrery_systems::view::ViewSpec;
 
 /// Small images keep software rendering quick.
@@ -45,7 +46,9 @@ fn render(view_name: &str) -> Image {
     let view = ViewSpec::load(&root().join("assets/views").join(format!("{view_name}.ron")))
         .unwrap_or_else(|e| panic!("{e}"));
     let mut headless = headless().lock().unwrap_or_else(|e| e.into_inner());
-    render_view(&mut headless, &scene, &view, SIZE, SUBDIVISIONS)
+    // What the window draws unless told otherwise.
+    let orders = Orders::default();
+    render_view(&mut headless, &scene, &view, SIZE, SUBDIVISIONS, orders)
         .unwrap_or_else(|e| panic!("{view_name}: {e}"))
 }
 

@@ -8,6 +8,7 @@ use orrery::render::PixelRect;
 use orrery_systems::atmosphere::Atmosphere;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
+use orrery_systems::tables::Orders;
 
 fn overlap(a: &PixelRect, b: &PixelRect) -> bool {
     a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height
@@ -106,37 +107,44 @@ fn comparison(choices: &[ViewportChoice]) -> Comparison {
 
 fn choice(body: &str, variant: Option<Atmosphere>) -> ViewportChoice {
     ViewportChoice {
-        body: body.into(),
         variant,
+        ..ViewportChoice::of(body)
     }
 }
 
 #[test]
-fn labels_name_the_body_and_its_coefficients() {
+fn labels_name_the_body_its_orders_and_its_coefficients() {
     let mut thick = Atmosphere::earth();
     thick.rayleigh_scattering *= 2.0;
     thick.mie_g = 0.5;
+    let single = ViewportChoice {
+        orders: Orders::Single,
+        ..choice("Earth", None)
+    };
     let comparison = comparison(&[
         choice("Earth", None),
         choice("Earth", Some(thick)),
         choice("Moon", None),
+        single,
     ]);
     let lines: Vec<Vec<String>> = comparison.viewports.iter().map(label).collect();
     // Earth's Rayleigh coefficients for 680, 550 and 440 nm, 5.802, 13.558
     // and 33.1 per megametre, to three figures; its scale heights 8 and
     // 1.2 km.
     assert_eq!(lines[0][0], "Earth");
-    assert_eq!(lines[0][1], "Rayleigh β 5.80, 13.6, 33.1 /Mm · H 8.0 km");
+    assert_eq!(lines[0][1], "every order of scattering");
+    assert_eq!(lines[0][2], "Rayleigh β 5.80, 13.6, 33.1 /Mm · H 8.0 km");
     assert_eq!(
-        lines[0][2],
+        lines[0][3],
         "Mie β 4.00, 4.00, 4.00 /Mm · H 1.2 km · g 0.80"
     );
-    assert!(lines[0][3].starts_with("light "), "{:?}", lines[0]);
+    assert!(lines[0][4].starts_with("light "), "{:?}", lines[0]);
     // The variant says so, and shows its own figures.
     assert_eq!(lines[1][0], "Earth (variant)");
-    assert_eq!(lines[1][1], "Rayleigh β 11.6, 27.1, 66.2 /Mm · H 8.0 km");
-    assert!(lines[1][2].ends_with("g 0.50"), "{:?}", lines[1]);
+    assert_eq!(lines[1][2], "Rayleigh β 11.6, 27.1, 66.2 /Mm · H 8.0 km");
+    assert!(lines[1][3].ends_with("g 0.50"), "{:?}", lines[1]);
     assert_eq!(lines[2][0], "Moon: no atmosphere");
+    assert_eq!(lines[3][..2], ["Earth", "single scattering"]);
 }
 
 #[test]

@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use egui::accesskit::{self, Action, ActionData, ActionRequest, NodeId, Role, TreeId};
+use glam::Vec3;
 use orrery::ui::{self, AppInfo, UiState};
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable};
 use orrery_systems::camera::{Camera, CameraRig};
@@ -20,6 +21,7 @@ use orrery_systems::light::{LightSelection, LightSource};
 use orrery_systems::mesh::Shells;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
+use orrery_systems::tables::{Orders, ScatterSettings};
 use orrery_systems::timings::Timings;
 
 const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/solar_system.ron");
@@ -762,5 +764,103 @@ fn the_custom_lights_pad_points_it_where_it_is_dragged() {
     assert!(
         to_light.angle_between(expected).to_degrees() < 3.0,
         "the light points along {to_light}"
+    );
+}
+
+/// Whether the first light's colours of `shell` carry no higher orders
+/// (and, on the ground, no skylight), as single scattering has it.
+fn scatters_once(world: &World, shell: Entity) -> bool {
+    let light = &world.get::<VertexColours>(shell).unwrap().lights[0];
+    light.scattering.iter().all(|s| s.multiple == Vec3::ZERO)
+        && light.skylight.iter().all(|&s| s == Vec3::ZERO)
+}
+
+#[test]
+fn the_light_panel_switches_between_single_scattering_and_every_order() {
+    let mut h = Harness::new(Path::new(SCENE));
+    let venus = h.focus().unwrap();
+    let shells = *h.sim.world.get::<Shells>(venus).unwrap();
+    let orders = |h: &Harness| h.sim.world.resource::<ScatterSettings>().orders;
+    let shells = [shells.ground, shells.sky.unwrap()];
+    assert_eq!(orders(&h), Orders::All);
+    for shell in shells {
+        assert!(!scatters_once(&h.sim.world, shell));
+    }
+    h.open("Light");
+    let at = centre(h.node_as("single", Role::RadioButton).1);
+    h.click_at(at);
+    assert_eq!(orders(&h), Orders::Single);
+    for shell in shells {
+        assert!(scatters_once(&h.sim.world, shell));
+    }
+    let at = centre(h.node_as("all", Role::RadioButton).1);
+    h.click_at(at);
+    assert_eq!(orders(&h), Orders::All);
+    for shell in shells {
+        assert!(!scatters_once(&h.sim.world, shell));
+    }
+}
+
+#[test]
+fn compare_shows_single_beside_every_order_and_each_viewport_chooses() {
+    use orrery::compare::{CompareState, LoadedScene, split};
+    let mut h = Harness::new(Path::new(SCENE));
+    h.sim
+        .world
+        .insert_resource(LoadedScene(Scene::load(Path::new(SCENE)).unwrap()));
+    h.open("Compare");
+    h.click("Single vs all orders");
+    h.frames(2);
+    let viewports = |h: &Harness| {
+        let state = h.sim.world.resource::<CompareState>();
+        assert_eq!(state.error, None);
+        let comparison = state.comparison.as_ref().expect("a comparison");
+        comparison
+            .viewports
+            .iter()
+            .map(|v| {
+                let world = &v.sim.world;
+                let sky = world
+                    .get::<Shells>(world.resource::<Camera>().focus.unwrap())
+                    .unwrap()
+                    .sky
+                    .unwrap();
+                (
+                    v.choice.body.clone(),
+                    world.resource::<ScatterSettings>().orders,
+                    scatters_once(world, sky),
+                    split::label(v)[1].clone(),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    // The first viewport's body, Earth, twice.
+    assert_eq!(
+        viewports(&h),
+        [
+            ("Earth".into(), Orders::Single, true, "single scattering".into()),
+            (
+                "Earth".into(),
+                Orders::All,
+                false,
+                "every order of scattering".into()
+            ),
+        ]
+    );
+    // The second viewport's own choice, live.
+    let single = h
+        .nodes
+        .iter()
+        .filter(|(_, n)| name(n) == Some("single") && n.role() == Role::RadioButton)
+        .map(|(_, n)| centre(n))
+        .nth(1)
+        .expect("a choice of orders per viewport");
+    h.click_at(single);
+    h.update_comparison();
+    let after = viewports(&h);
+    assert_eq!((after[1].1, after[1].2), (Orders::Single, true));
+    assert_eq!(
+        h.sim.world.resource::<CompareState>().choices[1].orders,
+        Orders::Single
     );
 }

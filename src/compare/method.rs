@@ -1,15 +1,16 @@
 //! Compare mode's method comparison: the table method's picture of the
-//! first viewport beside the brute-force reference's, with an error
-//! heatmap between them. These are offscreen pictures, shown in the
-//! compare window and drawn by the window on its own device
-//! ([`MethodViews`]); the viewports themselves are drawn into the window
-//! by [`crate::compare::split`].
+//! first viewport beside the brute-force reference's of the same orders
+//! of scattering, with an error heatmap between them. These are offscreen
+//! pictures, shown in the compare window and drawn by the window on its
+//! own device ([`MethodViews`]); the viewports themselves are drawn into
+//! the window by [`crate::compare::split`].
 
 use std::fmt;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use orrery_systems::body::srgb_to_linear;
 use orrery_systems::compare::{Comparison, ReferenceJob, SameView};
+use orrery_systems::tables::Orders;
 
 use crate::offscreen::{self, FORMAT, HeadlessError, Image};
 use crate::render::{Pipelines, RenderError, View};
@@ -21,6 +22,9 @@ pub struct MethodComparison {
     /// The conditions the reference was started under; it says nothing
     /// about any other view.
     pub same_view: SameView,
+    /// The orders of scattering the first viewport drew, and the reference
+    /// computes, when it started.
+    pub orders: Orders,
     /// Tells this comparison's views from those of one before it.
     id: u64,
     /// Progress of the reference when the pictures were last drawn.
@@ -87,12 +91,23 @@ impl MethodComparison {
         Ok(Self {
             job,
             same_view: comparison.same_view,
+            orders: viewport.choice.orders,
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             drawn_at: None,
             table_image: None,
             reference_image: None,
             heatmap: None,
         })
+    }
+
+    /// Whether the reference still stands for the first viewport of
+    /// `comparison`: the same view, the same orders.
+    pub fn is_for(&self, comparison: &Comparison) -> bool {
+        self.same_view == comparison.same_view
+            && comparison
+                .viewports
+                .first()
+                .is_some_and(|v| v.choice.orders == self.orders)
     }
 
     /// Redraws the pictures with `views` on `pipelines`' device when the

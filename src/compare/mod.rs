@@ -62,13 +62,7 @@ impl CompareState {
     pub fn with_bodies(bodies: &[&str]) -> Self {
         Self {
             open: false,
-            choices: bodies
-                .iter()
-                .map(|b| ViewportChoice {
-                    body: b.to_string(),
-                    variant: None,
-                })
-                .collect(),
+            choices: bodies.iter().map(|b| ViewportChoice::of(b)).collect(),
             same_view: SameView::default(),
             editing: None,
             comparison: None,
@@ -107,8 +101,8 @@ impl CompareState {
             return;
         };
         // The panel shows the pictures only while open, and drops a
-        // comparison whose view has changed.
-        if !self.open || method.same_view != comparison.same_view {
+        // comparison whose view or orders have changed.
+        if !self.open || !method.is_for(comparison) {
             return;
         }
         match method.draw(

@@ -1,15 +1,18 @@
-//! The compare window: which bodies and variants, the shared view's
-//! controls, the variant editor, and the table method beside the reference.
+//! The compare window: which bodies, variants and orders of scattering,
+//! the shared view's controls, the variant editor, and the table method
+//! beside the reference.
 
 use bevy_ecs::prelude::*;
 use orrery_systems::atmosphere::Atmosphere;
 use orrery_systems::compare::{ALTITUDE_RANGE_M, CompareError, MAX_VIEWPORTS, ViewportChoice};
 use orrery_systems::scene::Scene;
+use orrery_systems::tables::Orders;
 
 use super::method::{self, MethodComparison};
 use super::split;
 use super::{CompareState, LoadedScene};
 use crate::offscreen::Image;
+use crate::ui::orders;
 use crate::ui::sliders::atmosphere_sliders;
 
 /// The atmosphere viewport `index` shows or will show: its variant, or its
@@ -122,6 +125,23 @@ fn set_variant(state: &mut CompareState, index: usize, variant: Option<Atmospher
     }
 }
 
+/// Two viewports of the first viewport's body (and variant), single
+/// scattering beside every order, built at once.
+fn single_vs_all_orders(state: &mut CompareState, scene: &Scene) {
+    let first = state
+        .choices
+        .first()
+        .cloned()
+        .unwrap_or_else(|| ViewportChoice::of("Earth"));
+    state.choices = [Orders::Single, Orders::All]
+        .map(|orders| ViewportChoice {
+            orders,
+            ..first.clone()
+        })
+        .to_vec();
+    state.apply(scene);
+}
+
 fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
     let names: Vec<&str> = scene
         .bodies
@@ -138,10 +158,7 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
             {
                 let last = state.choices.last().cloned();
                 state.choices.resize_with(count, || {
-                    last.clone().unwrap_or(ViewportChoice {
-                        body: "Earth".into(),
-                        variant: None,
-                    })
+                    last.clone().unwrap_or_else(|| ViewportChoice::of("Earth"))
                 });
             }
         }
@@ -168,6 +185,17 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
             {
                 state.editing = if editing { None } else { Some(i) };
             }
+            let before = choice.orders;
+            orders::radio_buttons(ui, &mut choice.orders);
+            if choice.orders != before
+                && let Some(viewport) = state
+                    .comparison
+                    .as_mut()
+                    .and_then(|c| c.viewports.get_mut(i))
+                    .filter(|viewport| viewport.choice.body == choice.body)
+            {
+                viewport.set_orders(choice.orders);
+            }
             if choice.variant.is_some() {
                 ui.label("variant");
             }
@@ -182,6 +210,15 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
             .clicked()
         {
             state.apply(scene);
+        }
+        if ui
+            .button("Single vs all orders")
+            .on_hover_text(
+                "The first viewport's body twice, side by side: single scattering, then every order",
+            )
+            .clicked()
+        {
+            single_vs_all_orders(state, scene);
         }
         let can_compare = state.comparison.is_some();
         if ui
@@ -269,8 +306,9 @@ fn method(ui: &mut egui::Ui, state: &mut CompareState) {
     let (Some(comparison), Some(method)) = (&state.comparison, &mut state.method) else {
         return;
     };
-    if method.same_view != comparison.same_view {
-        // The reference's colours are for the view it started from.
+    if !method.is_for(comparison) {
+        // The reference's colours are for the view and orders it started
+        // from.
         state.method = None;
         state.method_textures.clear();
         return;

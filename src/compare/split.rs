@@ -12,6 +12,7 @@ use orrery_systems::camera::{Camera, Viewport};
 use orrery_systems::compare::{CompareViewport, Comparison};
 
 use crate::render::{Pipelines, PixelRect, RenderError, View};
+use crate::ui::orders;
 
 /// Width of the lines between viewports, pixels.
 pub const SEPARATOR_PX: u32 = 2;
@@ -140,8 +141,8 @@ impl SplitViews {
     }
 }
 
-/// A viewport's label: the body's name, then a line per group of its
-/// atmosphere's parameters (the coefficients at the ground per red, green
+/// A viewport's label: the body's name, the orders of scattering it
+/// draws, then a line per group of its atmosphere's parameters (the coefficients at the ground per red, green
 /// and blue channel, scale heights and the Mie asymmetry), then its light
 /// and exposure.
 pub fn label(viewport: &CompareViewport) -> Vec<String> {
@@ -163,7 +164,7 @@ pub fn label(viewport: &CompareViewport) -> Vec<String> {
     } else {
         name.clone()
     };
-    let mut lines = vec![title];
+    let mut lines = vec![title, orders::describe(viewport.choice.orders).to_owned()];
     lines.extend(parameter_lines(&a));
     lines.push(light);
     lines

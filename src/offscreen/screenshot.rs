@@ -7,20 +7,24 @@ use orrery_systems::camera::Viewport;
 use orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
+use orrery_systems::tables::{Orders, ScatterSettings};
 use orrery_systems::view::{ViewError, ViewSpec};
 
 use super::{Headless, HeadlessError, Image};
 
 /// Renders `view` of `scene` at `width` × `height` pixels with meshes of
-/// `subdivisions` (the window's default is [`DEFAULT_SUBDIVISIONS`]).
+/// `subdivisions` (the window's default is [`DEFAULT_SUBDIVISIONS`]),
+/// drawing `orders` of scattering.
 pub fn render_view(
     headless: &mut Headless,
     scene: &Scene,
     view: &ViewSpec,
     (width, height): (u32, u32),
     subdivisions: u32,
+    orders: Orders,
 ) -> Result<Image, ScreenshotError> {
     let mut sim = Simulation::new(scene, subdivisions);
+    sim.world.resource_mut::<ScatterSettings>().orders = orders;
     // The viewport first: culling depends on the aspect ratio.
     sim.world.insert_resource(Viewport {
         width_px: width,

@@ -1,6 +1,7 @@
 //! The atmosphere editor for the focused body: a slider for every parameter
-//! within its valid range, Reset to the scene's values, the lookup table's
-//! four channels as images, and Save into the scene file.
+//! within its valid range, Reset to the scene's values, the lookup tables
+//! as images (the optical depths' four channels, the higher orders'
+//! radiance and irradiance), and Save into the scene file.
 //!
 //! The editor works on a copy and writes the `Atmosphere` component only
 //! when a value really changed and the whole passes `validate()`, so that
@@ -10,13 +11,13 @@ use std::collections::HashMap;
 
 use bevy_ecs::change_detection::{DetectChanges, Tick};
 use bevy_ecs::prelude::*;
-use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable};
+use orrery_systems::atmosphere::{Atmosphere, MultipleScatteringTable, OpticalDepthTable};
 use orrery_systems::scene::save_atmosphere;
 use orrery_systems::tables::TableError;
 
 use super::sliders::atmosphere_sliders;
 use super::{AppInfo, UiState, focus, name_of};
-use crate::ui::table_image::channel_strip;
+use crate::ui::table_image::{channel_strip, multiple_scattering_strip};
 
 /// Width of the table images, points.
 const TABLE_WIDTH_PT: f32 = 420.0;
@@ -32,11 +33,11 @@ pub struct EditorState {
     /// happened, `Err` why not.
     message: Option<Result<String, String>>,
     table: Option<TableTexture>,
+    multiple: Option<TableTexture>,
 }
 
-/// The channel strip of one body's table as an egui texture, and the tick
-/// at which that table last changed, so it is rebuilt only when the table
-/// is.
+/// The picture of one body's table as an egui texture, and the tick at
+/// which that table last changed, so it is rebuilt only when the table is.
 struct TableTexture {
     body: Entity,
     changed: Tick,
@@ -148,7 +149,7 @@ fn save_button(
     }
 }
 
-/// The four channels of the body's table, or why it has none.
+/// The body's tables as pictures, or why it has none.
 fn table_view(ui: &mut egui::Ui, world: &World, state: &mut EditorState, body: Entity) {
     if let Some(error) = world.get::<TableError>(body) {
         ui.colored_label(
@@ -157,36 +158,22 @@ fn table_view(ui: &mut egui::Ui, world: &World, state: &mut EditorState, body: E
         );
         return;
     }
-    let (Some(table), Some(atmosphere)) = (
-        world
-            .get_entity(body)
-            .ok()
-            .and_then(|e| e.get_ref::<OpticalDepthTable>()),
+    let entity = world.get_entity(body).ok();
+    let (Some(table), Some(ms), Some(atmosphere)) = (
+        entity.and_then(|e| e.get_ref::<OpticalDepthTable>()),
+        entity.and_then(|e| e.get_ref::<MultipleScatteringTable>()),
         world.get::<Atmosphere>(body),
     ) else {
-        ui.label("The table is being built.");
+        ui.label("The tables are being built.");
         return;
     };
-    let changed = table.last_changed();
-    let stale = state
-        .table
-        .as_ref()
-        .is_none_or(|t| t.body != body || t.changed != changed);
-    if stale {
+    let texture = cached(ui.ctx(), &mut state.table, body, table.last_changed(), || {
         let strip = channel_strip(&table, atmosphere);
-        let image = egui::ColorImage::from_gray([strip.width, strip.height], &strip.pixels);
-        let texture =
-            ui.ctx()
-                .load_texture("optical depth table", image, egui::TextureOptions::NEAREST);
-        state.table = Some(TableTexture {
-            body,
-            changed,
-            texture,
-        });
-    }
-    let Some(table_texture) = &state.table else {
-        return;
-    };
+        (
+            "optical depth table",
+            egui::ColorImage::from_gray([strip.width, strip.height], &strip.pixels),
+        )
+    });
     ui.label(format!(
         "Lookup table, {}x{} texels: Rayleigh density | Rayleigh optical length | \
          Mie density | Mie optical length",
@@ -194,10 +181,60 @@ fn table_view(ui: &mut egui::Ui, world: &World, state: &mut EditorState, body: E
         table.height()
     ));
     ui.small("Height across (ground at left), angle from vertical down (zenith at top).");
-    let size = table_texture.texture.resolution_vec2();
+    show_texture(ui, &texture);
+    ui.separator();
+    let texture = cached(ui.ctx(), &mut state.multiple, body, ms.last_changed(), || {
+        let strip = multiple_scattering_strip(&ms);
+        (
+            "multiple scattering table",
+            egui::ColorImage::from_rgb([strip.width, strip.height], &strip.pixels),
+        )
+    });
+    ui.label(format!(
+        "Multiple-scattering table, {}x{} texels: mean radiance of the second and \
+         higher orders (colour) | the sky's irradiance on the ground (luminance, grey); \
+         each on a log scale over four decades",
+        ms.width(),
+        ms.height()
+    ));
+    ui.small(
+        "Columns: height as sqrt(h / thickness), ground at left. Rows: cosine of the \
+         light's zenith angle, from -1 (light straight below) at top to 1 (overhead) \
+         at bottom, crowded round the horizon.",
+    );
+    show_texture(ui, &texture);
+}
+
+/// The texture in `slot` if it is of `body`'s table as it was at
+/// `changed`; otherwise a new one of the named picture `make` draws.
+fn cached(
+    ctx: &egui::Context,
+    slot: &mut Option<TableTexture>,
+    body: Entity,
+    changed: Tick,
+    make: impl FnOnce() -> (&'static str, egui::ColorImage),
+) -> egui::TextureHandle {
+    match slot {
+        Some(cached) if cached.body == body && cached.changed == changed => cached.texture.clone(),
+        _ => {
+            let (name, image) = make();
+            let texture = ctx.load_texture(name, image, egui::TextureOptions::NEAREST);
+            *slot = Some(TableTexture {
+                body,
+                changed,
+                texture: texture.clone(),
+            });
+            texture
+        }
+    }
+}
+
+/// `texture` [`TABLE_WIDTH_PT`] wide, at its own aspect.
+fn show_texture(ui: &mut egui::Ui, texture: &egui::TextureHandle) {
+    let size = texture.resolution_vec2();
     let shown = egui::vec2(TABLE_WIDTH_PT, TABLE_WIDTH_PT * size.y / size.x.max(1.0));
     ui.add(egui::Image::from_texture(egui::load::SizedTexture::new(
-        table_texture.texture.id(),
+        texture.id(),
         shown,
     )));
 }

@@ -33,7 +33,7 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ),
     (
         "Light panel",
-        "exposure; light by one star, all stars, or a custom light dragged to any direction",
+        "exposure; single scattering or every order; light by one star, all stars, or a custom light dragged to any direction",
     ),
     (
         "Atmosphere panel",
@@ -46,7 +46,7 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ("Labels", "show or hide body names over the view"),
     (
         "Compare window",
-        "split the view into two to four atmospheres under the same view; drag in any to turn them all, wheel to move them all up or down; Edit varies one",
+        "split the view into two to four atmospheres under the same view; drag in any to turn them all, wheel to move them all up or down; Edit varies one; single or all orders per viewport, or Single vs all orders of one body side by side",
     ),
 ];
 

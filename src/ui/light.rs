@@ -1,5 +1,6 @@
-//! The light panel: which star lights the scene, how strongly each reaches
-//! the focused body, and the custom light's direction, colour and strength.
+//! The light panel: the exposure, which orders of scattering the colours
+//! carry, which star lights the scene, how strongly each reaches the
+//! focused body, and the custom light's direction, colour and strength.
 
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Vec3};
@@ -7,6 +8,7 @@ use orrery_systems::body::{Light, SUN_AT_1_AU_UNITS, WorldPosition};
 use orrery_systems::camera::{Camera, CameraRig};
 use orrery_systems::light::{CustomLight, LightSelection};
 use orrery_systems::system::SolarSystem;
+use orrery_systems::tables::ScatterSettings;
 use orrery_systems::view::selected_light_direction;
 
 use super::{focus, name_of};
@@ -24,6 +26,7 @@ pub(super) fn window(ctx: &egui::Context, world: &mut World, open: &mut bool) {
                 return;
             };
             exposure(ui, world);
+            orders(ui, world);
             let mut selection = before;
             let stars = world
                 .get_resource::<SolarSystem>()
@@ -205,6 +208,20 @@ fn exposure(ui: &mut egui::Ui, world: &mut World) {
     );
     if exposure != camera.exposure && exposure.is_finite() {
         camera.exposure = exposure;
+    }
+    ui.separator();
+}
+
+/// Whether the colours carry light scattered once or every order of it.
+fn orders(ui: &mut egui::Ui, world: &mut World) {
+    let Some(before) = world.get_resource::<ScatterSettings>().map(|s| s.orders) else {
+        return;
+    };
+    let mut orders = before;
+    ui.label("Orders of scattering");
+    super::orders::radio_buttons(ui, &mut orders);
+    if orders != before {
+        world.resource_mut::<ScatterSettings>().orders = orders;
     }
     ui.separator();
 }

@@ -8,6 +8,7 @@ mod editor;
 pub mod help;
 mod labels;
 mod light;
+pub mod orders;
 pub mod overlay;
 pub mod sliders;
 mod stats;

@@ -14,7 +14,10 @@ use std::sync::{Arc, Mutex};
 use bevy_ecs::prelude::*;
 use glam::{Vec2, Vec3};
 
-use crate::atmosphere::{Atmosphere, AtmosphereError, Scattering, scatter_reference};
+use crate::atmosphere::{
+    Atmosphere, AtmosphereError, MultipleScatteringTable, Scattering, scatter_all_orders_reference,
+    scatter_reference,
+};
 use crate::body::{Light, Orientation, SUN_AT_1_AU_UNITS, WorldPosition};
 use crate::camera::{Camera, CameraRig, DRAG_RAD_PER_PX, Viewport, ZOOM_PER_STEP};
 use crate::clock::Clock;
@@ -25,6 +28,7 @@ use crate::mesh::{Shell, Shells};
 use crate::scene::Scene;
 use crate::simulation::{Simulation, UnknownBody};
 use crate::system::SolarSystem;
+use crate::tables::{Orders, ScatterSettings};
 use crate::view::{CameraSpec, LightSpec, ViewError, ViewSpec};
 
 /// The most viewports compare mode splits the window into.
@@ -80,6 +84,19 @@ pub struct ViewportChoice {
     pub body: String,
     /// An edited atmosphere to use instead of the body's own.
     pub variant: Option<Atmosphere>,
+    /// The orders of scattering the viewport draws.
+    pub orders: Orders,
+}
+
+impl ViewportChoice {
+    /// `body` with its own atmosphere and every order.
+    pub fn of(body: &str) -> Self {
+        Self {
+            body: body.to_owned(),
+            variant: None,
+            orders: Orders::default(),
+        }
+    }
 }
 
 /// Why compare mode cannot show what was asked.
@@ -173,6 +190,17 @@ impl CompareViewport {
         Ok(())
     }
 
+    /// Draws `orders` of scattering. Only a real change touches the
+    /// viewport's `ScatterSettings`, so that the colours are recomputed
+    /// (the tables do not depend on it) on its next update alone.
+    pub fn set_orders(&mut self, orders: Orders) {
+        let mut settings = self.sim.world.resource_mut::<ScatterSettings>();
+        if settings.orders != orders {
+            settings.orders = orders;
+        }
+        self.choice.orders = orders;
+    }
+
     /// The body's own atmosphere, as the scene gives it; `None` for an
     /// airless body.
     pub fn own_atmosphere(&self) -> Option<Atmosphere> {
@@ -253,13 +281,11 @@ impl Comparison {
                 let body = sim.body_named(&choice.body)?;
                 let mut viewport = CompareViewport {
                     own_atmosphere: sim.world.get::<Atmosphere>(body).copied(),
-                    choice: ViewportChoice {
-                        body: choice.body.clone(),
-                        variant: None,
-                    },
+                    choice: ViewportChoice::of(&choice.body),
                     sim,
                 };
                 viewport.set_variant(choice.variant)?;
+                viewport.set_orders(choice.orders);
                 Ok(viewport)
             })
             .collect::<Result<Vec<_>, CompareError>>()?;
@@ -402,7 +428,12 @@ impl Comparison {
 
 /// The brute-force reference for one viewport's focus body, computed on a
 /// background thread, vertex by vertex, so that frames never wait for it.
-/// Until it finishes, vertices not yet done keep their table colours.
+/// Until it finishes, vertices not yet done keep their table colours. It
+/// computes the orders the viewport draws: every order, from the body's
+/// multiple-scattering table, with the vertex colours' higher orders on;
+/// single scattering otherwise. The ground's light (sunlight and skylight)
+/// stays the table path's: the reference is of the scattering along the
+/// view rays.
 pub struct ReferenceJob {
     body: Entity,
     done: Arc<AtomicUsize>,
@@ -428,6 +459,14 @@ impl ReferenceJob {
         let centre = world.get::<WorldPosition>(body)?.0;
         let orientation = world.get::<Orientation>(body)?.0;
         let shells = *world.get::<Shells>(body)?;
+        // As the vertex colours choose: the higher orders where every order
+        // is on and the body has their table. Small enough to copy into the
+        // thread.
+        let every_order = world.resource::<ScatterSettings>().orders == Orders::All;
+        let ms = world
+            .get::<MultipleScatteringTable>(body)
+            .filter(|_| every_order)
+            .cloned();
         let camera_local = (orientation.inverse() * (camera.position - centre)).as_vec3();
         let mut work = Vec::new();
         let mut start_colours = Vec::new();
@@ -482,7 +521,17 @@ impl ReferenceJob {
                     let results: Vec<(u32, Scattering)> = batch
                         .iter()
                         .map(|&(i, p)| {
-                            (i, scatter_reference(&atmosphere, camera_local, p, to_light))
+                            let scattering = match &ms {
+                                Some(ms) => scatter_all_orders_reference(
+                                    &atmosphere,
+                                    ms,
+                                    camera_local,
+                                    p,
+                                    to_light,
+                                ),
+                                None => scatter_reference(&atmosphere, camera_local, p, to_light),
+                            };
+                            (i, scattering)
                         })
                         .collect();
                     let mut shared = colours.lock().unwrap_or_else(|e| e.into_inner());

@@ -4,8 +4,11 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use glam::{DVec3, Vec2};
-use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, scatter_reference};
+use glam::{DVec3, Vec2, Vec3};
+use orrery_systems::atmosphere::{
+    Atmosphere, MultipleScatteringTable, OpticalDepthTable, scatter_all_orders_reference,
+    scatter_reference,
+};
 use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::Camera;
 use orrery_systems::camera::{DRAG_RAD_PER_PX, Viewport};
@@ -14,6 +17,7 @@ use orrery_systems::compare::{
 };
 use orrery_systems::light::LightSelection;
 use orrery_systems::scene::Scene;
+use orrery_systems::tables::Orders;
 use orrery_systems::timings::Timings;
 
 fn scene() -> Scene {
@@ -22,10 +26,7 @@ fn scene() -> Scene {
 }
 
 fn choice(body: &str) -> ViewportChoice {
-    ViewportChoice {
-        body: body.into(),
-        variant: None,
-    }
+    ViewportChoice::of(body)
 }
 
 /// A viewport's camera relative to its own body and light.
@@ -105,8 +106,8 @@ fn a_variant_changes_only_its_viewport() {
     let mut thin = Atmosphere::earth();
     thin.rayleigh_scattering *= 0.25;
     let variant = ViewportChoice {
-        body: "Earth".into(),
         variant: Some(thin),
+        ..choice("Earth")
     };
     let comparison = Comparison::new(
         &scene(),
@@ -127,8 +128,8 @@ fn a_variant_changes_only_its_viewport() {
     let refused = Comparison::new(
         &scene(),
         &[ViewportChoice {
-            body: "Earth".into(),
             variant: Some(broken),
+            ..choice("Earth")
         }],
         SameView::default(),
         1,
@@ -221,13 +222,25 @@ fn editing_a_variant_live_rebuilds_only_its_viewports_table() {
 
 #[test]
 fn the_reference_runs_in_the_background_and_matches_scatter_reference() {
+    for orders in [Orders::Single, Orders::All] {
+        the_reference_matches_a_direct_call(orders);
+    }
+}
+
+/// The reference job of a Mars viewport drawing `orders` computes each
+/// vertex as the brute-force reference of those orders does.
+fn the_reference_matches_a_direct_call(orders: Orders) {
     let same = SameView {
         altitude_m: 2.0e6,
         pitch_deg: -40.0,
         sun_elevation_deg: 30.0,
         ..SameView::default()
     };
-    let comparison = Comparison::new(&scene(), &[choice("Mars")], same, 1).unwrap();
+    let mars = ViewportChoice {
+        orders,
+        ..choice("Mars")
+    };
+    let comparison = Comparison::new(&scene(), &[mars], same, 1).unwrap();
     let sim = &comparison.viewports[0].sim;
     let started = Instant::now();
     let job = ReferenceJob::start(sim).expect("Mars has colours to compare");
@@ -254,6 +267,7 @@ fn the_reference_runs_in_the_background_and_matches_scatter_reference() {
         .get::<orrery_systems::colours::VertexColours>(shells.ground)
         .unwrap();
     let atmosphere = *world.get::<Atmosphere>(mars).unwrap();
+    let ms = world.get::<MultipleScatteringTable>(mars).unwrap();
     let orientation = world
         .get::<orrery_systems::body::Orientation>(mars)
         .unwrap()
@@ -263,12 +277,62 @@ fn the_reference_runs_in_the_background_and_matches_scatter_reference() {
     let mut checked = 0;
     for (i, &p) in shell.mesh.positions.iter().enumerate() {
         if drawn.lights[0].ground[i] != colours.lights[0].scattering[i] {
-            let expected = scatter_reference(&atmosphere, camera, p, colours.lights[0].to_light);
-            assert_eq!(drawn.lights[0].ground[i], expected);
+            let to_light = colours.lights[0].to_light;
+            let expected = match orders {
+                Orders::Single => scatter_reference(&atmosphere, camera, p, to_light),
+                Orders::All => scatter_all_orders_reference(&atmosphere, ms, camera, p, to_light),
+            };
+            assert_eq!(drawn.lights[0].ground[i], expected, "{orders:?}");
+            assert_eq!(
+                expected.multiple == Vec3::ZERO,
+                orders == Orders::Single,
+                "{orders:?}: {expected:?}"
+            );
             checked += 1;
         }
     }
-    assert!(checked > 0, "the reference changed no vertex");
+    assert!(checked > 0, "{orders:?}: the reference changed no vertex");
+}
+
+#[test]
+fn each_viewport_draws_its_own_orders() {
+    let single = ViewportChoice {
+        orders: Orders::Single,
+        ..choice("Earth")
+    };
+    let mut comparison = Comparison::new(
+        &scene(),
+        &[single, choice("Earth")],
+        SameView::default(),
+        1,
+    )
+    .unwrap();
+    let sky = |comparison: &Comparison, i: usize| {
+        let world = &comparison.viewports[i].sim.world;
+        let earth = world.resource::<Camera>().focus.unwrap();
+        let sky = world
+            .get::<orrery_systems::mesh::Shells>(earth)
+            .unwrap()
+            .sky
+            .unwrap();
+        world
+            .get::<orrery_systems::colours::VertexColours>(sky)
+            .unwrap()
+            .lights[0]
+            .scattering
+            .clone()
+    };
+    let (once, every) = (sky(&comparison, 0), sky(&comparison, 1));
+    assert!(once.iter().all(|s| s.multiple == Vec3::ZERO));
+    assert!(every.iter().any(|s| s.multiple.min_element() > 0.0));
+    // The single scattering is the same in both.
+    for (a, b) in once.iter().zip(every.iter()) {
+        assert_eq!((a.rayleigh, a.mie), (b.rayleigh, b.mie));
+    }
+    comparison.viewports[0].set_orders(Orders::All);
+    assert_eq!(comparison.viewports[0].choice.orders, Orders::All);
+    comparison.update(0.0, &[]);
+    assert_eq!(sky(&comparison, 0), sky(&comparison, 1));
 }
 
 fn earth_mars_titan(same: SameView) -> Comparison {
