@@ -215,7 +215,11 @@ fn parse_window(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
             )?,
             "--compare" => set(&mut options.compare, &flag, body_list(&args.value(&flag)?)?)?,
             "--screenshot" => set(&mut options.screenshot, &flag, args.value_os(&flag)?.into())?,
-            "--orders" => set(&mut options.orders, &flag, orders_named(&args.value(&flag)?)?)?,
+            "--orders" => set(
+                &mut options.orders,
+                &flag,
+                orders_named(&args.value(&flag)?)?,
+            )?,
             "--help" | "-h" => return Ok(Command::Help),
             other => return Err(invalid(format!("unknown option `{other}`"))),
         }
@@ -394,7 +398,8 @@ fn preset_named(name: &str) -> Result<Preset, ParseError> {
 }
 
 fn orders_named(name: &str) -> Result<Orders, ParseError> {
-    name.parse().map_err(|e| invalid(format!("`--orders`: {e}")))
+    name.parse()
+        .map_err(|e| invalid(format!("`--orders`: {e}")))
 }
 
 fn layout_named(name: &str) -> Result<TableLayout, ParseError> {
@@ -636,7 +641,10 @@ mod tests {
             (&["--frames", "0"], "got `0`"),
             (&["--frames", "ten"], "got `ten`"),
             (&["--frames"], "missing value for `--frames`"),
-            (&["--orders", "double"], "`--orders`: orders must be `single` or `all`, not `double`"),
+            (
+                &["--orders", "double"],
+                "`--orders`: orders must be `single` or `all`, not `double`",
+            ),
             (&["--orders"], "missing value for `--orders`"),
             (
                 &["--orders", "all", "--orders", "single"],

@@ -168,11 +168,7 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
 /// Compare mode open on `bodies`, each drawing `orders`, under the default
 /// same view; each name is the scene's own spelling of it, whatever its
 /// case on the command line.
-fn compare_mode(
-    scene: &Scene,
-    bodies: &[String],
-    orders: Orders,
-) -> Result<CompareState, Failure> {
+fn compare_mode(scene: &Scene, bodies: &[String], orders: Orders) -> Result<CompareState, Failure> {
     let names = bodies
         .iter()
         .map(|wanted| {

@@ -171,7 +171,9 @@ fn bad_input_exits_2_and_names_the_problem() {
         (&["--screenshot", out], "needs `--frames`"),
         (&["--orders", "every"], "not `every`"),
         (
-            &["render", "--view", "v.ron", "--orders", "both", "--out", out],
+            &[
+                "render", "--view", "v.ron", "--orders", "both", "--out", out,
+            ],
             "`--orders`",
         ),
     ];

@@ -13,20 +13,22 @@ use orrery::render::Pipelines;
 use orrery_systems::camera::Viewport;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
-use orrery_systems::tables::ScatterSettings;
+use orrery_systems::tables::{Orders, ScatterSettings};
 
 const SIZE: (u32, u32) = (80, 45);
 
 /// `bodies` side by side at a sunset from 2 m, with meshes of `subdivisions`.
 fn comparison(bodies: &[&str], subdivisions: u32) -> Comparison {
+    let choices: Vec<ViewportChoice> = bodies.iter().map(|b| ViewportChoice::of(b)).collect();
+    comparison_of(&choices, subdivisions)
+}
+
+/// [`comparison`] of `choices`.
+fn comparison_of(choices: &[ViewportChoice], subdivisions: u32) -> Comparison {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/solar_system.ron");
-    let choices: Vec<ViewportChoice> = bodies
-        .iter()
-        .map(|b| ViewportChoice::of(b))
-        .collect();
     let mut comparison = Comparison::new(
         &Scene::load(&path).unwrap(),
-        &choices,
+        choices,
         SameView::default(),
         subdivisions,
     )
@@ -61,18 +63,33 @@ fn mean(image: &Image, rect: orrery::render::PixelRect) -> [f64; 3] {
     sum.map(|s| s / f64::from(rect.width * rect.height))
 }
 
-#[test]
-fn viewports_show_their_own_atmospheres_side_by_side() {
-    let mut comparison = comparison(&["Earth", "Mars"], 3);
-    let size = (2 * SIZE.0 + SEPARATOR_PX, SIZE.1);
-    comparison.update(0.0, &split::viewport_sizes(&comparison, size));
-    let pipelines = pipelines();
+/// The viewports of `comparison` split across a picture of `size` pixels.
+fn picture(pipelines: &Pipelines, comparison: &mut Comparison, size: (u32, u32)) -> Image {
+    comparison.update(0.0, &split::viewport_sizes(comparison, size));
     let mut split = SplitViews::new(FORMAT);
-    let image = offscreen::capture(&pipelines, size, |encoder, target| {
-        split.encode(&pipelines, encoder, &comparison, target, size)?;
+    offscreen::capture(pipelines, size, |encoder, target| {
+        split.encode(pipelines, encoder, comparison, target, size)?;
         Ok(())
     })
-    .unwrap_or_else(|e| panic!("{e}"));
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Red over blue of a mean sRGB colour.
+fn warmth(colour: [f64; 3]) -> f64 {
+    colour[0] / colour[2]
+}
+
+#[test]
+fn viewports_show_their_own_atmospheres_side_by_side() {
+    // Scattered once, as O'Neil's method has it; every order below.
+    let choices = ["Earth", "Mars"].map(|body| ViewportChoice {
+        orders: Orders::Single,
+        ..ViewportChoice::of(body)
+    });
+    let mut comparison = comparison_of(&choices, 3);
+    let size = (2 * SIZE.0 + SEPARATOR_PX, SIZE.1);
+    let pipelines = pipelines();
+    let image = picture(&pipelines, &mut comparison, size);
     let rects = split::split(2, size);
     assert_eq!((rects[0].width, rects[1].width), (SIZE.0, SIZE.0));
     let (earth, mars) = (mean(&image, rects[0]), mean(&image, rects[1]));
@@ -96,10 +113,56 @@ fn viewports_show_their_own_atmospheres_side_by_side() {
         }
     }
     // The same sunset: orange on the Earth, bluish on Mars.
-    assert!(earth[0] > 1.4 * earth[2], "Earth {earth:?}");
+    assert!(warmth(earth) > 1.4, "Earth {earth:?}");
     assert!(
-        mars[2] / mars[0] > 1.5 * earth[2] / earth[0],
+        warmth(earth) > 1.5 * warmth(mars),
         "Earth {earth:?}, Mars {mars:?}"
+    );
+}
+
+/// Mean sRGB value of rows `rows` of `image`.
+fn band(image: &Image, rows: std::ops::Range<u32>) -> [f64; 3] {
+    let rect = orrery::render::PixelRect {
+        x: 0,
+        y: rows.start,
+        width: image.width,
+        height: rows.end - rows.start,
+    };
+    mean(image, rect)
+}
+
+#[test]
+fn every_order_makes_the_earths_sunset_less_orange_than_single_scattering() {
+    let pipelines = pipelines();
+    let earth = |orders| {
+        let choice = ViewportChoice {
+            orders,
+            ..ViewportChoice::of("Earth")
+        };
+        picture(&pipelines, &mut comparison_of(&[choice], 3), SIZE)
+    };
+    let (single, every) = (earth(Orders::Single), earth(Orders::All));
+    let whole = |image: &Image| mean(image, orrery::render::PixelRect::whole(SIZE));
+    let (single, all) = (whole(&single), whole(&every));
+    eprintln!("Earth's sunset: single scattering {single:?}, every order {all:?}");
+    // Scattered once the sunset is orange.
+    assert!(warmth(single) > 1.4, "{single:?}");
+    // The higher orders, a third of the sky's blue here (which the path
+    // tracer confirms to a tenth), and the sky's blue light on the ground
+    // add blue above all: every channel is brighter, blue the most, and
+    // the whole warm still.
+    for c in 0..3 {
+        assert!(all[c] > single[c], "single {single:?}, all {all:?}");
+    }
+    assert!(all[2] - single[2] > all[0] - single[0]);
+    assert!((1.2..warmth(single)).contains(&warmth(all)), "{all:?}");
+    // The sky reddens toward the horizon under the light, as the
+    // reference has it: red over blue of the light's own direction falls
+    // from about 16 at 1 degree up to 0.5 at 40 degrees.
+    let (top, low) = (band(&every, 0..6), band(&every, 18..24));
+    assert!(
+        warmth(low) > 1.1 * warmth(top),
+        "low sky {low:?}, top {top:?}"
     );
 }
 

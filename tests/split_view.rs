@@ -138,7 +138,8 @@ fn labels_name_the_body_its_orders_and_its_coefficients() {
         lines[0][3],
         "Mie β 4.00, 4.00, 4.00 /Mm · H 1.2 km · g 0.80"
     );
-    assert!(lines[0][4].starts_with("light "), "{:?}", lines[0]);
+    assert!(lines[0][4].starts_with("Ozone β "), "{:?}", lines[0]);
+    assert!(lines[0][5].starts_with("light "), "{:?}", lines[0]);
     // The variant says so, and shows its own figures.
     assert_eq!(lines[1][0], "Earth (variant)");
     assert_eq!(lines[1][2], "Rayleigh β 11.6, 27.1, 66.2 /Mm · H 8.0 km");

@@ -838,7 +838,12 @@ fn compare_shows_single_beside_every_order_and_each_viewport_chooses() {
     assert_eq!(
         viewports(&h),
         [
-            ("Earth".into(), Orders::Single, true, "single scattering".into()),
+            (
+                "Earth".into(),
+                Orders::Single,
+                true,
+                "single scattering".into()
+            ),
             (
                 "Earth".into(),
                 Orders::All,
@@ -847,13 +852,13 @@ fn compare_shows_single_beside_every_order_and_each_viewport_chooses() {
             ),
         ]
     );
-    // The second viewport's own choice, live.
+    // The second viewport's own choice, live: its row is the lower.
     let single = h
         .nodes
         .iter()
         .filter(|(_, n)| name(n) == Some("single") && n.role() == Role::RadioButton)
         .map(|(_, n)| centre(n))
-        .nth(1)
+        .max_by(|a, b| a.y.total_cmp(&b.y))
         .expect("a choice of orders per viewport");
     h.click_at(single);
     h.update_comparison();

@@ -167,13 +167,19 @@ fn table_view(ui: &mut egui::Ui, world: &World, state: &mut EditorState, body: E
         ui.label("The tables are being built.");
         return;
     };
-    let texture = cached(ui.ctx(), &mut state.table, body, table.last_changed(), || {
-        let strip = channel_strip(&table, atmosphere);
-        (
-            "optical depth table",
-            egui::ColorImage::from_gray([strip.width, strip.height], &strip.pixels),
-        )
-    });
+    let texture = cached(
+        ui.ctx(),
+        &mut state.table,
+        body,
+        table.last_changed(),
+        || {
+            let strip = channel_strip(&table, atmosphere);
+            (
+                "optical depth table",
+                egui::ColorImage::from_gray([strip.width, strip.height], &strip.pixels),
+            )
+        },
+    );
     ui.label(format!(
         "Lookup table, {}x{} texels: Rayleigh density | Rayleigh optical length | \
          Mie density | Mie optical length",
@@ -183,13 +189,19 @@ fn table_view(ui: &mut egui::Ui, world: &World, state: &mut EditorState, body: E
     ui.small("Height across (ground at left), angle from vertical down (zenith at top).");
     show_texture(ui, &texture);
     ui.separator();
-    let texture = cached(ui.ctx(), &mut state.multiple, body, ms.last_changed(), || {
-        let strip = multiple_scattering_strip(&ms);
-        (
-            "multiple scattering table",
-            egui::ColorImage::from_rgb([strip.width, strip.height], &strip.pixels),
-        )
-    });
+    let texture = cached(
+        ui.ctx(),
+        &mut state.multiple,
+        body,
+        ms.last_changed(),
+        || {
+            let strip = multiple_scattering_strip(&ms);
+            (
+                "multiple scattering table",
+                egui::ColorImage::from_rgb([strip.width, strip.height], &strip.pixels),
+            )
+        },
+    );
     ui.label(format!(
         "Multiple-scattering table, {}x{} texels: mean radiance of the second and \
          higher orders (colour) | the sky's irradiance on the ground (luminance, grey); \

@@ -210,7 +210,8 @@ mod tests {
 
     #[test]
     fn the_multiple_scattering_strip_shows_radiance_beside_irradiance() {
-        let ms = MultipleScatteringTable::new(&Atmosphere::earth(), glam::Vec3::splat(0.3)).unwrap();
+        let ms =
+            MultipleScatteringTable::new(&Atmosphere::earth(), glam::Vec3::splat(0.3)).unwrap();
         let image = multiple_scattering_strip(&ms);
         let (columns, rows) = (ms.width(), ms.height());
         assert_eq!((image.width, image.height), (2 * columns + GAP, rows));

@@ -300,13 +300,8 @@ fn each_viewport_draws_its_own_orders() {
         orders: Orders::Single,
         ..choice("Earth")
     };
-    let mut comparison = Comparison::new(
-        &scene(),
-        &[single, choice("Earth")],
-        SameView::default(),
-        1,
-    )
-    .unwrap();
+    let mut comparison =
+        Comparison::new(&scene(), &[single, choice("Earth")], SameView::default(), 1).unwrap();
     let sky = |comparison: &Comparison, i: usize| {
         let world = &comparison.viewports[i].sim.world;
         let earth = world.resource::<Camera>().focus.unwrap();
