@@ -151,8 +151,8 @@ fn every_order_makes_the_earths_sunset_less_orange_than_single_scattering() {
     // tracer confirms to a tenth), and the sky's blue light on the ground
     // add blue above all: every channel is brighter, blue the most, and
     // the whole warm still.
-    for c in 0..3 {
-        assert!(all[c] > single[c], "single {single:?}, all {all:?}");
+    for (a, s) in all.iter().zip(&single) {
+        assert!(a > s, "single {single:?}, all {all:?}");
     }
     assert!(all[2] - single[2] > all[0] - single[0]);
     assert!((1.2..warmth(single)).contains(&warmth(all)), "{all:?}");
