@@ -140,6 +140,16 @@ struct Job<'a> {
 /// an atmosphere, for the camera and the selected lights in each body's own
 /// frame. Skips bodies off screen or under [`MIN_VISIBLE_PX`], vertices
 /// hidden behind the planet, and shells whose inputs have not changed.
+/// What the vertex colours read of a body with an atmosphere: its place,
+/// its air and its tables (the multiple-scattering one once built).
+type AtmosphereBody = (
+    &'static WorldPosition,
+    &'static Orientation,
+    &'static Atmosphere,
+    Ref<'static, OpticalDepthTable>,
+    Option<Ref<'static, MultipleScatteringTable>>,
+);
+
 #[allow(clippy::too_many_arguments)]
 pub fn update_vertex_colours(
     camera: Res<Camera>,
@@ -148,13 +158,7 @@ pub fn update_vertex_colours(
     custom: Res<CustomLight>,
     settings: Res<ScatterSettings>,
     system: Res<SolarSystem>,
-    bodies: Query<(
-        &WorldPosition,
-        &Orientation,
-        &Atmosphere,
-        Ref<OpticalDepthTable>,
-        Option<Ref<MultipleScatteringTable>>,
-    )>,
+    bodies: Query<AtmosphereBody>,
     stars: Query<(&WorldPosition, &Light)>,
     mut shells: Query<(&Shell, &mut VertexColours)>,
     mut timings: ResMut<Timings>,

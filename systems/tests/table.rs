@@ -266,13 +266,16 @@ fn vertical_ozone_transmittance_matches_its_closed_form() {
     let mut got = [Vec3::ZERO];
     transmittance_many(&ozone_only, &table, Vec3::Z, &[ground], &mut got);
     let area = f64::from(ozone_only.ozone_width) / 2.0;
-    for c in 0..3 {
-        let want = (-f64::from(ozone_only.ozone_absorption[c]) * area).exp();
+    for (c, (got, absorption)) in got[0]
+        .to_array()
+        .into_iter()
+        .zip(ozone_only.ozone_absorption.to_array())
+        .enumerate()
+    {
+        let want = (-f64::from(absorption) * area).exp();
         assert!(
-            (f64::from(got[0][c]) - want).abs() < 1e-5 * want,
-            "channel {c}: {} against exp(-{} * {area}) = {want}",
-            got[0][c],
-            ozone_only.ozone_absorption[c]
+            (f64::from(got) - want).abs() < 1e-5 * want,
+            "channel {c}: {got} against exp(-{absorption} * {area}) = {want}",
         );
     }
     // The reference integrates the same tent its own way.
