@@ -1,7 +1,8 @@
 //! Every shipped view rendered headless and compared with its stored
 //! snapshot, plus checks of what a viewer must see that hold whatever the
 //! snapshots say: a blue noon sky on Earth, a red-orange horizon at sunset,
-//! a butterscotch noon sky on Mars, a dark night side and black space.
+//! a butterscotch noon sky on Mars, Titan orange from the ground, a dark
+//! night side and black space.
 //!
 //! Runs on any adapter, software ones included. A failed comparison writes
 //! the actual image and the difference to target/snapshots/; set
@@ -90,7 +91,7 @@ fn compare(actual: &Image, expected: &Image) -> (f64, Image) {
     (mean, image)
 }
 
-const VIEWS: [&str; 8] = [
+const VIEWS: [&str; 9] = [
     "earth_orbit",
     "earth_sunset",
     "earth_noon",
@@ -98,6 +99,7 @@ const VIEWS: [&str; 8] = [
     "mars_sunset",
     "venus_orbit",
     "titan_orbit",
+    "titan_ground",
     "oneil_space",
 ];
 
@@ -199,6 +201,24 @@ fn mars_noon_sky_is_butterscotch() {
         r > g && g > b,
         "Mars's noon sky is ({r:.0}, {g:.0}, {b:.0})"
     );
+}
+
+/// Lit almost wholly by its sky, Titan's ground and sky are orange, and
+/// bright enough to see at the view's exposure, where single scattering
+/// alone left them black.
+#[test]
+fn titan_from_the_ground_is_orange_and_not_black() {
+    let image = render("titan_ground");
+    for (what, from, to) in [
+        ("sky", (0, 0), (SIZE.0, 20)),
+        ("ground", (0, SIZE.1 - 15), (SIZE.0, SIZE.1)),
+    ] {
+        let [r, g, b] = mean_colour(&image, from, to);
+        assert!(
+            r > g && g > b && r > 40.0,
+            "Titan's {what} is ({r:.0}, {g:.0}, {b:.0})"
+        );
+    }
 }
 
 #[test]
