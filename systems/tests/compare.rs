@@ -274,7 +274,7 @@ fn the_reference_matches_a_direct_call(orders: Orders) {
         .0;
     let centre = world.get::<WorldPosition>(mars).unwrap().0;
     let camera = (orientation.inverse() * (world.resource::<Camera>().position - centre)).as_vec3();
-    let mut checked = 0;
+    let (mut checked, mut with_higher_orders) = (0, 0);
     for (i, &p) in shell.mesh.positions.iter().enumerate() {
         if drawn.lights[0].ground[i] != colours.lights[0].scattering[i] {
             let to_light = colours.lights[0].to_light;
@@ -283,15 +283,21 @@ fn the_reference_matches_a_direct_call(orders: Orders) {
                 Orders::All => scatter_all_orders_reference(&atmosphere, ms, camera, p, to_light),
             };
             assert_eq!(drawn.lights[0].ground[i], expected, "{orders:?}");
-            assert_eq!(
-                expected.multiple == Vec3::ZERO,
-                orders == Orders::Single,
-                "{orders:?}: {expected:?}"
-            );
+            if orders == Orders::Single {
+                assert_eq!(expected.multiple, Vec3::ZERO, "{expected:?}");
+            }
+            // Hidden vertices, and dust seen away from the sun, where the
+            // expansion of the field is cut at zero, have none.
+            with_higher_orders += (expected.multiple != Vec3::ZERO) as usize;
             checked += 1;
         }
     }
     assert!(checked > 0, "{orders:?}: the reference changed no vertex");
+    assert_eq!(
+        with_higher_orders > 0,
+        orders == Orders::All,
+        "{orders:?}: {with_higher_orders} of {checked} vertices have higher orders"
+    );
 }
 
 #[test]

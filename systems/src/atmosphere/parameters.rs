@@ -159,7 +159,7 @@ impl Atmosphere {
             top_radius: 6.0518e6 + 200_000.0,
             rayleigh_scattering: Vec3::new(4.9e-4, 1.15e-3, 2.8e-3),
             rayleigh_scale_height: 15_900.0,
-            mie_scattering: Vec3::new(1.1976e-3, 1.188e-3, 1.056e-3),
+            mie_scattering: Vec3::new(1.1976e-3, 1.1964e-3, 1.1796e-3),
             mie_extinction: Vec3::splat(1.2e-3),
             mie_scale_height: 25_000.0,
             mie_g: 0.7,
