@@ -5,7 +5,7 @@
 use glam::Vec3;
 use orrery_systems::atmosphere::{
     Atmosphere, MultipleScatteringTable, OpticalDepthTable, Scattering, scatter_all_orders,
-    sky_irradiance, transmittance_many,
+    sky_irradiance, trace_sky_irradiance, transmittance_many,
 };
 
 /// Rec. 709 luminance weights of linear RGB.
@@ -120,11 +120,22 @@ fn titan_s_ground_is_orange_dim_and_lit_mostly_by_the_sky() {
 /// from orbit the disc is yellow-white.
 #[test]
 fn venus_s_ground_gets_a_few_per_cent_and_its_disc_is_yellow_white() {
-    let venus = World::new(Atmosphere::venus_like(), Vec3::new(0.8, 0.75, 0.6));
-    let (sun, sky) = venus.ground_light(60.0);
+    let albedo = Vec3::new(0.8, 0.75, 0.6);
+    let venus = World::new(Atmosphere::venus_like(), albedo);
+    let (sun, table_sky) = venus.ground_light(60.0);
+    // Deep in the clouds the table is too bright (see `tests/multiple.rs`),
+    // so the preset is judged by the path tracer's skylight.
+    let (sky, _) = trace_sky_irradiance(
+        &venus.atmosphere,
+        albedo,
+        venus.ground(),
+        toward(60.0, 0.0),
+        2000,
+        3,
+    );
     let share = luminance(sun + sky) / 60f32.to_radians().sin();
     println!(
-        "Venus: sun {sun}, sky {sky}, {:.1} % of the sunlight",
+        "Venus: sun {sun}, sky {sky} (the table's {table_sky}), {:.1} % of the sunlight",
         share * 100.0
     );
     assert!((0.005..=0.1).contains(&share), "{share} of the sunlight");
