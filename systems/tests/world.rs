@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Vec3};
-use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, scatter};
+use orrery_systems::atmosphere::{
+    Atmosphere, MultipleScatteringTable, OpticalDepthTable, scatter_all_orders,
+};
 use orrery_systems::body::{Orientation, WorldPosition};
 use orrery_systems::camera::{BodyView, Camera, CameraRig, Viewport};
 use orrery_systems::clock::Clock;
@@ -291,6 +293,12 @@ fn vertex_colours_equal_scatter_in_the_body_frame() {
     let (camera, to_light) = body_frame(&sim, mars, sun);
     let atmosphere = *sim.world.get::<Atmosphere>(mars).unwrap();
     let table = sim.world.get::<OpticalDepthTable>(mars).unwrap().clone();
+    // Every order is the default.
+    let ms = sim
+        .world
+        .get::<MultipleScatteringTable>(mars)
+        .unwrap()
+        .clone();
     let shells = *sim.world.get::<Shells>(mars).unwrap();
     for shell_entity in [shells.ground, shells.sky.unwrap()] {
         let shell = sim.world.get::<Shell>(shell_entity).unwrap().clone();
@@ -308,7 +316,7 @@ fn vertex_colours_equal_scatter_in_the_body_frame() {
             if !visible {
                 continue;
             }
-            let direct = scatter(&atmosphere, &table, camera, vertex, to_light, 4);
+            let direct = scatter_all_orders(&atmosphere, &table, &ms, camera, vertex, to_light, 4);
             assert_eq!(
                 light.scattering[i], direct,
                 "vertex {i} of the {:?} shell",
@@ -346,6 +354,11 @@ fn after_several_moves_only_the_vertices_in_view_have_colours() {
     let (camera, to_light) = body_frame(&sim, mars, sun);
     let atmosphere = *sim.world.get::<Atmosphere>(mars).unwrap();
     let table = sim.world.get::<OpticalDepthTable>(mars).unwrap().clone();
+    let ms = sim
+        .world
+        .get::<MultipleScatteringTable>(mars)
+        .unwrap()
+        .clone();
     let centre = position(&sim, mars);
     let orientation = sim.world.get::<Orientation>(mars).unwrap().0;
     let shells = *sim.world.get::<Shells>(mars).unwrap();
@@ -372,7 +385,7 @@ fn after_several_moves_only_the_vertices_in_view_have_colours() {
         }
         for (i, &vertex) in shell.mesh.positions.iter().enumerate() {
             let expected = if in_view[i] {
-                scatter(&atmosphere, &table, camera, vertex, to_light, 4)
+                scatter_all_orders(&atmosphere, &table, &ms, camera, vertex, to_light, 4)
             } else {
                 orrery_systems::atmosphere::Scattering::NONE
             };
