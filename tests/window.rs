@@ -132,9 +132,11 @@ fn compare_mode_splits_the_window_and_saves_its_screenshot() {
     let report = format!("Earth {earth:.0?}, Mars {mars:.0?}, Titan {titan:.0?}");
     // Titan's haze has a vertical optical depth of 3 to 6.5; toward a light
     // 3° up, through an air mass of about 7, that is at least 20, so single
-    // scattering leaves e^-20 of the light: black even at the exposure for
-    // Titan's light, where the others are bright.
-    assert!(titan.iter().all(|&c| c < 8.0), "{report}");
+    // scattering leaves e^-20 of the light and drew the sky black. Every
+    // order, the default, lights it from the haze above: orange, the blue
+    // absorbed.
+    let [r, g, b] = titan;
+    assert!(r > 60.0 && r > g && g > b, "{report}");
     assert!(earth.iter().chain(&mars).all(|&c| c > 60.0), "{report}");
     // Colour ratios of the radiance itself, with the tone map
     // `1 - exp(-k L)` and the sRGB encoding undone; k cancels.
