@@ -347,16 +347,8 @@ pub fn single_scattering_errors(
     samples: u32,
     views: &[TracedView],
 ) -> RadianceErrors {
-    total_radiance_errors(views, |view| {
-        view.vertices
-            .iter()
-            .map(|&vertex| {
-                let (camera, to_light) = (view.camera, view.to_light);
-                let single = scatter(atmosphere, table, camera, vertex, to_light, samples);
-                let dir = (vertex - camera).normalize();
-                single.radiance(dir, to_light, atmosphere.mie_g, Vec3::ONE)
-            })
-            .collect()
+    errors_of(atmosphere, views, |camera, vertex, to_light| {
+        scatter(atmosphere, table, camera, vertex, to_light, samples)
     })
 }
 
@@ -370,15 +362,30 @@ pub fn all_orders_errors(
     samples: u32,
     views: &[TracedView],
 ) -> RadianceErrors {
+    errors_of(atmosphere, views, |camera, vertex, to_light| {
+        scatter_all_orders(atmosphere, table, ms, camera, vertex, to_light, samples)
+    })
+}
+
+/// [`total_radiance_errors`] of the radiance of `colour(camera, vertex,
+/// to_light)` at every vertex, its phase functions applied.
+fn errors_of(
+    atmosphere: &Atmosphere,
+    views: &[TracedView],
+    colour: impl Fn(Vec3, Vec3, Vec3) -> Scattering,
+) -> RadianceErrors {
     total_radiance_errors(views, |view| {
+        let (camera, to_light) = (view.camera, view.to_light);
         view.vertices
             .iter()
             .map(|&vertex| {
-                let (camera, to_light) = (view.camera, view.to_light);
-                let all =
-                    scatter_all_orders(atmosphere, table, ms, camera, vertex, to_light, samples);
                 let dir = (vertex - camera).normalize();
-                all.radiance(dir, to_light, atmosphere.mie_g, Vec3::ONE)
+                colour(camera, vertex, to_light).radiance(
+                    dir,
+                    to_light,
+                    atmosphere.mie_g,
+                    Vec3::ONE,
+                )
             })
             .collect()
     })
