@@ -8,6 +8,7 @@ pub mod camera;
 pub mod clock;
 pub mod colours;
 pub mod compare;
+pub mod eclipse;
 pub mod frame;
 pub mod light;
 pub mod mesh;
