@@ -7,10 +7,11 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::multiple::MultipleScatteringTable;
+use super::occlusion::Occlusion;
 use super::parameters::Atmosphere;
 use super::path_tracer::{TracedScattering, trace_segment};
-use super::reference::scatter_reference;
-use super::scatter::{Scattering, scatter, scatter_all_orders};
+use super::reference::{scatter_eclipsed_reference, scatter_reference};
+use super::scatter::{Scattering, scatter, scatter_all_orders, scatter_eclipsed_many};
 use super::table::OpticalDepthTable;
 
 /// Every preset the accuracy is measured on, by name: the two thin ones
@@ -206,8 +207,92 @@ pub fn scatter_errors(
     samples: u32,
     views: &[View],
 ) -> Vec<f32> {
+    errors_against(views, |view| view, |view, vertex| {
+        scatter(
+            atmosphere,
+            table,
+            view.camera,
+            vertex,
+            view.to_light,
+            samples,
+        )
+    })
+}
+
+/// One of the [`standard_views`] in an eclipse, its reference recomputed
+/// with the light dimmed by `occlusion` at every point
+/// ([`scatter_eclipsed_reference`]).
+#[derive(Clone, Debug)]
+pub struct EclipsedView {
+    pub view: View,
+    pub occlusion: Occlusion,
+}
+
+/// `views`, each in the eclipse `occlusion` gives for it.
+pub fn eclipsed_views(
+    atmosphere: &Atmosphere,
+    views: Vec<View>,
+    occlusion: impl Fn(&View) -> Occlusion,
+) -> Vec<EclipsedView> {
+    views
+        .into_iter()
+        .map(|mut view| {
+            let occlusion = occlusion(&view);
+            view.reference = view
+                .vertices
+                .par_iter()
+                .map(|&vertex| {
+                    scatter_eclipsed_reference(
+                        atmosphere,
+                        None,
+                        view.camera,
+                        vertex,
+                        view.to_light,
+                        &occlusion,
+                    )
+                })
+                .collect();
+            EclipsedView { view, occlusion }
+        })
+        .collect()
+}
+
+/// Errors of [`scatter_eclipsed_many`] with `table` and `samples`, one vertex
+/// at a time, against each eclipsed view's reference.
+pub fn eclipsed_errors(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    samples: u32,
+    views: &[EclipsedView],
+) -> Vec<f32> {
+    errors_against(views, |eclipsed| &eclipsed.view, |eclipsed, vertex| {
+        let view = &eclipsed.view;
+        let mut out = [Scattering::NONE];
+        scatter_eclipsed_many(
+            atmosphere,
+            table,
+            None,
+            view.camera,
+            view.to_light,
+            samples,
+            &eclipsed.occlusion,
+            &[vertex],
+            &mut out,
+        );
+        out[0]
+    })
+}
+
+/// Relative errors of `colour(item, vertex)` against the reference of each
+/// item's view, as [`vertex_error`] measures them.
+fn errors_against<V>(
+    items: &[V],
+    view_of: impl Fn(&V) -> &View,
+    colour: impl Fn(&V, Vec3) -> Scattering,
+) -> Vec<f32> {
     let mut errors = Vec::new();
-    for view in views {
+    for item in items {
+        let view = view_of(item);
         let mut floor = Scattering {
             rayleigh: Vec3::ZERO,
             mie: Vec3::ZERO,
@@ -227,15 +312,7 @@ pub fn scatter_errors(
                 .iter()
                 .zip(&view.reference)
                 .map(|(&vertex, reference)| {
-                    let result = scatter(
-                        atmosphere,
-                        table,
-                        view.camera,
-                        vertex,
-                        view.to_light,
-                        samples,
-                    );
-                    vertex_error(&result, reference, &floor)
+                    vertex_error(&colour(item, vertex), reference, &floor)
                 }),
         );
     }

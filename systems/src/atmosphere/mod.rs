@@ -8,6 +8,7 @@ mod instructions;
 mod lanes;
 mod multiple;
 mod nodes;
+mod occlusion;
 mod parameters;
 mod path_tracer;
 mod phase;
@@ -22,6 +23,7 @@ pub use descriptors::{
 };
 pub use instructions::{BATCH_LANES, InstructionSet};
 pub use multiple::{MultipleSample, MultipleScatteringTable};
+pub use occlusion::Occlusion;
 pub use parameters::{Atmosphere, AtmosphereError};
 pub use path_tracer::{
     TracedScattering, trace_irradiance, trace_radiance, trace_segment, trace_sky_irradiance,
@@ -29,10 +31,12 @@ pub use path_tracer::{
 };
 pub use phase::{mie_phase, rayleigh_phase};
 pub use reference::{
-    REFERENCE_RESOLUTION, scatter_all_orders_reference, scatter_reference, scatter_reference_at,
+    REFERENCE_RESOLUTION, scatter_all_orders_reference, scatter_eclipsed_reference,
+    scatter_reference, scatter_reference_at,
 };
 pub use scatter::{
     DEFAULT_SAMPLES, Scattering, scatter, scatter_all_orders, scatter_all_orders_many,
-    scatter_many, sky_irradiance, sky_irradiance_many, transmittance_many,
+    scatter_eclipsed_many, scatter_many, sky_irradiance, sky_irradiance_many, transmittance_many,
+    visible_fraction_many,
 };
 pub use table::{OpticalDepthTable, TableLayout};

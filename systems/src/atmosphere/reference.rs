@@ -8,6 +8,7 @@
 use glam::{DVec3, Vec3};
 
 use super::multiple::{MultipleScatteringTable, mie_first_moment};
+use super::occlusion::Occlusion;
 use super::parameters::Atmosphere;
 use super::scatter::{OPAQUE_DEPTH, Scattering};
 use super::table::OzoneLayer;
@@ -36,7 +37,7 @@ pub fn scatter_reference_at(
     to_light: Vec3,
     resolution: usize,
 ) -> Scattering {
-    integrate(atmosphere, None, camera, vertex, to_light, resolution)
+    integrate(atmosphere, None, None, camera, vertex, to_light, resolution)
 }
 
 /// [`scatter_reference`] with [`Scattering::multiple`]: the higher orders
@@ -55,6 +56,31 @@ pub fn scatter_all_orders_reference(
     integrate(
         atmosphere,
         Some(ms),
+        None,
+        camera,
+        vertex,
+        to_light,
+        REFERENCE_RESOLUTION,
+    )
+}
+
+/// [`scatter_reference`], or with `ms` [`scatter_all_orders_reference`], in
+/// an eclipse: the light at every point of the integral, and the higher
+/// orders' there, dimmed by the share of the star that `occlusion` leaves
+/// visible, exactly ([`Occlusion::visible_fraction`]). The yardstick for
+/// [`scatter_eclipsed_many`](super::scatter_eclipsed_many).
+pub fn scatter_eclipsed_reference(
+    atmosphere: &Atmosphere,
+    ms: Option<&MultipleScatteringTable>,
+    camera: Vec3,
+    vertex: Vec3,
+    to_light: Vec3,
+    occlusion: &Occlusion,
+) -> Scattering {
+    integrate(
+        atmosphere,
+        ms,
+        Some(occlusion),
         camera,
         vertex,
         to_light,
@@ -65,6 +91,7 @@ pub fn scatter_all_orders_reference(
 fn integrate(
     atmosphere: &Atmosphere,
     ms: Option<&MultipleScatteringTable>,
+    occlusion: Option<&Occlusion>,
     camera: Vec3,
     vertex: Vec3,
     to_light: Vec3,
@@ -155,6 +182,7 @@ fn integrate(
             previous_t = t;
             let point = vertex + w * t;
             let densities = model.densities(point.length());
+            let seen = occlusion.map_or(1.0, |o| o.visible_fraction(point));
             let attenuation = if dark {
                 DVec3::ZERO
             } else {
@@ -170,7 +198,7 @@ fn integrate(
                 2.0
             };
             let jacobian = (high - low).abs() * 3.0 * u * u;
-            let weight = simpson * jacobian / (3.0 * n as f64);
+            let weight = simpson * jacobian / (3.0 * n as f64) * seen;
             stretch_r += attenuation * densities.x * weight;
             stretch_m += attenuation * densities.y * weight;
             if let Some(ms) = ms {

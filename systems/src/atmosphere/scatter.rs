@@ -43,6 +43,7 @@ use super::instructions::{Batches, InstructionSet, Instructions};
 use super::lanes::{Lanes, Lanes3, Mask, all, any, each, store_rows};
 use super::multiple::{MultipleScatteringTable, mie_first_moment};
 use super::nodes::{Nodes, Rules, pieces, placement_height, tilted};
+use super::occlusion::{Occlusion, Shade};
 use super::parameters::Atmosphere;
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature;
@@ -150,7 +151,7 @@ pub fn scatter_many(
         out.len(),
         "scatter_many needs one output per vertex"
     );
-    let view = View::new(atmosphere, camera, to_light, samples);
+    let view = View::new(atmosphere, camera, to_light, samples, Shade::default());
     colour_on_all_cores(&view, table, None, vertices, out);
 }
 
@@ -201,8 +202,82 @@ pub fn scatter_all_orders_many(
         out.len(),
         "scatter_all_orders_many needs one output per vertex"
     );
-    let view = View::new(atmosphere, camera, to_light, samples);
+    let view = View::new(atmosphere, camera, to_light, samples, Shade::default());
     colour_on_all_cores(&view, table, Some(ms), vertices, out);
+}
+
+/// [`scatter_many`], or with `ms` [`scatter_all_orders_many`], in an
+/// eclipse: at every node the light is dimmed by the share of the star that
+/// `occlusion` leaves visible there, the higher orders with it (the sky's
+/// light there is taken to come from air as eclipsed as the node itself).
+/// With no occluders it is those functions to the bit.
+///
+/// # Panics
+/// If `out` and `vertices` differ in length.
+#[allow(clippy::too_many_arguments)]
+pub fn scatter_eclipsed_many(
+    atmosphere: &Atmosphere,
+    table: &OpticalDepthTable,
+    ms: Option<&MultipleScatteringTable>,
+    camera: Vec3,
+    to_light: Vec3,
+    samples: u32,
+    occlusion: &Occlusion,
+    vertices: &[Vec3],
+    out: &mut [Scattering],
+) {
+    assert_eq!(
+        vertices.len(),
+        out.len(),
+        "scatter_eclipsed_many needs one output per vertex"
+    );
+    let view = View::new(atmosphere, camera, to_light, samples, Shade::new(occlusion));
+    colour_on_all_cores(&view, table, ms, vertices, out);
+}
+
+/// The share of the star that `occlusion` leaves visible from each of
+/// `points` (metres, body frame), in [0, 1], on all cores and in SIMD
+/// batches as the vertex colours compute it at their nodes: what dims the
+/// sunlight on the ground and the sky's light there.
+///
+/// # Panics
+/// If `out` and `points` differ in length.
+pub fn visible_fraction_many(occlusion: &Occlusion, points: &[Vec3], out: &mut [f32]) {
+    assert_eq!(
+        points.len(),
+        out.len(),
+        "visible_fraction_many needs one output per point"
+    );
+    if occlusion.is_empty() {
+        return out.fill(1.0);
+    }
+    let shade = Shade::new(occlusion);
+    on_all_cores(points, out, |instructions, points, out| {
+        instructions.run(VisibleChunk {
+            shade: &shade,
+            points,
+            out,
+        })
+    });
+}
+
+/// Consecutive points, the share of the star seen from them a batch at a
+/// time.
+struct VisibleChunk<'a> {
+    shade: &'a Shade,
+    points: &'a [Vec3],
+    out: &'a mut [f32],
+}
+
+impl Batches for VisibleChunk<'_> {
+    #[inline(always)]
+    fn run<const N: usize, S: Instructions>(self) {
+        for (out, points) in self.out.chunks_mut(N).zip(self.points.chunks(N)) {
+            let point = Lanes3::from_vec3s(&each(|i| points[i.min(points.len() - 1)]));
+            let visible = self.shade.visible::<N, S>(&point);
+            out.copy_from_slice(&visible.0[..out.len()]);
+        }
+    }
 }
 
 /// Diffuse irradiance from the sky (every order, the direct light excluded)
@@ -458,10 +533,18 @@ struct View {
     /// false for a non-finite camera: every vertex gets [`Scattering::NONE`]
     valid: bool,
     rules: Rules,
+    /// what else hides the star; empty outside eclipses
+    shade: Shade,
 }
 
 impl View {
-    fn new(atmosphere: &Atmosphere, camera: Vec3, to_light: Vec3, samples: u32) -> Self {
+    fn new(
+        atmosphere: &Atmosphere,
+        camera: Vec3,
+        to_light: Vec3,
+        samples: u32,
+        shade: Shade,
+    ) -> Self {
         let ground = atmosphere.planet_radius;
         let camera = if camera.length() < ground {
             camera.normalize_or(Vec3::Z) * ground
@@ -489,6 +572,7 @@ impl View {
             mie_dipole: mie_first_moment(atmosphere.mie_g),
             valid: camera.is_finite(),
             rules: Rules::default(),
+            shade,
         }
     }
 
@@ -620,6 +704,7 @@ impl View {
                 light,
                 (r, &point, height.inverse_radius, mu_light),
             );
+            let weight = self.eclipsed::<N, S>(&point, weight);
             sum = sum.add(source.times_lanes(camera).scale(weight));
         }
         non_negative(sum)
@@ -774,6 +859,7 @@ impl View {
             // One exponential of the sum, as without `ms`, so that the
             // single scattering is the same to the bit either way.
             let attenuation = to_light.add(to_camera).exp_neg::<S>();
+            let weight = self.eclipsed::<N, S>(&point, weight);
             if let Some(ms) = ms {
                 let camera = to_camera.exp_neg::<S>();
                 let source = self.higher_order_source::<N, S>(
@@ -789,6 +875,21 @@ impl View {
             column_m = column_m.add(attenuation.scale(density_m * weight));
         }
         ([column_r, column_m], non_negative(multiple))
+    }
+
+    /// A node's quadrature `weight` times the share of the star seen from
+    /// `point`; the weight itself, to the bit, outside eclipses.
+    #[inline(always)]
+    fn eclipsed<const N: usize, S: Instructions>(
+        &self,
+        point: &Lanes3<N>,
+        weight: Lanes<N>,
+    ) -> Lanes<N> {
+        if self.shade.is_empty() {
+            weight
+        } else {
+            weight * self.shade.visible::<N, S>(point)
+        }
     }
 
     /// Writes the colours of the segments into `out`, at most N: the
