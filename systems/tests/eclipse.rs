@@ -165,7 +165,10 @@ fn apart_on_the_star_two_occluders_are_exact_and_overlapping_close() {
     let (mut apart, mut overlapping) = (0, 0);
     for _ in 0..300 {
         let star = random.log_between(1e-4, 0.05);
-        let discs = [random_disc(&mut random, star), random_disc(&mut random, star)];
+        let discs = [
+            random_disc(&mut random, star),
+            random_disc(&mut random, star),
+        ];
         let (star_centre, star_radius, occluders) =
             world(star, 1.5e11, &[(discs[0], 3e8), (discs[1], 9e8)]);
         let fraction = visible_fraction(DVec3::ZERO, star_centre, star_radius, &occluders);
@@ -186,7 +189,10 @@ fn apart_on_the_star_two_occluders_are_exact_and_overlapping_close() {
             "star {star:.3e} rad, {discs:?}: {fraction} against {integral}"
         );
     }
-    assert!(apart > 30 && overlapping > 30, "{apart} apart, {overlapping} overlapping");
+    assert!(
+        apart > 30 && overlapping > 30,
+        "{apart} apart, {overlapping} overlapping"
+    );
 }
 
 #[test]
@@ -247,13 +253,37 @@ fn degenerate_input_gives_a_share_and_no_panic() {
     let nan = f64::NAN;
     let cases = [
         (DVec3::ZERO, sun, 0.0, vec![moon]),
-        (DVec3::ZERO, sun, 6.957e8, vec![Occluder { radius: 0.0, ..moon }]),
+        (
+            DVec3::ZERO,
+            sun,
+            6.957e8,
+            vec![Occluder {
+                radius: 0.0,
+                ..moon
+            }],
+        ),
         (sun, sun, 6.957e8, vec![moon]),
         (DVec3::splat(nan), sun, 6.957e8, vec![moon]),
         (DVec3::ZERO, DVec3::splat(nan), 6.957e8, vec![moon]),
         (DVec3::ZERO, sun, nan, vec![moon]),
-        (DVec3::ZERO, sun, 6.957e8, vec![Occluder { radius: nan, ..moon }]),
-        (DVec3::ZERO, sun, 6.957e8, vec![Occluder { centre: DVec3::splat(nan), ..moon }]),
+        (
+            DVec3::ZERO,
+            sun,
+            6.957e8,
+            vec![Occluder {
+                radius: nan,
+                ..moon
+            }],
+        ),
+        (
+            DVec3::ZERO,
+            sun,
+            6.957e8,
+            vec![Occluder {
+                centre: DVec3::splat(nan),
+                ..moon
+            }],
+        ),
         (DVec3::ZERO, sun, -1.0, vec![moon]),
         (DVec3::ZERO, sun, f64::INFINITY, vec![moon]),
         (DVec3::ZERO, DVec3::ZERO, 0.0, vec![]),
@@ -344,7 +374,11 @@ fn eclipsed_colours_meet_the_single_scattering_targets() {
             let ground = view.camera.normalize() * atmosphere.planet_radius;
             moon_over(ground, view.to_light, offset_m)
         });
-        let (median, p99) = if samples == 64 { (0.003, 0.01) } else { (0.01, 0.05) };
+        let (median, p99) = if samples == 64 {
+            (0.003, 0.01)
+        } else {
+            (0.01, 0.05)
+        };
         let stats = ErrorStats::of(eclipsed_errors(&atmosphere, &table, samples, &views));
         println!("Moon {offset_m:.1e} m off the axis, {samples} samples: {stats:?}");
         assert!(stats.vertices > 300, "{stats:?}");
@@ -367,9 +401,25 @@ fn the_umbra_darkens_the_sky_overhead() {
     let zenith = [Vec3::new(0.0, 0.0, atmosphere.top_radius)];
     let occlusion = moon_over(ground, to_light, 0.0);
     let (mut clear, mut total) = ([Scattering::NONE], [Scattering::NONE]);
-    scatter_many(&atmosphere, &table, ground, to_light, 16, &zenith, &mut clear);
+    scatter_many(
+        &atmosphere,
+        &table,
+        ground,
+        to_light,
+        16,
+        &zenith,
+        &mut clear,
+    );
     scatter_eclipsed_many(
-        &atmosphere, &table, None, ground, to_light, 16, &occlusion, &zenith, &mut total,
+        &atmosphere,
+        &table,
+        None,
+        ground,
+        to_light,
+        16,
+        &occlusion,
+        &zenith,
+        &mut total,
     );
     let share = total[0].rayleigh / clear[0].rayleigh;
     assert!(share.max_element() < 0.05, "{share}");
@@ -450,7 +500,11 @@ fn eclipsed_colours_are_the_same_alone_in_a_batch_and_on_every_instruction_set()
         })
         .collect();
     // The Moon's penumbra's edge across the cap the camera sees.
-    let occlusion = moon_over(Vec3::new(0.0, 0.0, atmosphere.planet_radius), to_light, 1.5e6);
+    let occlusion = moon_over(
+        Vec3::new(0.0, 0.0, atmosphere.planet_radius),
+        to_light,
+        1.5e6,
+    );
     let none = Occlusion {
         occluders: Vec::new(),
         ..occlusion.clone()
@@ -459,16 +513,39 @@ fn eclipsed_colours_are_the_same_alone_in_a_batch_and_on_every_instruction_set()
         let colours = |occlusion: &Occlusion, vertices: &[Vec3]| {
             let mut out = vec![Scattering::NONE; vertices.len()];
             scatter_eclipsed_many(
-                &atmosphere, &table, ms, camera, to_light, 16, occlusion, vertices, &mut out,
+                &atmosphere,
+                &table,
+                ms,
+                camera,
+                to_light,
+                16,
+                occlusion,
+                vertices,
+                &mut out,
             );
             out
         };
         let mut plain = vec![Scattering::NONE; vertices.len()];
         match ms {
             Some(ms) => scatter_all_orders_many(
-                &atmosphere, &table, ms, camera, to_light, 16, &vertices, &mut plain,
+                &atmosphere,
+                &table,
+                ms,
+                camera,
+                to_light,
+                16,
+                &vertices,
+                &mut plain,
             ),
-            None => scatter_many(&atmosphere, &table, camera, to_light, 16, &vertices, &mut plain),
+            None => scatter_many(
+                &atmosphere,
+                &table,
+                camera,
+                to_light,
+                16,
+                &vertices,
+                &mut plain,
+            ),
         }
         assert_eq!(colours(&none, &vertices), plain);
         let mut portable = Vec::new();
@@ -476,7 +553,11 @@ fn eclipsed_colours_are_the_same_alone_in_a_batch_and_on_every_instruction_set()
             let out = set.limit(|| {
                 let out = colours(&occlusion, &vertices);
                 for (vertex, many) in vertices.iter().zip(&out) {
-                    assert_eq!(colours(&occlusion, &[*vertex])[0], *many, "{set:?} at {vertex}");
+                    assert_eq!(
+                        colours(&occlusion, &[*vertex])[0],
+                        *many,
+                        "{set:?} at {vertex}"
+                    );
                 }
                 out
             });
@@ -485,10 +566,11 @@ fn eclipsed_colours_are_the_same_alone_in_a_batch_and_on_every_instruction_set()
                 continue;
             }
             for (fast, plain) in out.iter().zip(&portable) {
-                for (fast, plain) in [fast.rayleigh, fast.mie, fast.multiple]
-                    .into_iter()
-                    .zip([plain.rayleigh, plain.mie, plain.multiple])
-                {
+                for (fast, plain) in [fast.rayleigh, fast.mie, fast.multiple].into_iter().zip([
+                    plain.rayleigh,
+                    plain.mie,
+                    plain.multiple,
+                ]) {
                     let difference = (fast - plain).abs().max_element();
                     assert!(
                         difference <= 1e-4 * plain.abs().max_element() + 1e-12,

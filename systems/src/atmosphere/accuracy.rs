@@ -207,16 +207,20 @@ pub fn scatter_errors(
     samples: u32,
     views: &[View],
 ) -> Vec<f32> {
-    errors_against(views, |view| view, |view, vertex| {
-        scatter(
-            atmosphere,
-            table,
-            view.camera,
-            vertex,
-            view.to_light,
-            samples,
-        )
-    })
+    errors_against(
+        views,
+        |view| view,
+        |view, vertex| {
+            scatter(
+                atmosphere,
+                table,
+                view.camera,
+                vertex,
+                view.to_light,
+                samples,
+            )
+        },
+    )
 }
 
 /// One of the [`standard_views`] in an eclipse, its reference recomputed
@@ -265,22 +269,26 @@ pub fn eclipsed_errors(
     samples: u32,
     views: &[EclipsedView],
 ) -> Vec<f32> {
-    errors_against(views, |eclipsed| &eclipsed.view, |eclipsed, vertex| {
-        let view = &eclipsed.view;
-        let mut out = [Scattering::NONE];
-        scatter_eclipsed_many(
-            atmosphere,
-            table,
-            None,
-            view.camera,
-            view.to_light,
-            samples,
-            &eclipsed.occlusion,
-            &[vertex],
-            &mut out,
-        );
-        out[0]
-    })
+    errors_against(
+        views,
+        |eclipsed| &eclipsed.view,
+        |eclipsed, vertex| {
+            let view = &eclipsed.view;
+            let mut out = [Scattering::NONE];
+            scatter_eclipsed_many(
+                atmosphere,
+                table,
+                None,
+                view.camera,
+                view.to_light,
+                samples,
+                &eclipsed.occlusion,
+                &[vertex],
+                &mut out,
+            );
+            out[0]
+        },
+    )
 }
 
 /// Relative errors of `colour(item, vertex)` against the reference of each
@@ -311,9 +319,7 @@ fn errors_against<V>(
             view.vertices
                 .iter()
                 .zip(&view.reference)
-                .map(|(&vertex, reference)| {
-                    vertex_error(&colour(item, vertex), reference, &floor)
-                }),
+                .map(|(&vertex, reference)| vertex_error(&colour(item, vertex), reference, &floor)),
         );
     }
     errors

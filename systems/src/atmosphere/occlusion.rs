@@ -56,8 +56,16 @@ impl Shade {
             occluders: occlusion
                 .occluders
                 .iter()
-                .filter(|o| finite && o.centre.is_finite() && o.radius.is_finite() && o.radius > 0.0)
-                .map(|o| (o.centre.as_vec3(), o.radius as f32, (o.radius * o.radius) as f32))
+                .filter(|o| {
+                    finite && o.centre.is_finite() && o.radius.is_finite() && o.radius > 0.0
+                })
+                .map(|o| {
+                    (
+                        o.centre.as_vec3(),
+                        o.radius as f32,
+                        (o.radius * o.radius) as f32,
+                    )
+                })
                 .collect(),
         }
     }
@@ -94,8 +102,10 @@ impl Shade {
             let cos_c = toward.dot(star_direction);
             let sin_c = length(cross(toward, star_direction));
             // the disc's near and far edges along its azimuth, in the plane
-            let near = half_angle_tangent(sin_c * cos_b - cos_c * sin_b, cos_c * cos_b + sin_c * sin_b);
-            let far = half_angle_tangent(sin_c * cos_b + cos_c * sin_b, cos_c * cos_b - sin_c * sin_b);
+            let near =
+                half_angle_tangent(sin_c * cos_b - cos_c * sin_b, cos_c * cos_b + sin_c * sin_b);
+            let far =
+                half_angle_tangent(sin_c * cos_b + cos_c * sin_b, cos_c * cos_b - sin_c * sin_b);
             // In front of the star, and reaching onto its disc.
             let touches: Mask<N> = each(|i| {
                 distance_sq.0[i] < star_distance_sq.0[i]
