@@ -201,18 +201,28 @@ pub fn apply_camera_input(
     camera: Res<Camera>,
     clock: Res<Clock>,
     system: Res<SolarSystem>,
-    bodies: Query<(&WorldPosition, &Radius, &Orientation, Option<&Spin>)>,
+    bodies: Query<(Entity, &WorldPosition, &Radius, &Orientation, Option<&Spin>)>,
     mut timings: ResMut<Timings>,
 ) {
     let start = std::time::Instant::now();
     let taken = std::mem::take(&mut *input);
     let drag = taken.drag_px.as_dvec2() * DRAG_RAD_PER_PX;
     if let Some(&body) = taken.focus_index.and_then(|i| system.bodies.get(i))
-        && let Ok((centre, radius, orientation, spin)) = bodies.get(body)
+        && let Ok((_, centre, radius, orientation, spin)) = bodies.get(body)
     {
         let to = BodyView::orbit(body, 2.0 * radius.0);
         let (end, _) = to.place(centre.0, radius.0, view_frame(&to, orientation, spin));
-        *rig = CameraRig::Flight(Flight::new(&camera, centre.0, end, to));
+        let obstacles: Vec<Obstacle> = bodies
+            .iter()
+            .map(|(body, centre, radius, ..)| Obstacle {
+                body,
+                centre: centre.0,
+                radius_m: radius.0,
+            })
+            .collect();
+        if let Some(flight) = Flight::new(&camera, to, end, &obstacles) {
+            *rig = CameraRig::Flight(flight);
+        }
     }
     match &mut *rig {
         CameraRig::Body(view) => {
@@ -225,7 +235,7 @@ pub fn apply_camera_input(
             }
             if taken.zoom_steps != 0.0 {
                 let factor = (1.0 - ZOOM_PER_STEP).powf(taken.zoom_steps as f64);
-                let radius = bodies.get(view.body).map_or(1.0, |(_, r, ..)| r.0);
+                let radius = bodies.get(view.body).map_or(1.0, |(_, _, r, ..)| r.0);
                 view.altitude_m = (view.altitude_m * factor).clamp(MIN_ALTITUDE_M, 1e4 * radius);
             }
         }
@@ -238,7 +248,7 @@ pub fn apply_camera_input(
             *orientation = (yaw * pitch * *orientation).normalize();
             let altitude = bodies
                 .iter()
-                .map(|(centre, radius, ..)| (centre.0 - *position_m).length() - radius.0)
+                .map(|(_, centre, radius, ..)| (centre.0 - *position_m).length() - radius.0)
                 .fold(f64::INFINITY, f64::min)
                 .max(MIN_ALTITUDE_M);
             let step = altitude * FLY_ALTITUDES_PER_S * clock.real_delta_s.max(0.0);
@@ -278,10 +288,15 @@ pub fn update_camera(
         CameraRig::Flight(flight) => match place(&flight.to) {
             Some((end, end_orientation, centre)) => {
                 flight.elapsed_s += clock.real_delta_s.max(0.0);
-                if flight.elapsed_s >= flight.duration_s {
+                // A body left that is gone leaves nothing to fly from.
+                let from_centre = bodies.get(flight.from_body).map(|(c, ..)| c.0);
+                if flight.elapsed_s >= flight.duration_s || from_centre.is_err() {
                     arrived = Some(flight.to);
                 }
-                let (p, q) = flight.at(centre, end, end_orientation);
+                let (p, q) = match from_centre {
+                    Ok(from_centre) => flight.at(from_centre, centre, end, end_orientation),
+                    Err(_) => (end, end_orientation),
+                };
                 (p, q, Some(flight.to.body))
             }
             None => (camera.position, camera.orientation, None),
@@ -310,15 +325,36 @@ fn view_frame(view: &BodyView, orientation: &Orientation, spin: Option<&Spin>) -
     }
 }
 
-/// A smooth flight from wherever the camera is to a body view. Distance to
-/// the target body shrinks geometrically, so the camera crosses empty space
-/// fast and slows as it arrives; the parameter eases in and out.
+/// A body as a flight sees it when it starts: where it is and how big.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle {
+    pub body: Entity,
+    /// World metres.
+    pub centre: DVec3,
+    pub radius_m: f64,
+}
+
+/// A flight from wherever the camera is to a body view, as Celestia's
+/// go-to flies: away from the body it leaves with a speed proportional to
+/// the distance from it, and into the target likewise. It has two legs
+/// that meet halfway between the bodies, each a spiral about its body whose
+/// distance from it changes geometrically, so neither leg comes nearer its
+/// body than its end does. Progress is eased in and out along the legs'
+/// length in log-polar terms, in nepers: a factor of e in distance or a
+/// radian round the body. A camera that starts nearer the target than
+/// halfway flies the second leg alone.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Flight {
     pub to: BodyView,
-    /// Camera minus the target body's centre when the flight began, world
-    /// metres; the flight moves with the body.
+    /// The body the flight leaves: the one whose surface was nearest the
+    /// camera when it began, or the target for a single leg.
+    pub from_body: Entity,
+    /// Camera minus `from_body`'s centre when the flight began, world
+    /// metres; the flight leaves the body as it moves.
     from_offset: DVec3,
+    /// Where the legs meet, from the midpoint between the two bodies'
+    /// centres, world metres: zero unless a third body lies in the way.
+    detour: DVec3,
     from_orientation: DQuat,
     /// Real seconds flown so far.
     pub elapsed_s: f64,
@@ -326,44 +362,218 @@ pub struct Flight {
     pub duration_s: f64,
 }
 
+/// Real seconds of the shortest flight, and of each factor of ten in the
+/// legs' length beyond it; the longest flight takes [`MAX_FLIGHT_S`].
+const MIN_FLIGHT_S: f64 = 1.5;
+const FLIGHT_S_PER_DECADE: f64 = 0.25;
+pub const MAX_FLIGHT_S: f64 = 6.0;
+
+/// Points along a new flight checked against the bodies' spheres.
+const ROUTE_SAMPLES: usize = 256;
+/// Tries at moving the legs' meeting point round bodies in the way.
+const DETOUR_TRIES: usize = 8;
+
 impl Flight {
-    /// A flight from `camera` to `to`, whose body is centred at `centre` and
-    /// whose final camera position is `end` (world metres).
-    pub fn new(camera: &Camera, centre: DVec3, end: DVec3, to: BodyView) -> Self {
-        let from_offset = camera.position - centre;
-        let ratio = from_offset.length().max(1.0) / (end - centre).length().max(1.0);
-        // Half a second more per factor of ten in distance, at most eight.
-        let duration_s = (1.5 + 0.5 * ratio.log10().abs()).min(8.0);
-        Self {
+    /// A flight from `camera` to `to`, whose final camera position is `end`
+    /// (world metres), round `bodies` as they are now. `None` when `to`'s
+    /// body is not among them.
+    pub fn new(camera: &Camera, to: BodyView, end: DVec3, bodies: &[Obstacle]) -> Option<Self> {
+        let target = bodies.iter().find(|b| b.body == to.body)?;
+        let nearest = bodies
+            .iter()
+            .min_by(|a, b| {
+                let altitude = |o: &Obstacle| (camera.position - o.centre).length() - o.radius_m;
+                altitude(a).total_cmp(&altitude(b))
+            })
+            .unwrap_or(target);
+        // A camera past halfway is already in the target's leg.
+        let halfway = 0.5 * (target.centre - nearest.centre).length();
+        let from = if (camera.position - nearest.centre).length() < halfway {
+            nearest
+        } else {
+            target
+        };
+        let mut flight = Self {
             to,
-            from_offset,
+            from_body: from.body,
+            from_offset: camera.position - from.centre,
+            detour: DVec3::ZERO,
             from_orientation: camera.orientation,
             elapsed_s: 0.0,
-            duration_s,
+            duration_s: 0.0,
+        };
+        for _ in 0..DETOUR_TRIES {
+            let legs = flight.legs(from.centre, target.centre, end);
+            let Some((blocker, point)) = first_blocked(&legs, bodies) else {
+                break;
+            };
+            flight.detour += detour_round(blocker, point, from.centre, target.centre);
         }
+        let legs = flight.legs(from.centre, target.centre, end);
+        let decades = (legs[0].length() + legs[1].length()) / std::f64::consts::LN_10;
+        flight.duration_s = (MIN_FLIGHT_S + FLIGHT_S_PER_DECADE * decades).min(MAX_FLIGHT_S);
+        Some(flight)
     }
 
-    /// Position and orientation along the way, for a target body at
-    /// `centre` and a final pose `end`, `end_orientation`.
-    pub fn at(&self, centre: DVec3, end: DVec3, end_orientation: DQuat) -> (DVec3, DQuat) {
+    /// Position and orientation along the way, for the body left at
+    /// `from_centre`, the target at `centre` and a final pose `end`,
+    /// `end_orientation` (world metres).
+    pub fn at(
+        &self,
+        from_centre: DVec3,
+        centre: DVec3,
+        end: DVec3,
+        end_orientation: DQuat,
+    ) -> (DVec3, DQuat) {
         let t = (self.elapsed_s / self.duration_s.max(1e-9)).clamp(0.0, 1.0);
-        let s = t * t * (3.0 - 2.0 * t);
-        let end_offset = end - centre;
-        let (r0, r1) = (
-            self.from_offset.length().max(1.0),
-            end_offset.length().max(1.0),
-        );
-        let radius = (r0.ln() + (r1.ln() - r0.ln()) * s).exp();
-        let direction = slerp_direction(self.from_offset / r0, end_offset / r1, s);
-        let orientation = self.from_orientation.slerp(end_orientation, s).normalize();
-        (centre + direction * radius, orientation)
+        let eased = smoothstep(t);
+        let orientation = self.from_orientation.slerp(end_orientation, eased).normalize();
+        let legs = self.legs(from_centre, centre, end);
+        let (first, second) = (legs[0].length(), legs[1].length());
+        let along = eased * (first + second);
+        let position = if along < first {
+            legs[0].at(along / first)
+        } else if second > 0.0 {
+            legs[1].at((along - first) / second)
+        } else {
+            end
+        };
+        (position, orientation)
     }
+
+    /// The flight's legs for the bodies where they are now: from the start
+    /// to the meeting point about the body left, then on to `end` about the
+    /// target. A single-leg flight's first leg has no length.
+    fn legs(&self, from_centre: DVec3, centre: DVec3, end: DVec3) -> [Leg; 2] {
+        let start = from_centre + self.from_offset;
+        if self.from_body == self.to.body {
+            let still = Leg {
+                centre,
+                from: start,
+                to: start,
+            };
+            return [still, Leg::new(centre, start, end)];
+        }
+        let meeting = 0.5 * (from_centre + centre) + self.detour;
+        [
+            Leg::new(from_centre, start, meeting),
+            Leg::new(centre, meeting, end),
+        ]
+    }
+}
+
+/// One leg of a flight: about `centre`, from one point to another (world
+/// metres), its distance from the centre changing geometrically.
+#[derive(Clone, Copy, Debug)]
+struct Leg {
+    centre: DVec3,
+    from: DVec3,
+    to: DVec3,
+}
+
+impl Leg {
+    fn new(centre: DVec3, from: DVec3, to: DVec3) -> Self {
+        Self { centre, from, to }
+    }
+
+    /// Distances from the centre at the ends, metres, at least a metre.
+    fn radii(&self) -> (f64, f64) {
+        (
+            (self.from - self.centre).length().max(1.0),
+            (self.to - self.centre).length().max(1.0),
+        )
+    }
+
+    /// Length in nepers: the log of the ratio of the distances and the
+    /// angle turned round the centre, in quadrature.
+    fn length(&self) -> f64 {
+        let (r0, r1) = self.radii();
+        let angle = (self.from - self.centre).angle_between(self.to - self.centre);
+        (r1 / r0).ln().hypot(if angle.is_finite() { angle } else { 0.0 })
+    }
+
+    /// The point a fraction `s` in [0, 1] of the way; the turn round the
+    /// centre eases in and out, so that legs meet without a kink.
+    fn at(&self, s: f64) -> DVec3 {
+        let (r0, r1) = self.radii();
+        let radius = r0 * (r1 / r0).powf(s);
+        let direction = slerp_direction(
+            (self.from - self.centre) / r0,
+            (self.to - self.centre) / r1,
+            smoothstep(s),
+        );
+        self.centre + direction * radius
+    }
+}
+
+fn smoothstep(t: f64) -> f64 {
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// The first body that the legs pass through, by straight steps between
+/// points along them, with the point of the step nearest its centre.
+fn first_blocked<'a>(legs: &[Leg; 2], bodies: &'a [Obstacle]) -> Option<(&'a Obstacle, DVec3)> {
+    let (first, second) = (legs[0].length(), legs[1].length());
+    let point = |i: usize| {
+        let along = i as f64 / ROUTE_SAMPLES as f64 * (first + second);
+        if along < first {
+            legs[0].at(along / first)
+        } else {
+            legs[1].at(((along - first) / second.max(1e-12)).min(1.0))
+        }
+    };
+    (0..ROUTE_SAMPLES).find_map(|i| {
+        let (a, b) = (point(i), point(i + 1));
+        bodies.iter().find_map(|body| {
+            let nearest = nearest_on_segment(body.centre, a, b);
+            ((nearest - body.centre).length() < body.radius_m).then_some((body, nearest))
+        })
+    })
+}
+
+/// The point of the segment from `a` to `b` nearest `p`.
+fn nearest_on_segment(p: DVec3, a: DVec3, b: DVec3) -> DVec3 {
+    let step = b - a;
+    let t = ((p - a).dot(step) / step.length_squared()).clamp(0.0, 1.0);
+    if t.is_finite() { a + step * t } else { a }
+}
+
+/// How far to move the legs' meeting point, sideways to the line between
+/// the two bodies at `from` and `to`, for the way to clear `blocker` where
+/// it passed through it at `point`. Each leg runs nearly straight from its
+/// body to the meeting point, so a shift there moves the way at the blocker
+/// by the blocker's share of the way from the nearer body.
+fn detour_round(blocker: &Obstacle, point: DVec3, from: DVec3, to: DVec3) -> DVec3 {
+    let axis = (to - from).normalize_or(DVec3::X);
+    let half = 0.5 * (to - from).length();
+    let away = point - blocker.centre;
+    let sideways = (away - axis * away.dot(axis))
+        .try_normalize()
+        .unwrap_or_else(|| axis.any_orthonormal_vector());
+    let near = (blocker.centre - from)
+        .length()
+        .min((blocker.centre - to).length())
+        .max(blocker.radius_m);
+    sideways * 2.0 * blocker.radius_m * (half / near).max(1.0)
 }
 
 /// Spherical interpolation between unit vectors.
 fn slerp_direction(a: DVec3, b: DVec3, s: f64) -> DVec3 {
     let rotation = DQuat::from_rotation_arc(a.normalize_or(DVec3::Z), b.normalize_or(DVec3::Z));
     (DQuat::IDENTITY.slerp(rotation, s) * a).normalize_or(b)
+}
+
+/// Every body as a flight sees it now.
+fn obstacles(world: &mut World) -> Vec<Obstacle> {
+    world
+        .query::<(Entity, &WorldPosition, &Radius)>()
+        .iter(world)
+        .map(|(body, centre, radius)| Obstacle {
+            body,
+            centre: centre.0,
+            radius_m: radius.0,
+        })
+        .collect()
 }
 
 /// Starts a flight of the camera to `to`; does nothing if its body is gone.
@@ -379,7 +589,10 @@ pub fn fly_to(world: &mut World, to: BodyView) {
     let spin = world.get::<Spin>(to.body).copied();
     let (end, _) = to.place(centre, radius, view_frame(&to, &orientation, spin.as_ref()));
     let camera = *world.resource::<Camera>();
-    world.insert_resource(CameraRig::Flight(Flight::new(&camera, centre, end, to)));
+    let bodies = obstacles(world);
+    if let Some(flight) = Flight::new(&camera, to, end, &bodies) {
+        world.insert_resource(CameraRig::Flight(flight));
+    }
 }
 
 /// Whether a sphere of `radius_m` at `centre` (world metres) can be seen:

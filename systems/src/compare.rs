@@ -86,6 +86,11 @@ pub struct ViewportChoice {
     pub variant: Option<Atmosphere>,
     /// The orders of scattering the viewport draws.
     pub orders: Orders,
+    /// Bodies, by name, that the viewport's world is built without: there
+    /// they are not drawn, cast no shadow and scatter no light. Orbits
+    /// depend on their parents alone, so every other body is where it is
+    /// in the full scene at the same moment.
+    pub left_out: Vec<String>,
 }
 
 impl ViewportChoice {
@@ -95,8 +100,26 @@ impl ViewportChoice {
             body: body.to_owned(),
             variant: None,
             orders: Orders::default(),
+            left_out: Vec::new(),
         }
     }
+
+    /// The same choice with `bodies` left out of its world.
+    pub fn without(mut self, bodies: &[&str]) -> Self {
+        self.left_out = bodies.iter().map(|&b| b.to_owned()).collect();
+        self
+    }
+}
+
+/// Why a viewport cannot leave a body out.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LeftOutProblem {
+    /// The scene has no body of that name; it has these.
+    Unknown { known: Vec<String> },
+    /// It is the body the viewport stands on.
+    OwnBody,
+    /// A body the viewport keeps orbits it.
+    Orbited { by: String },
 }
 
 /// Why compare mode cannot show what was asked.
@@ -118,6 +141,12 @@ pub enum CompareError {
     /// The shared view cannot be applied to `body`'s viewport (a light that
     /// never reaches the elevation at that latitude).
     View { body: String, error: ViewError },
+    /// `body`'s viewport cannot leave out the body named `left_out`.
+    LeftOut {
+        body: String,
+        left_out: String,
+        problem: LeftOutProblem,
+    },
 }
 
 impl fmt::Display for CompareError {
@@ -135,6 +164,26 @@ impl fmt::Display for CompareError {
             CompareError::InvalidVariant { body, error } => write!(f, "{body}: {error}"),
             CompareError::NoAtmosphere(body) => write!(f, "{body} has no atmosphere to vary"),
             CompareError::View { body, error } => write!(f, "{body}: {error}"),
+            CompareError::LeftOut {
+                body,
+                left_out,
+                problem,
+            } => {
+                write!(f, "{body} without {left_out}: ")?;
+                match problem {
+                    LeftOutProblem::Unknown { known } => write!(
+                        f,
+                        "the scene has no body named \"{left_out}\"; it has {}",
+                        known.join(", ")
+                    ),
+                    LeftOutProblem::OwnBody => {
+                        write!(f, "a viewport cannot leave out the body it stands on")
+                    }
+                    LeftOutProblem::Orbited { by } => {
+                        write!(f, "{by} orbits {left_out}, so leave {by} out too")
+                    }
+                }
+            }
         }
     }
 }
@@ -277,11 +326,14 @@ impl Comparison {
                 if spec.is_some_and(|b| b.star.is_some()) {
                     return Err(CompareError::Star(choice.body.clone()));
                 }
-                let mut sim = Simulation::new(scene, subdivisions);
+                let mut sim = Simulation::new(&scene_without(scene, choice)?, subdivisions);
                 let body = sim.body_named(&choice.body)?;
                 let mut viewport = CompareViewport {
                     own_atmosphere: sim.world.get::<Atmosphere>(body).copied(),
-                    choice: ViewportChoice::of(&choice.body),
+                    choice: ViewportChoice {
+                        left_out: choice.left_out.clone(),
+                        ..ViewportChoice::of(&choice.body)
+                    },
                     sim,
                 };
                 viewport.set_variant(choice.variant)?;
@@ -424,6 +476,38 @@ impl Comparison {
             viewport.sim.update(real_delta_s);
         }
     }
+}
+
+/// `scene` without the bodies `choice` leaves out. Refuses names the scene
+/// lacks, the viewport's own body, and a body that one kept orbits, since
+/// that one would have nowhere to be.
+fn scene_without(scene: &Scene, choice: &ViewportChoice) -> Result<Scene, CompareError> {
+    let refuse = |left_out: &str, problem| CompareError::LeftOut {
+        body: choice.body.clone(),
+        left_out: left_out.to_owned(),
+        problem,
+    };
+    let leaves_out = |name: &str| choice.left_out.iter().any(|n| n == name);
+    for name in &choice.left_out {
+        if !scene.bodies.iter().any(|b| &b.name == name) {
+            let known = scene.bodies.iter().map(|b| b.name.clone()).collect();
+            return Err(refuse(name, LeftOutProblem::Unknown { known }));
+        }
+        if *name == choice.body {
+            return Err(refuse(name, LeftOutProblem::OwnBody));
+        }
+        let orbiting = scene
+            .bodies
+            .iter()
+            .find(|b| b.parent.as_ref() == Some(name) && !leaves_out(&b.name));
+        if let Some(child) = orbiting {
+            let by = child.name.clone();
+            return Err(refuse(name, LeftOutProblem::Orbited { by }));
+        }
+    }
+    let mut kept = scene.clone();
+    kept.bodies.retain(|b| !leaves_out(&b.name));
+    Ok(kept)
 }
 
 /// The brute-force reference for one viewport's focus body, computed on a

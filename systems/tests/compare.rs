@@ -10,10 +10,12 @@ use orrery_systems::atmosphere::{
     scatter_reference,
 };
 use orrery_systems::body::{Radius, WorldPosition};
-use orrery_systems::camera::Camera;
+use bevy_ecs::name::Name;
+use orrery_systems::camera::{Camera, CameraRig, look_rotation};
 use orrery_systems::camera::{DRAG_RAD_PER_PX, Viewport};
 use orrery_systems::compare::{
-    CompareError, CompareViewport, Comparison, ReferenceJob, SameView, ViewportChoice,
+    CompareError, CompareViewport, Comparison, LeftOutProblem, ReferenceJob, SameView,
+    ViewportChoice,
 };
 use orrery_systems::light::LightSelection;
 use orrery_systems::scene::Scene;
@@ -529,4 +531,100 @@ fn the_wheel_moves_every_viewport_up_or_down_alike() {
     assert_eq!(comparison.same_view.altitude_m, 2.0);
     comparison.zoom(f32::NAN);
     assert_eq!(comparison.same_view.altitude_m, 2.0);
+}
+
+/// The names of the bodies in a viewport's frame data.
+fn drawn(viewport: &CompareViewport) -> Vec<String> {
+    let world = &viewport.sim.world;
+    viewport
+        .sim
+        .frame()
+        .bodies
+        .iter()
+        .map(|b| world.get::<Name>(b.body).unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn a_viewport_without_the_moon_has_none_and_everything_else_where_it_was() {
+    let mut comparison = Comparison::new(
+        &scene(),
+        &[choice("Earth"), choice("Earth").without(&["Moon"])],
+        SameView::default(),
+        1,
+    )
+    .unwrap();
+    let [full, without] = &mut comparison.viewports[..] else {
+        panic!()
+    };
+    assert!(without.sim.body_named("Moon").is_err());
+    assert_eq!(without.choice.left_out, ["Moon"]);
+    // The same camera in both, between the Earth and the Moon, facing the
+    // Moon, with the Earth behind.
+    let earth = full.sim.body_named("Earth").unwrap();
+    let moon = full.sim.body_named("Moon").unwrap();
+    let position = |sim: &orrery_systems::simulation::Simulation, body| {
+        sim.world.get::<WorldPosition>(body).unwrap().0
+    };
+    let (earth_at, moon_at) = (position(&full.sim, earth), position(&full.sim, moon));
+    let without_earth = without.sim.body_named("Earth").unwrap();
+    assert_eq!(position(&without.sim, without_earth), earth_at);
+    let camera = earth_at + (moon_at - earth_at) * 0.5;
+    let rig = CameraRig::Absolute {
+        position_m: camera,
+        orientation: look_rotation(moon_at - camera, DVec3::Y),
+    };
+    for viewport in [&mut *full, &mut *without] {
+        viewport.sim.world.insert_resource(rig);
+        viewport.sim.update(0.0);
+    }
+    let (seen, seen_without) = (drawn(full), drawn(without));
+    assert!(seen.iter().any(|n| n == "Moon"), "{seen:?}");
+    let expected: Vec<String> = seen.into_iter().filter(|n| n != "Moon").collect();
+    assert_eq!(seen_without, expected);
+}
+
+#[test]
+fn leaving_out_what_cannot_be_left_out_says_why() {
+    let refused = |left_out: &[&str]| {
+        Comparison::new(
+            &scene(),
+            &[choice("Earth").without(left_out)],
+            SameView::default(),
+            1,
+        )
+        .err()
+        .expect("refused")
+    };
+    let unknown = refused(&["Moon", "Vulcan"]);
+    assert!(
+        matches!(&unknown, CompareError::LeftOut { left_out, problem: LeftOutProblem::Unknown { .. }, .. } if left_out == "Vulcan"),
+        "{unknown}"
+    );
+    let message = unknown.to_string();
+    assert!(
+        message.starts_with("Earth without Vulcan: ") && message.contains("Moon, Mars"),
+        "{message}"
+    );
+    let own = refused(&["Earth"]);
+    assert!(
+        matches!(own, CompareError::LeftOut { problem: LeftOutProblem::OwnBody, .. }),
+        "{own}"
+    );
+    let orphan = refused(&["Saturn"]);
+    assert_eq!(
+        orphan.to_string(),
+        "Earth without Saturn: Titan orbits Saturn, so leave Titan out too"
+    );
+    // With its moon as well it goes.
+    let comparison = Comparison::new(
+        &scene(),
+        &[choice("Earth").without(&["Saturn", "Titan"])],
+        SameView::default(),
+        1,
+    )
+    .unwrap();
+    let mut sim = comparison.viewports.into_iter().next().unwrap().sim;
+    assert!(sim.body_named("Saturn").is_err() && sim.body_named("Titan").is_err());
+    assert!(sim.body_named("Moon").is_ok());
 }

@@ -9,9 +9,11 @@ use crate::atmosphere::Atmosphere;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
-    /// Semi-major axes of orbits around stars are multiplied by this, so
-    /// that flying between planets takes seconds; moons keep their real
-    /// distances. Irradiance uses the real distances.
+    /// Semi-major axes of orbits around stars are multiplied by this; moons
+    /// keep their real distances and irradiance uses the real ones. 1, true
+    /// scale, unless the file says otherwise: anything else makes stars
+    /// look wider and their shadows shorter than they are.
+    #[serde(default = "true_scale")]
     pub distance_scale: f64,
     pub bodies: Vec<BodySpec>,
 }
@@ -36,6 +38,10 @@ pub struct BodySpec {
     pub albedo: [f32; 3],
     #[serde(default)]
     pub atmosphere: Option<AtmosphereSpec>,
+}
+
+fn true_scale() -> f64 {
+    1.0
 }
 
 fn default_albedo() -> [f32; 3] {
