@@ -697,6 +697,41 @@ fn a_compare_variant_is_edited_live_and_reset() {
 }
 
 #[test]
+fn a_compare_viewport_is_built_without_the_moon() {
+    use orrery::compare::{CompareState, LoadedScene, split};
+    let mut h = Harness::new(Path::new(SCENE));
+    h.sim
+        .world
+        .insert_resource(LoadedScene(Scene::load(Path::new(SCENE)).unwrap()));
+    h.open("Compare");
+    // The first viewport's menu: Earth.
+    h.click("Without…");
+    h.frames(1);
+    let moon = centre(h.node_as("Moon", Role::CheckBox).1);
+    h.click_at(moon);
+    h.click("Same view");
+    h.frames(2);
+    let state = h.sim.world.resource::<CompareState>();
+    assert_eq!(state.error, None);
+    assert_eq!(state.choices[0].left_out, ["Moon"]);
+    let comparison = state.comparison.as_ref().expect("a comparison");
+    let mut has_moon = comparison
+        .viewports
+        .iter()
+        .map(|v| {
+            let world = &v.sim.world;
+            let mut names = world.try_query::<&Name>().unwrap();
+            names.iter(world).any(|n| n.as_str() == "Moon")
+        })
+        .collect::<Vec<_>>();
+    assert_eq!(has_moon.remove(0), false);
+    assert!(has_moon.into_iter().all(|m| m), "only the first leaves it out");
+    assert_eq!(split::label(&comparison.viewports[0])[1], "without Moon");
+    // Its menu now says so.
+    h.node_as("Without Moon", Role::Button);
+}
+
+#[test]
 fn free_flight_detaches_the_camera_and_the_keys_fly_it() {
     let mut h = Harness::new(Path::new(SCENE));
     h.click("Free flight");

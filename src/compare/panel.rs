@@ -142,6 +142,31 @@ fn single_vs_all_orders(state: &mut CompareState, scene: &Scene) {
     state.apply(scene);
 }
 
+/// A menu of every other body in the scene, each ticked when the viewport
+/// leaves it out; the change shows once the viewports are built again.
+fn left_out_menu(ui: &mut egui::Ui, choice: &mut ViewportChoice, scene: &Scene) {
+    let title = if choice.left_out.is_empty() {
+        "Without…".to_owned()
+    } else {
+        format!("Without {}", choice.left_out.join(", "))
+    };
+    ui.menu_button(title, |ui| {
+        ui.label("Build this viewport's world without:");
+        for body in scene.bodies.iter().filter(|b| b.name != choice.body) {
+            let mut without = choice.left_out.contains(&body.name);
+            if ui.checkbox(&mut without, &body.name).changed() {
+                if without {
+                    choice.left_out.push(body.name.clone());
+                } else {
+                    choice.left_out.retain(|b| *b != body.name);
+                }
+            }
+        }
+    })
+    .response
+    .on_hover_text("bodies this viewport leaves out: not drawn, no shadow, no light; press Same view to rebuild");
+}
+
 fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
     let names: Vec<&str> = scene
         .bodies
@@ -173,9 +198,11 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
                         ui.selectable_value(&mut choice.body, name.to_string(), *name);
                     }
                 });
-            // A variant is of one body's atmosphere.
+            // A variant is of one body's atmosphere, and a viewport keeps
+            // the body it stands on.
             if choice.body != before {
                 choice.variant = None;
+                choice.left_out.retain(|b| *b != choice.body);
             }
             let editing = state.editing == Some(i);
             if ui
@@ -199,6 +226,7 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
             if choice.variant.is_some() {
                 ui.label("variant");
             }
+            left_out_menu(ui, choice, scene);
         });
     }
     ui.horizontal(|ui| {

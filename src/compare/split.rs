@@ -141,8 +141,8 @@ impl SplitViews {
     }
 }
 
-/// A viewport's label: the body's name, the orders of scattering it
-/// draws, then a line per group of its atmosphere's parameters (the coefficients at the ground per red, green
+/// A viewport's label: the body's name, the bodies it leaves out, the
+/// orders of scattering it draws, then a line per group of its atmosphere's parameters (the coefficients at the ground per red, green
 /// and blue channel, scale heights and the Mie asymmetry), then its light
 /// and exposure.
 pub fn label(viewport: &CompareViewport) -> Vec<String> {
@@ -156,15 +156,22 @@ pub fn label(viewport: &CompareViewport) -> Vec<String> {
         ),
         None => format!("exposure {}", significant(f64::from(exposure))),
     };
+    let left_out = &viewport.choice.left_out;
+    let without = (!left_out.is_empty()).then(|| format!("without {}", left_out.join(", ")));
     let Some(a) = viewport.atmosphere() else {
-        return vec![format!("{name}: no atmosphere"), light];
+        return [Some(format!("{name}: no atmosphere")), without, Some(light)]
+            .into_iter()
+            .flatten()
+            .collect();
     };
     let title = if viewport.choice.variant.is_some() {
         format!("{name} (variant)")
     } else {
         name.clone()
     };
-    let mut lines = vec![title, orders::describe(viewport.choice.orders).to_owned()];
+    let mut lines = vec![title];
+    lines.extend(without);
+    lines.push(orders::describe(viewport.choice.orders).to_owned());
     lines.extend(parameter_lines(&a));
     lines.push(light);
     lines
