@@ -217,10 +217,12 @@ fn clicking_a_body_flies_the_camera_there() {
     };
     assert_eq!(flight.to.body, mars);
     assert_eq!(h.focus(), Some(mars));
-    // Flights take at most 8 s.
     let mut frames = 0;
     while matches!(h.sim.world.resource::<CameraRig>(), CameraRig::Flight(_)) {
-        assert!(frames < 8 * 60 + 2, "still flying after {frames} frames");
+        assert!(
+            frames < MAX_FLIGHT_FRAMES,
+            "still flying after {frames} frames"
+        );
         h.sim.update(DT);
         frames += 1;
     }
@@ -466,11 +468,17 @@ fn the_light_panel_sets_the_exposure_within_its_range() {
     assert_eq!(h.sim.frame().camera.exposure, exposure(&h));
 }
 
+/// Frames of [`DT`] in the longest flight, and one to arrive.
+const MAX_FLIGHT_FRAMES: usize = (orrery_systems::camera::MAX_FLIGHT_S / DT) as usize + 2;
+
 /// Runs the simulation until the camera's flight ends.
 fn arrive(h: &mut Harness) {
     let mut frames = 0;
     while matches!(h.sim.world.resource::<CameraRig>(), CameraRig::Flight(_)) {
-        assert!(frames < 8 * 60 + 2, "still flying after {frames} frames");
+        assert!(
+            frames < MAX_FLIGHT_FRAMES,
+            "still flying after {frames} frames"
+        );
         h.sim.update(DT);
         frames += 1;
     }
@@ -724,8 +732,14 @@ fn a_compare_viewport_is_built_without_the_moon() {
             names.iter(world).any(|n| n.as_str() == "Moon")
         })
         .collect::<Vec<_>>();
-    assert_eq!(has_moon.remove(0), false);
-    assert!(has_moon.into_iter().all(|m| m), "only the first leaves it out");
+    assert!(
+        !has_moon.remove(0),
+        "the first viewport leaves the Moon out"
+    );
+    assert!(
+        has_moon.into_iter().all(|m| m),
+        "only the first leaves it out"
+    );
     assert_eq!(split::label(&comparison.viewports[0])[1], "without Moon");
     // Its menu now says so.
     h.node_as("Without Moon", Role::Button);

@@ -363,9 +363,10 @@ pub struct Flight {
 }
 
 /// Real seconds of the shortest flight, and of each factor of ten in the
-/// legs' length beyond it; the longest flight takes [`MAX_FLIGHT_S`].
+/// legs' length beyond it.
 const MIN_FLIGHT_S: f64 = 1.5;
 const FLIGHT_S_PER_DECADE: f64 = 0.25;
+/// Real seconds of the longest flight.
 pub const MAX_FLIGHT_S: f64 = 6.0;
 
 /// Points along a new flight checked against the bodies' spheres.
@@ -402,9 +403,18 @@ impl Flight {
             elapsed_s: 0.0,
             duration_s: 0.0,
         };
-        for _ in 0..DETOUR_TRIES {
+        // A single leg has no meeting point to move.
+        let tries = if from.body == to.body {
+            0
+        } else {
+            DETOUR_TRIES
+        };
+        for _ in 0..tries {
             let legs = flight.legs(from.centre, target.centre, end);
-            let Some((blocker, point)) = first_blocked(&legs, bodies) else {
+            let others = bodies
+                .iter()
+                .filter(|b| b.body != from.body && b.body != to.body);
+            let Some((blocker, point)) = first_blocked(&legs, others) else {
                 break;
             };
             flight.detour += detour_round(blocker, point, from.centre, target.centre);
@@ -427,7 +437,10 @@ impl Flight {
     ) -> (DVec3, DQuat) {
         let t = (self.elapsed_s / self.duration_s.max(1e-9)).clamp(0.0, 1.0);
         let eased = smoothstep(t);
-        let orientation = self.from_orientation.slerp(end_orientation, eased).normalize();
+        let orientation = self
+            .from_orientation
+            .slerp(end_orientation, eased)
+            .normalize();
         let legs = self.legs(from_centre, centre, end);
         let (first, second) = (legs[0].length(), legs[1].length());
         let along = eased * (first + second);
@@ -489,7 +502,9 @@ impl Leg {
     fn length(&self) -> f64 {
         let (r0, r1) = self.radii();
         let angle = (self.from - self.centre).angle_between(self.to - self.centre);
-        (r1 / r0).ln().hypot(if angle.is_finite() { angle } else { 0.0 })
+        (r1 / r0)
+            .ln()
+            .hypot(if angle.is_finite() { angle } else { 0.0 })
     }
 
     /// The point a fraction `s` in [0, 1] of the way; the turn round the
@@ -510,9 +525,14 @@ fn smoothstep(t: f64) -> f64 {
     t * t * (3.0 - 2.0 * t)
 }
 
-/// The first body that the legs pass through, by straight steps between
-/// points along them, with the point of the step nearest its centre.
-fn first_blocked<'a>(legs: &[Leg; 2], bodies: &'a [Obstacle]) -> Option<(&'a Obstacle, DVec3)> {
+/// The first of `others` that the legs pass through, by straight steps
+/// between points along them, with the point of the step nearest its
+/// centre. The legs' own bodies are not among them: each leg keeps
+/// outside its body by construction.
+fn first_blocked<'a>(
+    legs: &[Leg; 2],
+    others: impl Iterator<Item = &'a Obstacle> + Clone,
+) -> Option<(&'a Obstacle, DVec3)> {
     let (first, second) = (legs[0].length(), legs[1].length());
     let point = |i: usize| {
         let along = i as f64 / ROUTE_SAMPLES as f64 * (first + second);
@@ -524,7 +544,7 @@ fn first_blocked<'a>(legs: &[Leg; 2], bodies: &'a [Obstacle]) -> Option<(&'a Obs
     };
     (0..ROUTE_SAMPLES).find_map(|i| {
         let (a, b) = (point(i), point(i + 1));
-        bodies.iter().find_map(|body| {
+        others.clone().find_map(|body| {
             let nearest = nearest_on_segment(body.centre, a, b);
             ((nearest - body.centre).length() < body.radius_m).then_some((body, nearest))
         })

@@ -39,8 +39,13 @@ struct Sample {
 /// planned duration.
 fn fly(sim: &mut Simulation, from: Entity, to: Entity) -> (Vec<Sample>, f64) {
     let radius = sim.world.get::<Radius>(from).unwrap().0;
-    sim.world
-        .insert_resource(CameraRig::Body(BodyView::orbit(from, 2.0 * radius)));
+    fly_from(sim, BodyView::orbit(from, 2.0 * radius), to)
+}
+
+/// [`fly`] from the camera place `start`.
+fn fly_from(sim: &mut Simulation, start: BodyView, to: Entity) -> (Vec<Sample>, f64) {
+    let from = start.body;
+    sim.world.insert_resource(CameraRig::Body(start));
     sim.world.resource_mut::<Clock>().paused = true;
     sim.update(FRAME_S);
     let index = sim.system().bodies.iter().position(|&b| b == to).unwrap();
@@ -114,17 +119,21 @@ fn flights_between_every_two_bodies_take_seconds_and_ease_in_and_out() {
             let pair = format!("{} to {}", name(&sim, from), name(&sim, to));
             shortest = shortest.min(duration_s);
             longest = longest.max(duration_s);
-            assert!(
-                (1.5..=6.0).contains(&duration_s),
-                "{pair}: {duration_s} s"
-            );
+            assert!((1.5..=6.0).contains(&duration_s), "{pair}: {duration_s} s");
             let flown = samples.last().unwrap().time_s;
-            assert!(flown <= duration_s + 1.5 * FRAME_S, "{pair}: arrived after {flown} s");
+            assert!(
+                flown <= duration_s + 1.5 * FRAME_S,
+                "{pair}: arrived after {flown} s"
+            );
             // Never through any body's sphere, the clock being paused.
             for &(body, radius) in &spheres {
                 let centre = sim.world.get::<WorldPosition>(body).unwrap().0;
                 let closest = closest_approach(&samples, centre);
-                assert!(closest > radius, "{pair}: {closest} m from {}'s centre", name(&sim, body));
+                assert!(
+                    closest > radius,
+                    "{pair}: {closest} m from {}'s centre",
+                    name(&sim, body)
+                );
             }
             // Speed proportional to the distance from the nearer of the two
             // bodies' centres: the camera never covers more than a few such
@@ -157,7 +166,10 @@ fn flights_between_every_two_bodies_take_seconds_and_ease_in_and_out() {
             let n = speed.len();
             let ends = (n as f64 * 0.03).floor().max(1.0) as usize;
             for &v in speed[..ends].iter().chain(&speed[n - ends..]) {
-                assert!(v < 0.05 * peak, "{pair}: {v} m/s at an end, {peak} m/s at most");
+                assert!(
+                    v < 0.05 * peak,
+                    "{pair}: {v} m/s at an end, {peak} m/s at most"
+                );
             }
             // Arrived at the target's view, framed.
             let CameraRig::Body(view) = *sim.world.resource::<CameraRig>() else {
@@ -207,14 +219,40 @@ fn a_flight_goes_round_a_star_in_the_way() {
     let (a, b, s) = (centre(near), centre(far), centre(star));
     let along = (s - a).dot((b - a).normalize());
     let off_line = ((s - a) - (b - a).normalize() * along).length();
-    assert!(along > 0.0 && along < (b - a).length() && off_line < 1e3, "{off_line}");
+    assert!(
+        along > 0.0 && along < (b - a).length() && off_line < 1e3,
+        "{off_line}"
+    );
     let (samples, _) = fly(&mut sim, near, far);
     let closest = closest_approach(&samples, s);
-    assert!(closest > 7.0e8, "passed {closest} m from the star's centre");
+    assert!(
+        closest > 7.0e8 && closest < 1.0e10,
+        "passed {closest} m from the star's centre"
+    );
     let CameraRig::Body(view) = *sim.world.resource::<CameraRig>() else {
         panic!("the flight did not arrive")
     };
     assert_eq!(view.body, far);
+    // From standing on the ground, facing the star: round it the same way,
+    // never into the ground.
+    let ground = BodyView {
+        altitude_m: MIN_ALTITUDE_M,
+        pitch_rad: 0.0,
+        rotates_with_body: true,
+        ..BodyView::orbit(near, 0.0)
+    };
+    let (samples, duration_s) = fly_from(&mut sim, ground, far);
+    assert!((1.5..=6.0).contains(&duration_s), "{duration_s} s");
+    let radius = sim.world.get::<Radius>(near).unwrap().0;
+    for sample in &samples {
+        assert!((sample.camera - sample.from).length() > radius);
+    }
+    // Round the star, but by no more than a few of its radii.
+    let round = closest_approach(&samples, s);
+    assert!(
+        round > 7.0e8 && round < 1.0e10,
+        "passed {round} m from its centre"
+    );
 }
 
 #[test]
@@ -245,9 +283,7 @@ fn free_flight_speed_scales_with_altitude() {
             position_m: position,
             orientation: DQuat::IDENTITY,
         });
-        sim.world
-            .resource_mut::<Clock>()
-            .paused = true;
+        sim.world.resource_mut::<Clock>().paused = true;
         sim.world.resource_mut::<CameraInput>().fly = DVec3::Z;
         sim.update(FRAME_S);
         sim.world.resource::<Camera>().position - position

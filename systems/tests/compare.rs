@@ -4,13 +4,13 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use bevy_ecs::name::Name;
 use glam::{DVec3, Vec2, Vec3};
 use orrery_systems::atmosphere::{
     Atmosphere, MultipleScatteringTable, OpticalDepthTable, scatter_all_orders_reference,
     scatter_reference,
 };
 use orrery_systems::body::{Radius, WorldPosition};
-use bevy_ecs::name::Name;
 use orrery_systems::camera::{Camera, CameraRig, look_rotation};
 use orrery_systems::camera::{DRAG_RAD_PER_PX, Viewport};
 use orrery_systems::compare::{
@@ -608,7 +608,13 @@ fn leaving_out_what_cannot_be_left_out_says_why() {
     );
     let own = refused(&["Earth"]);
     assert!(
-        matches!(own, CompareError::LeftOut { problem: LeftOutProblem::OwnBody, .. }),
+        matches!(
+            own,
+            CompareError::LeftOut {
+                problem: LeftOutProblem::OwnBody,
+                ..
+            }
+        ),
         "{own}"
     );
     let orphan = refused(&["Saturn"]);

@@ -80,7 +80,12 @@ fn views_place_the_camera_and_the_light() {
             (altitude - altitude_m).abs() < 1e-3 * altitude_m.max(1.0) + 0.01,
             "{name}: altitude {altitude}"
         );
-        let pitch = camera.forward().dot(up).clamp(-1.0, 1.0).asin().to_degrees();
+        let pitch = camera
+            .forward()
+            .dot(up)
+            .clamp(-1.0, 1.0)
+            .asin()
+            .to_degrees();
         assert!((pitch - pitch_deg).abs() < 0.01, "{name}: pitch {pitch}");
         if let Some(elevation) = sun_elevation_deg {
             let measured = to_light.dot(up).asin().to_degrees();

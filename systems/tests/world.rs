@@ -472,3 +472,73 @@ fn the_custom_light_lights_every_body_from_its_direction() {
         assert_eq!(body.lights[0].uniform.to_light, [0.0, 1.0, 0.0, 0.0]);
     }
 }
+
+#[test]
+fn distance_scale_squeezes_orbits_round_stars_alone_and_keeps_the_light() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/solar_system.ron");
+    let source = std::fs::read_to_string(&path).unwrap();
+    let true_scale = Scene::parse(&source, "solar_system.ron").unwrap();
+    assert_eq!(
+        true_scale.distance_scale, 1.0,
+        "the default scene is true scale"
+    );
+    let squeezed_source = source.replacen(
+        "(\n    bodies: [",
+        "(\n    distance_scale: 0.1,\n    bodies: [",
+        1,
+    );
+    let squeezed = Scene::parse(&squeezed_source, "squeezed.ron").unwrap();
+    assert_eq!(squeezed.distance_scale, 0.1);
+    let mut sims = [true_scale, squeezed].map(|scene| {
+        let mut sim = Simulation::new(&scene, 1);
+        look_at(&mut sim, "Earth", 1.0e7);
+        set_time(&mut sim, 0.0);
+        sim
+    });
+    let measure = |sim: &mut Simulation| {
+        let (sun, earth, moon) = (body(sim, "Sun"), body(sim, "Earth"), body(sim, "Moon"));
+        let (sun_at, earth_at) = (position(sim, sun), position(sim, earth));
+        let moon_distance = (position(sim, moon) - earth_at).length();
+        let frame = sim.frame();
+        let drawn = frame.bodies.iter().find(|b| b.body == earth).unwrap();
+        let irradiance = drawn.lights[0].uniform.irradiance[0] as f64;
+        // What the Sun's disc sends the camera: its radiance times its
+        // solid angle.
+        let camera = sim.world.resource::<Camera>().position;
+        let star = frame.stars[0];
+        let (sun_radius, radiance) = (star.centre_radius[3] as f64, star.radiance[0] as f64);
+        let from_disc =
+            radiance * std::f64::consts::PI * (sun_radius / (sun_at - camera).length()).powi(2);
+        (
+            (sun_at - earth_at).length(),
+            moon_distance,
+            irradiance,
+            from_disc,
+        )
+    };
+    let [real, squeezed] = sims.each_mut().map(measure);
+    assert!(
+        (squeezed.0 / real.0 - 0.1).abs() < 1e-9,
+        "{} of {}",
+        squeezed.0,
+        real.0
+    );
+    assert!(
+        (squeezed.1 / real.1 - 1.0).abs() < 1e-9,
+        "the Moon stays where it is"
+    );
+    assert!(
+        (squeezed.2 / real.2 - 1.0).abs() < 1e-6,
+        "sunlight {} {}",
+        squeezed.2,
+        real.2
+    );
+    // The wider disc is dimmer, so the camera gets the same light from it,
+    // within the camera's 16 000 km from the Earth's centre in 15 million.
+    assert!(
+        (squeezed.3 / real.3 - 1.0).abs() < 5e-3,
+        "disc {} {}",
+        squeezed.3,
+        real.3
+    );
+}
