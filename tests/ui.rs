@@ -217,10 +217,12 @@ fn clicking_a_body_flies_the_camera_there() {
     };
     assert_eq!(flight.to.body, mars);
     assert_eq!(h.focus(), Some(mars));
-    // Flights take at most 8 s.
     let mut frames = 0;
     while matches!(h.sim.world.resource::<CameraRig>(), CameraRig::Flight(_)) {
-        assert!(frames < 8 * 60 + 2, "still flying after {frames} frames");
+        assert!(
+            frames < MAX_FLIGHT_FRAMES,
+            "still flying after {frames} frames"
+        );
         h.sim.update(DT);
         frames += 1;
     }
@@ -466,11 +468,17 @@ fn the_light_panel_sets_the_exposure_within_its_range() {
     assert_eq!(h.sim.frame().camera.exposure, exposure(&h));
 }
 
+/// Frames of [`DT`] in the longest flight, and one to arrive.
+const MAX_FLIGHT_FRAMES: usize = (orrery_systems::camera::MAX_FLIGHT_S / DT) as usize + 2;
+
 /// Runs the simulation until the camera's flight ends.
 fn arrive(h: &mut Harness) {
     let mut frames = 0;
     while matches!(h.sim.world.resource::<CameraRig>(), CameraRig::Flight(_)) {
-        assert!(frames < 8 * 60 + 2, "still flying after {frames} frames");
+        assert!(
+            frames < MAX_FLIGHT_FRAMES,
+            "still flying after {frames} frames"
+        );
         h.sim.update(DT);
         frames += 1;
     }
@@ -694,6 +702,47 @@ fn a_compare_variant_is_edited_live_and_reset() {
         None
     );
     assert_eq!(shown(&h, 1), before[1]);
+}
+
+#[test]
+fn a_compare_viewport_is_built_without_the_moon() {
+    use orrery::compare::{CompareState, LoadedScene, split};
+    let mut h = Harness::new(Path::new(SCENE));
+    h.sim
+        .world
+        .insert_resource(LoadedScene(Scene::load(Path::new(SCENE)).unwrap()));
+    h.open("Compare");
+    // The first viewport's menu: Earth.
+    h.click("Without…");
+    h.frames(1);
+    let moon = centre(h.node_as("Moon", Role::CheckBox).1);
+    h.click_at(moon);
+    h.click("Same view");
+    h.frames(2);
+    let state = h.sim.world.resource::<CompareState>();
+    assert_eq!(state.error, None);
+    assert_eq!(state.choices[0].left_out, ["Moon"]);
+    let comparison = state.comparison.as_ref().expect("a comparison");
+    let mut has_moon = comparison
+        .viewports
+        .iter()
+        .map(|v| {
+            let world = &v.sim.world;
+            let mut names = world.try_query::<&Name>().unwrap();
+            names.iter(world).any(|n| n.as_str() == "Moon")
+        })
+        .collect::<Vec<_>>();
+    assert!(
+        !has_moon.remove(0),
+        "the first viewport leaves the Moon out"
+    );
+    assert!(
+        has_moon.into_iter().all(|m| m),
+        "only the first leaves it out"
+    );
+    assert_eq!(split::label(&comparison.viewports[0])[1], "without Moon");
+    // Its menu now says so.
+    h.node_as("Without Moon", Role::Button);
 }
 
 #[test]
