@@ -47,6 +47,13 @@ impl Orbit {
             * DQuat::from_rotation_y(self.periapsis_rad);
         plane * DVec3::new(along, 0.0, -across)
     }
+
+    /// The greatest speed along the orbit relative to the parent, at
+    /// periapsis: `2 pi a / P * sqrt((1 + e) / (1 - e))`, metres per second.
+    pub fn max_speed_m_per_s(&self) -> f64 {
+        let e = self.eccentricity;
+        TAU * self.semi_major_axis_m / self.period_s * ((1.0 + e) / (1.0 - e)).sqrt()
+    }
 }
 
 /// Solves Kepler's equation `M = E - e sin E` for the eccentric anomaly E
@@ -68,6 +75,62 @@ pub fn eccentric_anomaly(mean_anomaly_rad: f64, eccentricity: f64) -> f64 {
     x
 }
 
+/// Every body's orbit in an order with parents before their children: what
+/// places every body at any time, for the frame's orbits and for searches
+/// through time alike.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OrbitChain {
+    /// The bodies, parents before their children.
+    pub bodies: Vec<Entity>,
+    /// Each body's orbit with its parent's index in `bodies`; `None` for a
+    /// body fixed at the origin. A parent that is not an earlier body is
+    /// taken to sit at the origin.
+    links: Vec<Option<(Option<usize>, Orbit)>>,
+}
+
+impl OrbitChain {
+    /// The chain of `order` (parents first), with each body's orbit as
+    /// `orbit_of` gives it.
+    pub fn new(order: &[Entity], orbit_of: impl Fn(Entity) -> Option<Orbit>) -> Self {
+        let links = order
+            .iter()
+            .enumerate()
+            .map(|(i, &body)| {
+                orbit_of(body).map(|orbit| {
+                    let parent = order[..i].iter().position(|&p| p == orbit.parent);
+                    (parent, orbit)
+                })
+            })
+            .collect();
+        Self {
+            bodies: order.to_vec(),
+            links,
+        }
+    }
+
+    /// Every body's centre at `time_s` seconds, world metres, in the order
+    /// of [`OrbitChain::bodies`], written over `positions`.
+    pub fn positions_at(&self, time_s: f64, positions: &mut Vec<DVec3>) {
+        positions.clear();
+        for link in &self.links {
+            let centre = match link {
+                Some((parent, orbit)) => {
+                    let origin = parent.map_or(DVec3::ZERO, |p| positions[p]);
+                    origin + orbit.offset_at(time_s)
+                }
+                None => DVec3::ZERO,
+            };
+            positions.push(centre);
+        }
+    }
+
+    /// The index in [`OrbitChain::bodies`] of the parent of the body at
+    /// `index`, and the orbit around it.
+    pub fn link(&self, index: usize) -> Option<(Option<usize>, Orbit)> {
+        self.links.get(index).copied().flatten()
+    }
+}
+
 /// Moves every body along its orbit and turns it on its axis, parents before
 /// their children.
 pub fn update_orbits(
@@ -80,30 +143,21 @@ pub fn update_orbits(
         Option<&Spin>,
     )>,
     mut timings: ResMut<Timings>,
+    mut positions: Local<Vec<DVec3>>,
 ) {
     let start = std::time::Instant::now();
-    for &entity in &system.orbit_order {
-        let Ok((_, _, orbit, spin)) = bodies.get(entity) else {
-            continue;
-        };
-        let (orbit, spin) = (orbit.copied(), spin.copied());
-        let centre = match orbit {
-            Some(orbit) => {
-                let parent = bodies
-                    .get(orbit.parent)
-                    .map(|(p, ..)| p.0)
-                    .unwrap_or(DVec3::ZERO);
-                parent + orbit.offset_at(clock.time_s)
-            }
-            None => DVec3::ZERO,
-        };
-        let Ok((mut position, mut orientation, ..)) = bodies.get_mut(entity) else {
+    let chain = OrbitChain::new(&system.orbit_order, |body| {
+        bodies.get(body).ok().and_then(|(_, _, orbit, _)| orbit.copied())
+    });
+    chain.positions_at(clock.time_s, &mut positions);
+    for (&entity, &centre) in chain.bodies.iter().zip(positions.iter()) {
+        let Ok((mut position, mut orientation, _, spin)) = bodies.get_mut(entity) else {
             continue;
         };
         // Assigning only on change keeps change detection meaningful for a
         // paused clock.
         position.set_if_neq(WorldPosition(centre));
-        if let Some(spin) = spin {
+        if let Some(spin) = spin.copied() {
             orientation.set_if_neq(Orientation(spin.orientation_at(clock.time_s)));
         }
     }

@@ -9,8 +9,10 @@
 //! digits.
 
 mod candidates;
+mod search;
 
 pub use candidates::{may_shadow, shadow_candidates};
+pub use search::{EclipseEvent, EclipseKind, Ephemeris, GroundPoint, find_eclipses};
 
 use glam::DVec3;
 
