@@ -147,7 +147,10 @@ pub fn update_orbits(
 ) {
     let start = std::time::Instant::now();
     let chain = OrbitChain::new(&system.orbit_order, |body| {
-        bodies.get(body).ok().and_then(|(_, _, orbit, _)| orbit.copied())
+        bodies
+            .get(body)
+            .ok()
+            .and_then(|(_, _, orbit, _)| orbit.copied())
     });
     chain.positions_at(clock.time_s, &mut positions);
     for (&entity, &centre) in chain.bodies.iter().zip(positions.iter()) {

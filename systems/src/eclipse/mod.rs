@@ -136,7 +136,10 @@ pub(crate) fn hidden_share(a: f64, b: f64, c: f64) -> f64 {
     // formulas for the angles at the star's centre (opposite b) and the
     // occluder's (opposite a).
     let half_tan = |x: f64| (0.5 * x).tan();
-    let excess = 4.0 * (half_tan(s) * half_tan(sa) * half_tan(sb) * half_tan(sc)).sqrt().atan();
+    let excess = 4.0
+        * (half_tan(s) * half_tan(sa) * half_tan(sb) * half_tan(sc))
+            .sqrt()
+            .atan();
     let angle_at = |opposite: f64, other: f64| {
         2.0 * (sc.sin() * other.sin())
             .sqrt()

@@ -63,7 +63,9 @@ impl Ephemeris {
         let Some(system) = world.get_resource::<SolarSystem>() else {
             return Self::default();
         };
-        let chain = OrbitChain::new(&system.orbit_order, |body| world.get::<Orbit>(body).copied());
+        let chain = OrbitChain::new(&system.orbit_order, |body| {
+            world.get::<Orbit>(body).copied()
+        });
         let bodies = &chain.bodies;
         let radii = bodies
             .iter()
@@ -74,11 +76,17 @@ impl Ephemeris {
             .iter()
             .map(|&b| match world.get::<Spin>(b) {
                 Some(&spin) => BodyFrame::Spinning(spin),
-                None => BodyFrame::Fixed(world.get::<Orientation>(b).copied().unwrap_or_default().0),
+                None => {
+                    BodyFrame::Fixed(world.get::<Orientation>(b).copied().unwrap_or_default().0)
+                }
             })
             .collect();
         let speeds = (0..bodies.len())
-            .map(|i| chain.link(i).map_or(0.0, |(_, orbit)| orbit.max_speed_m_per_s()))
+            .map(|i| {
+                chain
+                    .link(i)
+                    .map_or(0.0, |(_, orbit)| orbit.max_speed_m_per_s())
+            })
             .collect();
         Self {
             chain,
@@ -243,7 +251,9 @@ pub fn find_eclipses(
     }
     let limit_s = from_s + span_s;
     let bodies = 0..ephemeris.radii.len();
-    let stars = bodies.clone().filter(|&s| ephemeris.is_star[s] && s != focus);
+    let stars = bodies
+        .clone()
+        .filter(|&s| ephemeris.is_star[s] && s != focus);
     let mut scans: Vec<Scan> = stars
         .flat_map(|star| {
             bodies
