@@ -23,7 +23,24 @@ pub enum Command {
         directions: usize,
     },
     Render(RenderOptions),
+    Eclipses(EclipseOptions),
 }
+
+/// `orrery eclipses`: the next eclipses seen from one body.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EclipseOptions {
+    /// The scene file; `None` for the embedded default scene.
+    pub scene: Option<PathBuf>,
+    /// The body the eclipses are seen from, as named on the command line.
+    pub body: String,
+    /// Where the search starts, seconds since the scene's epoch.
+    pub from_s: f64,
+    pub count: usize,
+}
+
+/// How far past `--from` `orrery eclipses` looks, years: a Saturn year, so
+/// that Titan's eclipse seasons at both of Saturn's equinoxes are in reach.
+pub const ECLIPSE_SEARCH_YEARS: f64 = 30.0;
 
 /// The window's flags; each `None` means the default.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -164,6 +181,15 @@ Usage:
       exposure; see assets/views/. --orders as for the window. Defaults: the
       embedded solar system, --size {render_width}x{render_height}, --orders all.
 
+  orrery eclipses --body NAME [--scene FILE.ron] [--from T] [--count N]
+      Print the next N eclipses (default 1) seen from the body that begin
+      after T (default 0), within {eclipse_years} years: when another body
+      covers part of a star as seen from the body's surface. T is seconds
+      since the scene's epoch, or a number with a unit: 90d, 12h, 30min, 2y
+      (Julian years). One line each: the kind seen from the best point on the
+      ground, the occluder, the star, the times of first contact, greatest
+      eclipse and last contact, the magnitude, and that ground point.
+
   orrery help | --help | -h
       Print this help.
 ",
@@ -173,6 +199,7 @@ Usage:
         render_width = DEFAULT_RENDER_SIZE.0,
         render_height = DEFAULT_RENDER_SIZE.1,
         max_viewports = MAX_VIEWPORTS,
+        eclipse_years = ECLIPSE_SEARCH_YEARS,
     )
 }
 
@@ -197,6 +224,7 @@ where
         "table" => parse_table(args),
         "accuracy" => parse_accuracy(args),
         "render" => parse_render(args),
+        "eclipses" => parse_eclipses(args),
         other if other.starts_with('-') => Err(invalid(format!("unknown option `{other}`"))),
         other => Err(invalid(format!("unknown command `{other}`"))),
     }
@@ -309,6 +337,56 @@ fn parse_render(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
         orders: orders.unwrap_or_default(),
         out,
     }))
+}
+
+fn parse_eclipses(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Command, ParseError> {
+    let (mut scene, mut body, mut from_s, mut wanted) = (None, None, None, None);
+    while let Some(flag) = args.next_flag("eclipses")? {
+        match flag.as_str() {
+            "--scene" => set(&mut scene, &flag, PathBuf::from(args.value_os(&flag)?))?,
+            "--body" => set(&mut body, &flag, args.value(&flag)?)?,
+            "--from" => set(&mut from_s, &flag, time_s(&flag, &args.value(&flag)?)?)?,
+            "--count" => set(&mut wanted, &flag, count(&flag, &args.value(&flag)?)?)?,
+            "--help" | "-h" => return Ok(Command::Help),
+            other => return Err(invalid(format!("unknown option `{other}` for `eclipses`"))),
+        }
+    }
+    let body = body.ok_or_else(|| invalid("`eclipses` needs `--body NAME`".to_owned()))?;
+    Ok(Command::Eclipses(EclipseOptions {
+        scene,
+        body,
+        from_s: from_s.unwrap_or(0.0),
+        count: wanted.unwrap_or(1),
+    }))
+}
+
+/// Units a time on the command line may carry, with their seconds.
+const TIME_UNITS: [(&str, f64); 5] = [
+    ("s", 1.0),
+    ("min", 60.0),
+    ("h", 3_600.0),
+    ("d", 86_400.0),
+    ("y", 365.25 * 86_400.0),
+];
+
+/// A time since the scene's epoch, the value of `flag`: seconds, or a
+/// number followed by one of [`TIME_UNITS`].
+fn time_s(flag: &str, value: &str) -> Result<f64, ParseError> {
+    let (number, unit) = TIME_UNITS
+        .iter()
+        .find_map(|&(unit, seconds)| Some((value.strip_suffix(unit)?, seconds)))
+        .unwrap_or((value, 1.0));
+    number
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .map(|n| n * unit)
+        .filter(|t| t.is_finite())
+        .ok_or_else(|| {
+            invalid(format!(
+                "`{flag}` expects seconds since the epoch, or a number with a unit (s, min, h, d, y), e.g. 90d, got `{value}`"
+            ))
+        })
 }
 
 /// The arguments after the subcommand, read as flags each followed by its value.
@@ -544,6 +622,36 @@ mod tests {
     }
 
     #[test]
+    fn eclipses_flags_and_times() {
+        let parsed = |args: &[&str]| match parse_strs(&[&["eclipses"][..], args].concat()) {
+            Ok(Command::Eclipses(options)) => options,
+            other => panic!("{args:?} parsed as {other:?}"),
+        };
+        assert_eq!(
+            parsed(&["--body", "Earth"]),
+            EclipseOptions {
+                scene: None,
+                body: "Earth".into(),
+                from_s: 0.0,
+                count: 1,
+            }
+        );
+        let options = parsed(&["--count", "3", "--from", "1.5e6", "--body", "Moon", "--scene", "s.ron"]);
+        assert_eq!((options.from_s, options.count), (1.5e6, 3));
+        assert_eq!(options.scene, Some(PathBuf::from("s.ron")));
+        for (written, seconds) in [
+            ("90d", 90.0 * 86_400.0),
+            ("12h", 43_200.0),
+            ("30min", 1_800.0),
+            ("2y", 2.0 * 365.25 * 86_400.0),
+            ("-60s", -60.0),
+            ("-86400", -86_400.0),
+        ] {
+            assert_eq!(parsed(&["--body", "Earth", "--from", written]).from_s, seconds, "{written}");
+        }
+    }
+
+    #[test]
     fn help_in_every_spelling() {
         for args in [
             &["help"][..],
@@ -662,6 +770,13 @@ mod tests {
                 &["--scene", "s.ron", "table"],
                 "unexpected argument `table`",
             ),
+            (&["eclipses"], "`--body NAME`"),
+            (&["eclipses", "--body", "Earth", "--from", "soon"], "got `soon`"),
+            (&["eclipses", "--body", "Earth", "--from", "3 weeks"], "got `3 weeks`"),
+            (&["eclipses", "--body", "Earth", "--from", "infd"], "got `infd`"),
+            (&["eclipses", "--body", "Earth", "--count", "0"], "got `0`"),
+            (&["eclipses", "--body"], "missing value for `--body`"),
+            (&["eclipses", "--body", "Earth", "--until", "2y"], "unknown option `--until`"),
         ];
         for (args, expected) in cases {
             let message = error_of(args);

@@ -15,13 +15,15 @@ use orrery::ui::overlay;
 use orrery::ui::table_image;
 use orrery::ui::{self, AppInfo};
 use orrery::window::{self, AppError};
+use bevy_ecs::name::Name;
 use orrery_systems::atmosphere::OpticalDepthTable;
+use orrery_systems::eclipse::{EclipseEvent, Ephemeris, find_eclipses};
 use orrery_systems::scene::{Scene, SceneError};
 use orrery_systems::simulation::Simulation;
 use orrery_systems::tables::{Orders, ScatterSettings};
 use orrery_systems::view::ViewSpec;
 
-use cli::{Command, ParseError, RenderOptions, TableOptions, WindowOptions};
+use cli::{Command, EclipseOptions, ParseError, RenderOptions, TableOptions, WindowOptions};
 
 /// How a run can fail; the two kinds exit differently so that scripts can
 /// tell a mistyped command from a full disk.
@@ -64,7 +66,68 @@ fn run(command: Command) -> Result<(), Failure> {
         Command::Accuracy { directions } => accuracy::report(directions, &mut io::stdout().lock())
             .map_err(|e| Failure::Run(format!("accuracy: {e}"))),
         Command::Render(options) => render(&options),
+        Command::Eclipses(options) => eclipses(&options),
     }
+}
+
+fn eclipses(options: &EclipseOptions) -> Result<(), Failure> {
+    let scene = match &options.scene {
+        Some(path) => Scene::load(path),
+        None => Scene::parse(DEFAULT_SCENE.0, DEFAULT_SCENE.1),
+    }
+    .map_err(|e| Failure::Run(e.to_string()))?;
+    // The search needs only orbits and spins: no meshes to speak of.
+    let mut sim = Simulation::new(&scene, 0);
+    let focus = sim
+        .body_named(&options.body)
+        .map_err(|e| Failure::Usage(format!("`--body`: {e}")))?;
+    let ephemeris = Ephemeris::from_world(&sim.world);
+    let span_s = cli::ECLIPSE_SEARCH_YEARS * 365.25 * 86_400.0;
+    let events = find_eclipses(&ephemeris, focus, options.from_s, span_s, options.count);
+    let name = |body| {
+        sim.world
+            .get::<Name>(body)
+            .map_or_else(|| format!("{body}"), |n| n.as_str().to_owned())
+    };
+    let lines: String = events
+        .iter()
+        .map(|event| eclipse_line(event, &name(event.star), &name(event.occluder)))
+        .collect();
+    print(&lines)?;
+    if events.len() < options.count {
+        eprintln!(
+            "orrery: {} of the {} eclipses asked for are seen from {} within {} years after {} s",
+            events.len(),
+            options.count,
+            options.body,
+            cli::ECLIPSE_SEARCH_YEARS,
+            options.from_s
+        );
+    }
+    Ok(())
+}
+
+/// One eclipse as `orrery eclipses` prints it, newline included.
+fn eclipse_line(event: &EclipseEvent, star: &str, occluder: &str) -> String {
+    let ground = event.ground;
+    format!(
+        "{kind} eclipse of {star} by {occluder}: start {start:.1} s, greatest {greatest:.1} s, \
+         end {end:.1} s, magnitude {magnitude:.4}, ground {latitude:.3} deg N {longitude:.3} deg E, \
+         {star} {elevation:.1} deg high{central}\n",
+        kind = event.kind,
+        start = event.start_s,
+        greatest = event.greatest_s,
+        end = event.end_s,
+        magnitude = event.magnitude,
+        latitude = ground.latitude_rad.to_degrees(),
+        longitude = ground.longitude_rad.to_degrees(),
+        elevation = ground.star_elevation_rad.to_degrees(),
+        central = if ground.central {
+            ", under the shadow axis"
+        } else {
+            ""
+        },
+    )
 }
 
 fn render(options: &RenderOptions) -> Result<(), Failure> {

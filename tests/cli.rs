@@ -170,6 +170,8 @@ fn bad_input_exits_2_and_names_the_problem() {
         (&["--compare", "Earth,,Mars"], "separated by commas"),
         (&["--screenshot", out], "needs `--frames`"),
         (&["--orders", "every"], "not `every`"),
+        (&["eclipses", "--body", "Vulcan"], "no body named \"Vulcan\""),
+        (&["eclipses", "--body", "Earth", "--from", "soon"], "got `soon`"),
         (
             &[
                 "render", "--view", "v.ron", "--orders", "both", "--out", out,
@@ -363,4 +365,56 @@ fn render_refuses_bad_views_and_scenes_with_their_place() {
     let output = orrery(&["render", "--out", out.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(2));
     assert!(stderr(&output).contains("--view"), "{}", stderr(&output));
+}
+
+/// One line of `orrery eclipses`: its text before the colon, and the
+/// numbers after `start`, `greatest`, `end` and `magnitude`.
+fn eclipse_fields(line: &str) -> (String, [f64; 4]) {
+    let (what, rest) = line.split_once(": ").expect("a colon after the names");
+    let number = |key: &str| -> f64 {
+        let after = rest.split(&format!("{key} ")).nth(1).expect(key);
+        after
+            .split([' ', ','])
+            .next()
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no number after {key} in {line}"))
+    };
+    (
+        what.to_owned(),
+        ["start", "greatest", "end", "magnitude"].map(number),
+    )
+}
+
+#[test]
+fn eclipses_prints_the_next_ones_seen_from_a_body() {
+    let output = orrery(&["eclipses", "--body", "Earth", "--count", "3"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = stdout(&output);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    let fields: Vec<(String, [f64; 4])> = lines.iter().map(|l| eclipse_fields(l)).collect();
+    assert!(
+        fields.iter().any(|(what, _)| what.ends_with("eclipse of Sun by Moon")),
+        "{text}"
+    );
+    for (line, (what, [start, greatest, end, magnitude])) in lines.iter().zip(&fields) {
+        let kind = what.split(' ').next().unwrap();
+        assert!(["partial", "annular", "total"].contains(&kind), "{line}");
+        assert!(0.0 < *start && start < greatest && greatest < end, "{line}");
+        assert!(*magnitude > 0.0, "{line}");
+        assert!(line.contains(" deg N ") && line.contains(" deg E"), "{line}");
+    }
+    assert!(fields[0].1[0] < fields[1].1[0] && fields[1].1[0] < fields[2].1[0]);
+
+    // From just after the first begins, in days, the second comes first.
+    let from = format!("{}d", (fields[0].1[0] + 60.0) / 86_400.0);
+    let output = orrery(&["eclipses", "--body", "Earth", "--from", &from]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(stdout(&output).lines().collect::<Vec<_>>(), [lines[1]]);
+
+    // An unknown body is refused with the names the scene has.
+    let output = orrery(&["eclipses", "--body", "Vulcan"]);
+    assert_eq!(output.status.code(), Some(2));
+    let message = stderr(&output);
+    assert!(message.contains("Vulcan") && message.contains("Earth, "), "{message}");
 }
