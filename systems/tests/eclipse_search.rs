@@ -413,6 +413,23 @@ fn titan_passes_behind_saturn_near_saturns_equinox() {
         // well inside Saturn's 2.7 degree radius less the Sun's 0.26.
         if from_equinox_s < 0.3 * YEAR_S {
             assert_eq!(e.kind, EclipseKind::Total, "{e:?}");
+            // The axis passes at most 1.22e9 m * 0.0236 = 2.9e7 m from
+            // Titan, and Saturn's umbra there is 5.3e7 m in radius: halfway
+            // into it is at most 2.5e6 m off the point under the Sun, which
+            // stands at least acos(2.5 / 2.57) = 13 degrees high there, and
+            // hidden wholly by Saturn.
+            assert!(e.ground.star_elevation_rad > 0.2, "{e:?}");
+            let t = e.greatest_s;
+            let at = |body| w.ephemeris.position_at(body, t).unwrap();
+            let frame = w.sim.world.get::<Spin>(titan).unwrap().orientation_at(t);
+            let (up, _) = local_axes(e.ground.latitude_rad, e.ground.longitude_rad);
+            let ground = at(titan) + frame * up * w.radius(titan) * (1.0 + 1e-9);
+            let saturn_sphere = Occluder {
+                centre: at(saturn),
+                radius: w.radius(saturn),
+            };
+            let seen = visible_fraction(ground, at(sun), w.radius(sun), &[saturn_sphere]);
+            assert_eq!(seen, 0.0, "{e:?}");
         }
     }
     for pair in behind_saturn.windows(2) {

@@ -184,7 +184,12 @@ impl fmt::Display for EclipseKind {
     }
 }
 
-/// Where on the focus the eclipse is best seen at greatest eclipse.
+/// Where on the focus to stand at greatest eclipse: inside the occluder's
+/// shadow of the kind the eclipse is (umbra, antumbra or penumbra), halfway
+/// in from its edge toward the shadow axis, or under the star where that
+/// shadow covers the point under it. On a central eclipse with a small
+/// shadow this is near where the axis meets the ground; where a shadow
+/// wider than the body covers it, the star stands overhead.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GroundPoint {
     /// Latitude and longitude in the body's own turning frame at greatest
@@ -196,10 +201,8 @@ pub struct GroundPoint {
     /// that faces it.
     pub star_heading_rad: f64,
     pub star_elevation_rad: f64,
-    /// Whether the shadow axis meets the ground here, the side facing the
-    /// occluder (a central eclipse). Otherwise the axis passes beside the
-    /// body and this is the ground nearest it, where the star is on the
-    /// horizon.
+    /// Whether the shadow axis meets the ground (a central eclipse), or
+    /// passes beside the body.
     pub central: bool,
 }
 
@@ -208,7 +211,9 @@ pub struct GroundPoint {
 pub struct EclipseEvent {
     pub star: Entity,
     pub occluder: Entity,
-    /// As seen from the ground point at greatest eclipse.
+    /// As seen at greatest eclipse from the ground nearest the shadow axis,
+    /// the ground that sees the most of the occluder: where the axis meets
+    /// the ground, or the edge of the disc the body turns to the star.
     pub kind: EclipseKind,
     /// When the occluder's penumbra first touches the focus's sphere and
     /// last leaves it, seconds since the epoch (as `Clock::time_s`). One
@@ -218,8 +223,8 @@ pub struct EclipseEvent {
     /// When the shadow axis, the line from the star's centre through the
     /// occluder's, passes closest to the focus's centre.
     pub greatest_s: f64,
-    /// The eclipse magnitude at greatest eclipse, seen from the ground
-    /// point, in NASA's convention: for a partial eclipse the fraction of
+    /// The eclipse magnitude at greatest eclipse, seen from the same ground
+    /// as the kind, in NASA's convention: for a partial eclipse the fraction of
     /// the star's diameter covered (along the line through both discs'
     /// centres), in [0, 1); for an annular or total one the ratio of the
     /// occluder's apparent diameter to the star's.
@@ -306,6 +311,23 @@ struct Gap {
 }
 
 impl Shadow {
+    /// The kind and magnitude of the eclipse seen from `point`.
+    fn seen_from(&self, point: DVec3) -> (EclipseKind, f64) {
+        let (to_star, to_occluder) = (self.star - point, self.occluder - point);
+        let angular_radius = |r: f64, d: DVec3| (r / d.length()).clamp(0.0, 1.0).asin();
+        let star_angle = angular_radius(self.star_radius, to_star);
+        let occluder_angle = angular_radius(self.occluder_radius, to_occluder);
+        let apart = angle_between(to_star, to_occluder);
+        if apart <= occluder_angle - star_angle {
+            (EclipseKind::Total, occluder_angle / star_angle)
+        } else if apart <= star_angle - occluder_angle {
+            (EclipseKind::Annular, occluder_angle / star_angle)
+        } else {
+            let covered = (star_angle + occluder_angle - apart) / (2.0 * star_angle);
+            (EclipseKind::Partial, covered.clamp(0.0, 1.0))
+        }
+    }
+
     /// The penumbra is the cone tangent to both spheres with its apex
     /// between them; the focus is in it when its sphere reaches inside that
     /// cone without lying wholly on the star's side of the occluder.
@@ -512,32 +534,36 @@ impl<'a> Scan<'a> {
         let beside = offset - along * axis;
         let miss = beside.length();
         let radius = shadow.focus_radius;
-        // Where the axis enters the focus's sphere, or the sphere's point
-        // nearest the axis.
+        // The ground nearest the axis sees the most of the occluder: where
+        // the axis enters the focus's sphere, or the sphere's point nearest
+        // it.
         let central = miss < radius && along > 0.0;
-        let ground = if central {
+        let toward_axis = -beside / miss.max(f64::MIN_POSITIVE);
+        let deepest = if central {
             shadow.occluder + axis * (along - (radius * radius - miss * miss).sqrt())
         } else {
-            shadow.focus - beside / miss.max(f64::MIN_POSITIVE) * radius
+            shadow.focus + toward_axis * radius
         };
-        let (to_star, to_occluder) = (shadow.star - ground, shadow.occluder - ground);
-        let angular_radius = |r: f64, d: DVec3| (r / d.length()).clamp(0.0, 1.0).asin();
-        let star_angle = angular_radius(shadow.star_radius, to_star);
-        let occluder_angle = angular_radius(shadow.occluder_radius, to_occluder);
-        let apart = angle_between(to_star, to_occluder);
-        let kind = if apart <= occluder_angle - star_angle {
-            EclipseKind::Total
-        } else if apart <= star_angle - occluder_angle {
-            EclipseKind::Annular
-        } else {
-            EclipseKind::Partial
-        };
-        let magnitude = match kind {
+        let (kind, magnitude) = shadow.seen_from(deepest);
+        // The shadow of that kind reaches `reach` from the axis at the
+        // focus's distance behind the occluder (in small angles); the
+        // ground point stands halfway into it, or under the star where the
+        // shadow covers that.
+        let separation = (shadow.occluder - shadow.star).length();
+        let umbra = shadow.occluder_radius
+            - along * (shadow.star_radius - shadow.occluder_radius) / separation;
+        let reach = match kind {
+            EclipseKind::Total => umbra,
+            EclipseKind::Annular => -umbra,
             EclipseKind::Partial => {
-                ((star_angle + occluder_angle - apart) / (2.0 * star_angle)).clamp(0.0, 1.0)
+                shadow.occluder_radius
+                    + along * (shadow.star_radius + shadow.occluder_radius) / separation
             }
-            EclipseKind::Annular | EclipseKind::Total => occluder_angle / star_angle,
         };
+        let off_centre = (miss - 0.5 * reach.max(0.0)).clamp(0.0, radius);
+        let ground = shadow.focus + toward_axis * off_centre
+            - axis * (radius * radius - off_centre * off_centre).sqrt();
+        let to_star = shadow.star - ground;
         let body_from_world = self.ephemeris.frame_at(self.focus, greatest_s).inverse();
         let up = (body_from_world * (ground - shadow.focus)).normalize_or(DVec3::Y);
         let latitude_rad = up.y.clamp(-1.0, 1.0).asin();
