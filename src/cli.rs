@@ -7,6 +7,7 @@ use std::str::FromStr;
 
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, TableLayout};
 use orrery_systems::compare::MAX_VIEWPORTS;
+use orrery_systems::eclipse::SEARCH_SPAN_S;
 use orrery_systems::tables::Orders;
 
 /// Ray directions per view that `orrery accuracy` uses unless told otherwise.
@@ -37,10 +38,6 @@ pub struct EclipseOptions {
     pub from_s: f64,
     pub count: usize,
 }
-
-/// How far past `--from` `orrery eclipses` looks, years: a Saturn year, so
-/// that Titan's eclipse seasons at both of Saturn's equinoxes are in reach.
-pub const ECLIPSE_SEARCH_YEARS: f64 = 30.0;
 
 /// The window's flags; each `None` means the default.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -199,7 +196,7 @@ Usage:
         render_width = DEFAULT_RENDER_SIZE.0,
         render_height = DEFAULT_RENDER_SIZE.1,
         max_viewports = MAX_VIEWPORTS,
-        eclipse_years = ECLIPSE_SEARCH_YEARS,
+        eclipse_years = SEARCH_SPAN_S / (365.25 * 86_400.0),
     )
 }
 
@@ -636,7 +633,9 @@ mod tests {
                 count: 1,
             }
         );
-        let options = parsed(&["--count", "3", "--from", "1.5e6", "--body", "Moon", "--scene", "s.ron"]);
+        let options = parsed(&[
+            "--count", "3", "--from", "1.5e6", "--body", "Moon", "--scene", "s.ron",
+        ]);
         assert_eq!((options.from_s, options.count), (1.5e6, 3));
         assert_eq!(options.scene, Some(PathBuf::from("s.ron")));
         for (written, seconds) in [
@@ -647,7 +646,11 @@ mod tests {
             ("-60s", -60.0),
             ("-86400", -86_400.0),
         ] {
-            assert_eq!(parsed(&["--body", "Earth", "--from", written]).from_s, seconds, "{written}");
+            assert_eq!(
+                parsed(&["--body", "Earth", "--from", written]).from_s,
+                seconds,
+                "{written}"
+            );
         }
     }
 
@@ -771,12 +774,24 @@ mod tests {
                 "unexpected argument `table`",
             ),
             (&["eclipses"], "`--body NAME`"),
-            (&["eclipses", "--body", "Earth", "--from", "soon"], "got `soon`"),
-            (&["eclipses", "--body", "Earth", "--from", "3 weeks"], "got `3 weeks`"),
-            (&["eclipses", "--body", "Earth", "--from", "infd"], "got `infd`"),
+            (
+                &["eclipses", "--body", "Earth", "--from", "soon"],
+                "got `soon`",
+            ),
+            (
+                &["eclipses", "--body", "Earth", "--from", "3 weeks"],
+                "got `3 weeks`",
+            ),
+            (
+                &["eclipses", "--body", "Earth", "--from", "infd"],
+                "got `infd`",
+            ),
             (&["eclipses", "--body", "Earth", "--count", "0"], "got `0`"),
             (&["eclipses", "--body"], "missing value for `--body`"),
-            (&["eclipses", "--body", "Earth", "--until", "2y"], "unknown option `--until`"),
+            (
+                &["eclipses", "--body", "Earth", "--until", "2y"],
+                "unknown option `--until`",
+            ),
         ];
         for (args, expected) in cases {
             let message = error_of(args);

@@ -5,6 +5,7 @@ use std::io::{self, Write};
 use std::process::ExitCode;
 use std::time::Instant;
 
+use bevy_ecs::name::Name;
 use bevy_ecs::world::World;
 use orrery::assets::{DEFAULT_SCENE, DEFAULT_VIEW};
 use orrery::compare::{CompareState, LoadedScene};
@@ -15,9 +16,8 @@ use orrery::ui::overlay;
 use orrery::ui::table_image;
 use orrery::ui::{self, AppInfo};
 use orrery::window::{self, AppError};
-use bevy_ecs::name::Name;
 use orrery_systems::atmosphere::OpticalDepthTable;
-use orrery_systems::eclipse::{EclipseEvent, Ephemeris, find_eclipses};
+use orrery_systems::eclipse::{EclipseEvent, Ephemeris, SEARCH_SPAN_S, find_eclipses};
 use orrery_systems::scene::{Scene, SceneError};
 use orrery_systems::simulation::Simulation;
 use orrery_systems::tables::{Orders, ScatterSettings};
@@ -82,8 +82,13 @@ fn eclipses(options: &EclipseOptions) -> Result<(), Failure> {
         .body_named(&options.body)
         .map_err(|e| Failure::Usage(format!("`--body`: {e}")))?;
     let ephemeris = Ephemeris::from_world(&sim.world);
-    let span_s = cli::ECLIPSE_SEARCH_YEARS * 365.25 * 86_400.0;
-    let events = find_eclipses(&ephemeris, focus, options.from_s, span_s, options.count);
+    let events = find_eclipses(
+        &ephemeris,
+        focus,
+        options.from_s,
+        SEARCH_SPAN_S,
+        options.count,
+    );
     let name = |body| {
         sim.world
             .get::<Name>(body)
@@ -100,7 +105,7 @@ fn eclipses(options: &EclipseOptions) -> Result<(), Failure> {
             events.len(),
             options.count,
             options.body,
-            cli::ECLIPSE_SEARCH_YEARS,
+            SEARCH_SPAN_S / (365.25 * 86_400.0),
             options.from_s
         );
     }

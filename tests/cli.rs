@@ -170,8 +170,14 @@ fn bad_input_exits_2_and_names_the_problem() {
         (&["--compare", "Earth,,Mars"], "separated by commas"),
         (&["--screenshot", out], "needs `--frames`"),
         (&["--orders", "every"], "not `every`"),
-        (&["eclipses", "--body", "Vulcan"], "no body named \"Vulcan\""),
-        (&["eclipses", "--body", "Earth", "--from", "soon"], "got `soon`"),
+        (
+            &["eclipses", "--body", "Vulcan"],
+            "no body named \"Vulcan\"",
+        ),
+        (
+            &["eclipses", "--body", "Earth", "--from", "soon"],
+            "got `soon`",
+        ),
         (
             &[
                 "render", "--view", "v.ron", "--orders", "both", "--out", out,
@@ -394,7 +400,9 @@ fn eclipses_prints_the_next_ones_seen_from_a_body() {
     assert_eq!(lines.len(), 3, "{text}");
     let fields: Vec<(String, [f64; 4])> = lines.iter().map(|l| eclipse_fields(l)).collect();
     assert!(
-        fields.iter().any(|(what, _)| what.ends_with("eclipse of Sun by Moon")),
+        fields
+            .iter()
+            .any(|(what, _)| what.ends_with("eclipse of Sun by Moon")),
         "{text}"
     );
     for (line, (what, [start, greatest, end, magnitude])) in lines.iter().zip(&fields) {
@@ -402,7 +410,10 @@ fn eclipses_prints_the_next_ones_seen_from_a_body() {
         assert!(["partial", "annular", "total"].contains(&kind), "{line}");
         assert!(0.0 < *start && start < greatest && greatest < end, "{line}");
         assert!(*magnitude > 0.0, "{line}");
-        assert!(line.contains(" deg N ") && line.contains(" deg E"), "{line}");
+        assert!(
+            line.contains(" deg N ") && line.contains(" deg E"),
+            "{line}"
+        );
     }
     assert!(fields[0].1[0] < fields[1].1[0] && fields[1].1[0] < fields[2].1[0]);
 
@@ -416,5 +427,8 @@ fn eclipses_prints_the_next_ones_seen_from_a_body() {
     let output = orrery(&["eclipses", "--body", "Vulcan"]);
     assert_eq!(output.status.code(), Some(2));
     let message = stderr(&output);
-    assert!(message.contains("Vulcan") && message.contains("Earth, "), "{message}");
+    assert!(
+        message.contains("Vulcan") && message.contains("Earth, "),
+        "{message}"
+    );
 }

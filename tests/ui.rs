@@ -869,3 +869,68 @@ fn compare_shows_single_beside_every_order_and_each_viewport_chooses() {
         Orders::Single
     );
 }
+
+#[test]
+fn next_eclipse_moves_the_clock_to_an_eclipse_of_the_focused_body() {
+    use orrery_systems::body::{Radius, WorldPosition};
+    use orrery_systems::clock::Clock;
+    use orrery_systems::eclipse::{Occluder, visible_fraction};
+
+    let mut h = Harness::new(Path::new(SCENE));
+    let (sun, earth, moon) = (h.body("Sun"), h.body("Earth"), h.body("Moon"));
+    h.click("Earth");
+    arrive(&mut h);
+    let before = h.sim.world.resource::<Clock>().time_s;
+    h.click("Next eclipse");
+    let clock = *h.sim.world.resource::<Clock>();
+    assert!(clock.paused, "the clock runs on past the eclipse");
+    assert!(
+        clock.time_s > before,
+        "the clock went from {before} s to {} s",
+        clock.time_s
+    );
+    arrive(&mut h);
+    h.frames(1);
+    assert_eq!(h.sim.world.resource::<Clock>().time_s, clock.time_s);
+    assert_eq!(h.focus(), Some(earth));
+
+    // At the new time some of the Earth's ground sees part of the Sun
+    // hidden by the Moon: sampled over a Fibonacci lattice of 20000 points.
+    let world = &h.sim.world;
+    let at = |body| world.get::<WorldPosition>(body).unwrap().0;
+    let radius = |body| world.get::<Radius>(body).unwrap().0;
+    let moon_sphere = Occluder {
+        centre: at(moon),
+        radius: radius(moon),
+    };
+    let points = 20_000;
+    let least_seen = (0..points)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f64 + 0.5) / points as f64;
+            let around = i as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            let r = (1.0 - y * y).sqrt();
+            let up = glam::DVec3::new(r * around.cos(), y, r * around.sin());
+            let ground = at(earth) + up * radius(earth) * (1.0 + 1e-9);
+            visible_fraction(ground, at(sun), radius(sun), &[moon_sphere])
+        })
+        .fold(1.0, f64::min);
+    assert!(
+        least_seen < 0.999,
+        "the whole Sun is seen from all the Earth: {least_seen}"
+    );
+
+    // Landed in the shadow, the camera itself sees the Sun partly hidden.
+    if let CameraRig::Body(view) = *h.sim.world.resource::<CameraRig>()
+        && view.rotates_with_body
+    {
+        let camera = h.sim.world.resource::<Camera>().position;
+        let seen = visible_fraction(camera, at(sun), radius(sun), &[moon_sphere]);
+        assert!(seen < 1.0, "landed where the Sun is whole");
+    }
+    let said = h
+        .nodes
+        .iter()
+        .filter_map(|(_, node)| name(node))
+        .find(|text| text.contains("eclipse of Sun by Moon, magnitude"));
+    assert!(said.is_some(), "the status does not name the eclipse");
+}

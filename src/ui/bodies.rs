@@ -75,7 +75,8 @@ fn tree(
     }
 }
 
-fn orbit_view(world: &World, body: Entity) -> BodyView {
+/// The view from orbit over `body`'s point at latitude and longitude 0.
+pub(super) fn orbit_view(world: &World, body: Entity) -> BodyView {
     let radius = world.get::<Radius>(body).map_or(1.0, |r| r.0);
     BodyView::orbit(body, ORBIT_ALTITUDE_RADII * radius)
 }

@@ -55,6 +55,8 @@ pub struct UiState {
     /// Where Land puts the camera, degrees.
     pub land_latitude_deg: f64,
     pub land_longitude_deg: f64,
+    /// What the Time panel's last eclipse search found.
+    pub eclipse_status: Option<String>,
     pub editor: EditorState,
 }
 
@@ -70,6 +72,7 @@ impl Default for UiState {
             labels: true,
             land_latitude_deg: 0.0,
             land_longitude_deg: 0.0,
+            eclipse_status: None,
             editor: EditorState::default(),
         }
     }
@@ -92,7 +95,7 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
                 labels::draw(ctx, world);
             }
             bodies::window(ctx, world, state);
-            time::window(ctx, world, &mut state.time_open);
+            time::window(ctx, world, state);
             light::window(ctx, world, &mut state.light_open);
             editor::window(ctx, world, state);
         }

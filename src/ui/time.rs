@@ -1,17 +1,24 @@
-//! The time panel: pause, rate, single steps, the simulated date and, when
-//! landed, the time of day.
+//! The time panel: pause, rate, single steps, the simulated date, the next
+//! eclipse and, when landed, the time of day.
 
 use bevy_ecs::prelude::*;
-use orrery_systems::camera::CameraRig;
+use glam::DQuat;
+use orrery_systems::body::Spin;
+use orrery_systems::camera::{BodyView, CameraRig, MIN_ALTITUDE_M, fly_to};
 use orrery_systems::clock::Clock;
+use orrery_systems::eclipse::{EclipseEvent, EclipseKind, Ephemeris, SEARCH_SPAN_S, find_eclipses};
 use orrery_systems::view::{set_solar_hour, solar_hour};
+
+use super::bodies::orbit_view;
+use super::{UiState, focus, name_of};
 
 /// Single steps offered, as (label, simulated seconds).
 const STEPS: &[(&str, f64)] = &[("+1 min", 60.0), ("+1 h", 3_600.0), ("+1 day", 86_400.0)];
 
-pub(super) fn window(ctx: &egui::Context, world: &mut World, open: &mut bool) {
+pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
+    let mut open = state.time_open;
     egui::Window::new("Time")
-        .open(open)
+        .open(&mut open)
         .default_pos(egui::pos2(8.0, 420.0))
         .show(ctx, |ui| {
             let Some(mut clock) = world.get_resource::<Clock>().copied() else {
@@ -38,8 +45,98 @@ pub(super) fn window(ctx: &egui::Context, world: &mut World, open: &mut bool) {
             if clock != before {
                 *world.resource_mut::<Clock>() = clock;
             }
+            next_eclipse(ui, world, &mut state.eclipse_status);
             time_of_day(ui, world);
         });
+    state.time_open = open;
+}
+
+/// The "Next eclipse" button for the focused body, and what the last
+/// search found.
+fn next_eclipse(ui: &mut egui::Ui, world: &mut World, status: &mut Option<String>) {
+    let focused = focus(world);
+    let clicked = ui
+        .add_enabled(focused.is_some(), egui::Button::new("Next eclipse"))
+        .on_hover_text(
+            "jump to the next time another body hides part of a star from the focused body's \
+             ground, paused at greatest eclipse",
+        )
+        .clicked();
+    if clicked && let Some(body) = focused {
+        *status = Some(jump_to_next_eclipse(world, body));
+    }
+    if let Some(text) = status {
+        ui.label(text.as_str());
+    }
+}
+
+/// Searches forward from now for the next eclipse seen from `body`, pauses
+/// the clock at its greatest and flies the camera there: onto the ground in
+/// the umbra or antumbra where one reaches it, else into orbit over the
+/// sunward side. Says what it found.
+fn jump_to_next_eclipse(world: &mut World, body: Entity) -> String {
+    let from_s = world.resource::<Clock>().time_s;
+    let ephemeris = Ephemeris::from_world(world);
+    let found = find_eclipses(&ephemeris, body, from_s, SEARCH_SPAN_S, 1);
+    let Some(event) = found.first().copied() else {
+        return format!(
+            "No eclipse seen from {} within {:.0} years.",
+            name_of(world, body),
+            SEARCH_SPAN_S / (365.25 * 86_400.0)
+        );
+    };
+    {
+        let mut clock = world.resource_mut::<Clock>();
+        clock.time_s = event.greatest_s;
+        clock.paused = true;
+    }
+    let landed = matches!(event.kind, EclipseKind::Total | EclipseKind::Annular);
+    let view = if landed {
+        BodyView {
+            body,
+            altitude_m: MIN_ALTITUDE_M,
+            latitude_rad: event.ground.latitude_rad,
+            longitude_rad: event.ground.longitude_rad,
+            heading_rad: event.ground.star_heading_rad,
+            pitch_rad: event.ground.star_elevation_rad,
+            rotates_with_body: true,
+        }
+    } else {
+        sunward_orbit(world, body, &event)
+    };
+    fly_to(world, view);
+    format!(
+        "{} eclipse of {} by {}, magnitude {:.3}: paused at greatest eclipse, {}.",
+        capitalised(event.kind.name()),
+        name_of(world, event.star),
+        name_of(world, event.occluder),
+        event.magnitude,
+        if landed {
+            "on the ground in the shadow"
+        } else {
+            "over the sunward side"
+        }
+    )
+}
+
+/// The orbit view of `body` looking down on the point under the eclipsed
+/// star.
+fn sunward_orbit(world: &World, body: Entity, event: &EclipseEvent) -> BodyView {
+    // An orbit view's frame is the body's tilt without its spin.
+    let tilt = world.get::<Spin>(body).map_or(0.0, |s| s.axial_tilt_rad);
+    let up = DQuat::from_rotation_x(tilt).inverse() * event.star_direction;
+    BodyView {
+        latitude_rad: up.y.clamp(-1.0, 1.0).asin(),
+        longitude_rad: up.x.atan2(up.z),
+        ..orbit_view(world, body)
+    }
+}
+
+fn capitalised(word: &str) -> String {
+    let mut chars = word.chars();
+    chars.next().map_or_else(String::new, |first| {
+        first.to_uppercase().chain(chars).collect()
+    })
 }
 
 /// The hour slider, shown only when standing on a body, since only then

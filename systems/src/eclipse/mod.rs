@@ -12,7 +12,7 @@ mod candidates;
 mod search;
 
 pub use candidates::{may_shadow, shadow_candidates};
-pub use search::{EclipseEvent, EclipseKind, Ephemeris, GroundPoint, find_eclipses};
+pub use search::{EclipseEvent, EclipseKind, Ephemeris, GroundPoint, SEARCH_SPAN_S, find_eclipses};
 
 use glam::DVec3;
 

@@ -32,6 +32,11 @@ const TIME_TOLERANCE_S: f64 = 1e-3;
 /// has found enough, seconds.
 const CHUNK_S: f64 = 30.0 * 86_400.0;
 
+/// How far ahead the app's searches look, seconds: a Saturn year (29.4
+/// years) and a little more, so that Titan's eclipse seasons, which come
+/// only at Saturn's equinoxes, are always in reach.
+pub const SEARCH_SPAN_S: f64 = 30.0 * 365.25 * 86_400.0;
+
 /// How long a scan waits while an occluder overlaps its star, which casts
 /// no shadow to bound, seconds.
 const OVERLAP_STEP_S: f64 = 3_600.0;
