@@ -8,7 +8,6 @@ use std::time::Instant;
 
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
-use glam::DVec3;
 use orrery_systems::body::{Radius, Spin};
 use orrery_systems::camera::local_axes;
 use orrery_systems::eclipse::{

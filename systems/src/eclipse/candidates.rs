@@ -19,7 +19,11 @@ pub fn may_shadow(
     let axis = occluder.centre - star_centre;
     let separation = axis.length();
     let combined = occluder.radius + star_radius.max(0.0);
-    if !(separation > combined) || !target.centre.is_finite() || !target.radius.is_finite() {
+    if separation.is_nan()
+        || separation <= combined
+        || !target.centre.is_finite()
+        || !target.radius.is_finite()
+    {
         // Overlapping spheres, or input that says nothing: let the exact
         // test decide.
         return separation.is_finite();

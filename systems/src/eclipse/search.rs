@@ -340,7 +340,7 @@ impl Shadow {
         let axis = self.occluder - self.star;
         let separation_m = axis.length();
         let combined = self.star_radius + self.occluder_radius;
-        if !(separation_m > combined) {
+        if !separation_m.is_finite() || separation_m <= combined {
             return Gap {
                 distance_m: f64::INFINITY,
                 apex_distance_m: 0.0,
@@ -500,7 +500,7 @@ impl<'a> Scan<'a> {
     fn safe_step(&self, gap: &Gap) -> f64 {
         let combined = self.ephemeris.radii[self.star] + self.ephemeris.radii[self.occluder];
         let slack = gap.separation_m - combined;
-        if !gap.distance_m.is_finite() || !(slack > 0.0) {
+        if !gap.distance_m.is_finite() || slack.is_nan() || slack <= 0.0 {
             return OVERLAP_STEP_S;
         }
         let (focus_speed, axis_speed) = (self.focus_speed, self.axis_speed);
