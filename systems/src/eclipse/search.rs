@@ -192,7 +192,8 @@ impl fmt::Display for EclipseKind {
 /// Where on the focus to stand at greatest eclipse: inside the occluder's
 /// shadow of the kind the eclipse is (umbra, antumbra or penumbra), halfway
 /// in from its edge toward the shadow axis, or under the star where that
-/// shadow covers the point under it. On a central eclipse with a small
+/// shadow covers the point under it, or at the edge of the disc the body
+/// turns to the star (the star on the horizon) where halfway lies beyond. On a central eclipse with a small
 /// shadow this is near where the axis meets the ground; where a shadow
 /// wider than the body covers it, the star stands overhead.
 #[derive(Clone, Copy, Debug, PartialEq)]
