@@ -6,7 +6,8 @@
 struct StarIn {
     // Centre relative to the camera (m), world axes; w is the radius (m).
     @location(0) centre_radius: vec4<f32>,
-    // Radiance of the disc, linear RGB; w unused.
+    // Radiance of the disc, linear RGB; w is the share of the disc seen past
+    // the bodies in front, which dims the glow.
     @location(1) radiance: vec4<f32>,
 }
 
@@ -20,6 +21,7 @@ struct StarOut {
     // y: glow extent, radians; z: the true angular radius, radians.
     @location(2) @interpolate(flat) angles: vec3<f32>,
     @location(3) @interpolate(flat) radiance: vec3<f32>,
+    @location(4) @interpolate(flat) seen: f32,
 }
 
 // Glow radiance is GLOW * E / angle^2, E the star's irradiance at the camera:
@@ -62,6 +64,7 @@ fn vs_main(@builtin(vertex_index) index: u32, in: StarIn) -> StarOut {
     out.centre = centre;
     out.angles = vec3<f32>(drawn, glow, angular);
     out.radiance = in.radiance.rgb;
+    out.seen = in.radiance.w;
     return out;
 }
 
@@ -78,6 +81,6 @@ fn fs_main(in: StarOut) -> @location(0) vec4<f32> {
     let coverage = clamp((drawn - angle) / pixel + 0.5, 0.0, 1.0);
     let disc = in.radiance * dimming * coverage;
     let fade = max(1.0 - (angle / in.angles.y) * (angle / in.angles.y), 0.0);
-    let glow = GLOW * irradiance(in.radiance, in.angles.z) / (angle * angle + drawn * drawn) * fade * fade;
+    let glow = GLOW * in.seen * irradiance(in.radiance, in.angles.z) / (angle * angle + drawn * drawn) * fade * fade;
     return vec4<f32>(disc + glow, 0.0);
 }

@@ -5,9 +5,9 @@
 //! ([`HDR_FORMAT`], renderer units where the Sun at 1 AU gives an irradiance
 //! of 20) in this order:
 //! 1. the starfield, over the whole view;
-//! 2. every ground sphere's depth, painting its disc black;
-//! 3. each ground once per light, added where the depth is equal;
-//! 4. the stars, added where nothing nearer covers them;
+//! 2. the stars, added over it;
+//! 3. every ground sphere's depth, painting its disc black over both;
+//! 4. each ground once per light, added where the depth is equal;
 //! 5. the sky shells from the farthest body to the nearest, each multiplying
 //!    what is behind it by its transmittance, then adding each light's
 //!    in-scattering.
@@ -663,6 +663,10 @@ impl View {
         });
         pass.set_bind_group(0, &self.globals.bind_group, &[]);
         pipelines.starfield.draw(&mut pass);
+        // Stars before the bodies, whose discs paint over them: on wgpu's GL
+        // backend every depth past about 1e7 m rounds to the same value, and
+        // the Moon must still hide the Sun.
+        pipelines.stars.draw(&mut pass, &self.stars);
         let bodies: Vec<_> = frame
             .bodies
             .iter()
@@ -674,7 +678,6 @@ impl View {
         for (_, body) in &bodies {
             pipelines.ground.draw_lit(&mut pass, body);
         }
-        pipelines.stars.draw(&mut pass, &self.stars);
         // Each sky attenuates what is behind it, so the farthest goes first.
         let mut skies = bodies;
         skies.sort_by(|(a, _), (b, _)| distance_m(b).total_cmp(&distance_m(a)));

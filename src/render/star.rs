@@ -35,7 +35,8 @@ impl Stars {
                     fragment: "fs_main",
                     buffers: &[INSTANCE_LAYOUT],
                     cull: None,
-                    // Equal as well as greater, so that a star rounded to
+                    // Drawn before the bodies, into a cleared depth buffer:
+                    // equal as well as greater, so that a star rounded to
                     // depth 0 (on wgpu's GL backend) is still drawn.
                     depth: Some((wgpu::CompareFunction::GreaterEqual, false)),
                     blend: Some(ADDITIVE),

@@ -16,6 +16,7 @@ use crate::atmosphere::{Atmosphere, Scattering};
 use crate::body::{Light, Orientation, Radius, Surface, WorldPosition};
 use crate::camera::{Camera, Viewport, sphere_visible};
 use crate::colours::{MIN_VISIBLE_PX, VertexColours};
+use crate::eclipse::{Occluder, visible_fraction};
 use crate::light::{CustomLight, LightSelection, incident_lights};
 use crate::mesh::{Shell, Shells};
 use crate::system::SolarSystem;
@@ -137,7 +138,9 @@ pub struct StarDraw {
     /// Centre relative to the camera, world axes, metres; w is the radius in
     /// metres.
     pub centre_radius: [f32; 4],
-    /// Radiance of the disc, linear RGB, in the renderer's units; w unused.
+    /// Radiance of the disc, linear RGB, in the renderer's units; w is the
+    /// share of the disc the camera sees past the bodies in front of it,
+    /// which dims the glow (the bodies drawn over the disc hide the rest).
     pub radiance: [f32; 4],
 }
 
@@ -242,11 +245,24 @@ pub fn extract_frame(
         });
     }
     frame.stars.clear();
+    let occluders: Vec<Occluder> = system
+        .bodies
+        .iter()
+        .filter(|body| !system.stars.contains(body))
+        .filter_map(|&body| {
+            let (position, _, radius, ..) = bodies.get(body).ok()?;
+            Some(Occluder {
+                centre: position.0,
+                radius: radius.0,
+            })
+        })
+        .collect();
     for &star in &system.stars {
         let (Ok((position, light)), Ok(radius)) = (stars.get(star), star_radii.get(star)) else {
             continue;
         };
         let centre = (position.0 - camera.position).as_vec3();
+        let seen = visible_fraction(camera.position, position.0, radius.0, &occluders);
         frame.stars.push(StarDraw {
             centre_radius: centre.extend(radius.0 as f32).to_array(),
             // Compressed orbits bring the star closer than its light says,
@@ -254,7 +270,7 @@ pub fn extract_frame(
             // square of the compression keeps the light it sends the camera
             // equal to the irradiance the bodies receive.
             radiance: (light.disc_radiance(radius.0) * (system.distance_scale.powi(2) as f32))
-                .extend(0.0)
+                .extend(seen as f32)
                 .to_array(),
         });
     }
