@@ -19,6 +19,11 @@ struct Light {
     to_light: vec4<f32>,
     // Irradiance at the body, linear RGB (the Sun at 1 AU is 20); w unused.
     irradiance: vec4<f32>,
+    // The star: centre relative to the camera (m), radius (m) in w, 0 for a
+    // light with no disc.
+    star: vec4<f32>,
+    // Spheres that may hide part of the star, as `star`; w 0 past the last.
+    occluders: array<vec4<f32>, 4>,
 }
 
 @group(1) @binding(0) var<uniform> body: Body;

@@ -98,8 +98,82 @@ fn fs_lit(in: GroundOut) -> @location(0) vec4<f32> {
     // gets through the air, from the light and from the sky, dimmed again
     // on the way to the camera.
     let air = shorten(in);
-    let received = in.sunlight * cosine + in.skylight;
+    // The eclipse per pixel: an umbra may be narrower than a triangle.
+    let received = in.sunlight * (cosine * star_seen(in.world)) + in.skylight;
     let reflected = body.albedo.rgb / PI * irradiance * received * air.transmittance;
     let scattered = in_scattered(air.rayleigh, air.mie, air.multiple, in.world);
     return vec4<f32>(reflected + scattered, 0.0);
+}
+
+// The share of the star seen from camera-relative `point` (metres) past
+// `light.occluders`: as `Shade::visible` in systems/src/atmosphere/
+// occlusion.rs, the overlap of two flat discs in the stereographic plane
+// round the star's direction, where both caps are exact circles.
+fn star_seen(point: vec3<f32>) -> f32 {
+    if (light.star.w <= 0.0) {
+        return 1.0;
+    }
+    let to_star = light.star.xyz - point;
+    let star_distance = length(to_star);
+    let star_direction = to_star / star_distance;
+    let sin_a = min(light.star.w / star_distance, 1.0);
+    let star = 2.0 * sin_a / (sqrt(1.0 - sin_a * sin_a) + 1.0);
+    var hidden = 0.0;
+    for (var i = 0; i < 4; i++) {
+        let occluder = light.occluders[i];
+        if (occluder.w <= 0.0) {
+            break;
+        }
+        let to_occluder = occluder.xyz - point;
+        let distance = length(to_occluder);
+        if (distance <= occluder.w) {
+            return 0.0;
+        }
+        let toward = to_occluder / distance;
+        let sin_b = min(occluder.w / distance, 1.0);
+        let cos_b = sqrt(max(1.0 - sin_b * sin_b, 0.0));
+        let cos_c = dot(toward, star_direction);
+        let sin_c = length(cross(toward, star_direction));
+        let near = half_angle_tangent(sin_c * cos_b - cos_c * sin_b, cos_c * cos_b + sin_c * sin_b);
+        let far = half_angle_tangent(sin_c * cos_b + cos_c * sin_b, cos_c * cos_b - sin_c * sin_b);
+        if (distance < star_distance && cos_c > 0.0 && near < star) {
+            hidden += disc_share(star, near, far);
+        }
+    }
+    return max(1.0 - hidden, 0.0);
+}
+
+// 2 tan(x / 2) from sin x and cos x.
+fn half_angle_tangent(s: f32, c: f32) -> f32 {
+    return 2.0 * s / max(c + 1.0, 1e-30);
+}
+
+// The share of a disc of radius `star` at the origin that a disc reaching
+// from `near` to `far` along one axis covers.
+fn disc_share(star: f32, near: f32, far: f32) -> f32 {
+    if (near <= -star) {
+        return 1.0;
+    }
+    let radius = 0.5 * (far - near);
+    let ratio = radius / star;
+    if (far <= star) {
+        return ratio * ratio;
+    }
+    let distance = 0.5 * (near + far);
+    let star_sq = star * star;
+    let to_chord = (near * far + star_sq) / max(near + far, 1e-30);
+    let half_chord = sqrt(max(star_sq - to_chord * to_chord, 0.0));
+    let other = distance - to_chord;
+    let star_side = segment_share(atan2(half_chord, to_chord), half_chord * to_chord / max(star_sq, 1e-37));
+    let occluder_side = segment_share(atan2(half_chord, other), half_chord * other / max(radius * radius, 1e-37));
+    return clamp((star_side + ratio * ratio * occluder_side) / PI, 0.0, 1.0);
+}
+
+// theta - sin theta cos theta, by its series where the difference cancels.
+fn segment_share(theta: f32, sin_cos: f32) -> f32 {
+    if (theta < 0.4) {
+        let t2 = theta * theta;
+        return theta * t2 * (((t2 * (-2.0 / 2835.0) + 4.0 / 315.0) * t2 - 2.0 / 15.0) * t2 + 2.0 / 3.0);
+    }
+    return theta - sin_cos;
 }

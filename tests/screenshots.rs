@@ -2,7 +2,8 @@
 //! snapshot, plus checks of what a viewer must see that hold whatever the
 //! snapshots say: a blue noon sky on Earth, a red-orange horizon at sunset,
 //! a butterscotch noon sky on Mars, Titan orange from the ground, a dark
-//! night side and black space.
+//! night side and black space, and the four eclipses: each darker than the
+//! same view without its eclipse.
 //!
 //! Runs on any adapter, software ones included. A failed comparison writes
 //! the actual image and the difference to target/snapshots/; set
@@ -43,13 +44,23 @@ fn headless() -> &'static Mutex<Headless> {
 }
 
 fn render(view_name: &str) -> Image {
+    let (scene, view) = scene_and_view(view_name);
+    render_scene(&scene, &view, view_name)
+}
+
+/// The default scene and the shipped view called `view_name`.
+fn scene_and_view(view_name: &str) -> (Scene, ViewSpec) {
     let scene = Scene::load(&root().join("assets/solar_system.ron")).unwrap();
     let view = ViewSpec::load(&root().join("assets/views").join(format!("{view_name}.ron")))
         .unwrap_or_else(|e| panic!("{e}"));
+    (scene, view)
+}
+
+fn render_scene(scene: &Scene, view: &ViewSpec, view_name: &str) -> Image {
     let mut headless = headless().lock().unwrap_or_else(|e| e.into_inner());
     // What the window draws unless told otherwise.
     let orders = Orders::default();
-    render_view(&mut headless, &scene, &view, SIZE, SUBDIVISIONS, orders)
+    render_view(&mut headless, scene, view, SIZE, SUBDIVISIONS, orders)
         .unwrap_or_else(|e| panic!("{view_name}: {e}"))
 }
 
@@ -91,7 +102,7 @@ fn compare(actual: &Image, expected: &Image) -> (f64, Image) {
     (mean, image)
 }
 
-const VIEWS: [&str; 9] = [
+const VIEWS: [&str; 13] = [
     "earth_orbit",
     "earth_sunset",
     "earth_noon",
@@ -101,6 +112,10 @@ const VIEWS: [&str; 9] = [
     "titan_orbit",
     "titan_ground",
     "oneil_space",
+    "earth_total_eclipse",
+    "earth_moon_shadow",
+    "titan_saturn_shadow",
+    "moon_lunar_eclipse",
 ];
 
 #[test]
@@ -245,4 +260,105 @@ fn night_side_is_dark_and_space_is_black() {
         lit * 20 < total,
         "{lit} of {total} pixels of empty space are not black"
     );
+}
+
+/// Mean brightness (the mean of the channels, 0-255) of the pixels in
+/// `[x0, x1) x [y0, y1)`.
+fn brightness(image: &Image, from: (u32, u32), to: (u32, u32)) -> f64 {
+    mean_colour(image, from, to).iter().sum::<f64>() / 3.0
+}
+
+/// In the Moon's umbra the sky overhead is dark where, the same moment with
+/// the Moon left out of the scene, it is bright; and the horizon glows warm
+/// beneath it, where the view rays leave the umbra.
+#[test]
+fn a_total_eclipse_darkens_the_sky_overhead_and_leaves_a_glow_at_the_horizon() {
+    let (scene, view) = scene_and_view("earth_total_eclipse");
+    let eclipse = render_scene(&scene, &view, "earth_total_eclipse");
+    let mut no_moon = scene.clone();
+    no_moon.bodies.retain(|b| b.name != "Moon");
+    let daylight = render_scene(&no_moon, &view, "earth_total_eclipse without the Moon");
+    // The view is pitched 12 degrees with a 90 degree field.
+    let overhead = ((60, 0), (100, 6));
+    let dark = brightness(&eclipse, overhead.0, overhead.1);
+    let day = brightness(&daylight, overhead.0, overhead.1);
+    assert!(
+        dark * 20.0 < day,
+        "overhead: {dark:.1} eclipsed, {day:.1} without the Moon"
+    );
+    let row = row_at(2.0, 12.0, 90.0);
+    let [r, g, b] = mean_colour(&eclipse, (0, row - 1), (SIZE.0, row + 1));
+    assert!(
+        (r + g + b) / 3.0 > 5.0 * dark.max(1.0) && r >= 0.8 * b,
+        "horizon glow ({r:.0}, {g:.0}, {b:.0}) under a sky of {dark:.1}"
+    );
+}
+
+/// From space the Moon's shadow is a dark spot on the day side, darkest at
+/// its middle and with a soft edge: across it the brightness passes through
+/// levels between the spot's and the day side's.
+#[test]
+fn the_moons_shadow_on_the_earth_is_a_dark_spot_with_a_soft_edge() {
+    let image = render("earth_moon_shadow");
+    let (cx, cy) = (SIZE.0 / 2, SIZE.1 / 2);
+    let at = |x: u32, y: u32| brightness(&image, (x, y), (x + 1, y + 1));
+    // The disc is about 24 pixels in radius; the spot lies within 8 of the centre.
+    let (mut darkest, mut spot) = (f64::INFINITY, (cx, cy));
+    for y in cy - 8..cy + 8 {
+        for x in cx - 8..cx + 8 {
+            if at(x, y) < darkest {
+                darkest = at(x, y);
+                spot = (x, y);
+            }
+        }
+    }
+    let day = brightness(&image, (cx - 20, cy - 2), (cx - 15, cy + 2)).max(brightness(
+        &image,
+        (cx + 15, cy - 2),
+        (cx + 20, cy + 2),
+    ));
+    assert!(
+        darkest < 0.7 * day,
+        "spot {darkest:.0} against the day side's {day:.0}"
+    );
+    let between = (1..12)
+        .map(|d| at(spot.0 + d, spot.1))
+        .filter(|&b| b > darkest + 0.1 * (day - darkest) && b < day - 0.1 * (day - darkest))
+        .count();
+    assert!(
+        between >= 2,
+        "a hard edge: {between} pixels between the spot and the day side"
+    );
+}
+
+/// An eclipse from orbit darkens part of the disc: the view at its moment is
+/// darker than the same view eight hours earlier, before the eclipse, yet
+/// still lit in part.
+fn partly_eclipsed(view_name: &str) {
+    let (scene, view) = scene_and_view(view_name);
+    let eclipse = render_scene(&scene, &view, view_name);
+    let before = ViewSpec {
+        time_s: view.time_s - 8.0 * 3600.0,
+        ..view
+    };
+    let lit = render_scene(&scene, &before, view_name);
+    let whole = ((0, 0), SIZE);
+    let (dark, full) = (
+        brightness(&eclipse, whole.0, whole.1),
+        brightness(&lit, whole.0, whole.1),
+    );
+    assert!(
+        dark < 0.8 * full && dark > 0.1 * full,
+        "{view_name}: {dark:.2} in the eclipse, {full:.2} before it"
+    );
+}
+
+#[test]
+fn titan_entering_saturns_shadow_is_partly_dark() {
+    partly_eclipsed("titan_saturn_shadow");
+}
+
+#[test]
+fn the_moon_in_the_earths_umbra_is_partly_dark() {
+    partly_eclipsed("moon_lunar_eclipse");
 }

@@ -87,7 +87,9 @@ fn uniforms_match_their_wgsl_twins() {
             "LightUniform",
             rust_layout!(LightUniform {
                 to_light,
-                irradiance
+                irradiance,
+                star,
+                occluders
             }),
             shader::SKY,
             "Light",

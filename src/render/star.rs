@@ -1,5 +1,5 @@
 //! Stars, drawn by `shaders/star.wgsl` as instanced camera-facing quads:
-//! an emissive disc and a glow, added where no body is nearer.
+//! an emissive disc and a glow, drawn before the bodies, which paint over it.
 
 use std::mem::size_of;
 

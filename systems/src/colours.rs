@@ -130,44 +130,31 @@ fn next_revision() -> u64 {
 
 /// One light on one shell that needs new colours this frame.
 struct Job<'a> {
-    /// the body's air and tables; none for an airless body, whose ground
-    /// gets only the eclipse's share of the light
-    air: Option<Air<'a>>,
-    /// metres
-    ground_radius: f32,
+    atmosphere: &'a Atmosphere,
+    table: &'a OpticalDepthTable,
+    /// the higher orders' table, with every order on
+    ms: Option<&'a MultipleScatteringTable>,
     shell: &'a Shell,
     sight: Sight,
     colours: &'a mut LightColours,
 }
 
-/// What the vertex colours of a body with an atmosphere read beside its
-/// place.
-#[derive(Clone, Copy)]
-struct Air<'a> {
-    atmosphere: &'a Atmosphere,
-    table: &'a OpticalDepthTable,
-    /// the higher orders' table, with every order on
-    ms: Option<&'a MultipleScatteringTable>,
-}
-
-/// What the vertex colours read of a body: its place and size, and with an
-/// atmosphere its air and tables (the multiple-scattering one once built).
-type ColouredBody = (
+/// What the vertex colours read of a body with an atmosphere: its place,
+/// its air and its tables (the multiple-scattering one once built).
+type AtmosphereBody = (
     &'static WorldPosition,
     &'static Orientation,
-    &'static Radius,
-    Option<&'static Atmosphere>,
-    Option<Ref<'static, OpticalDepthTable>>,
+    &'static Atmosphere,
+    Ref<'static, OpticalDepthTable>,
     Option<Ref<'static, MultipleScatteringTable>>,
 );
 
 /// Recomputes the vertex colours of every visible shell of every body with
 /// an atmosphere, for the camera and the selected lights in each body's own
-/// frame, with the bodies that may hide each star from it (see
-/// [`occlusion_for`]); and the eclipsed share of the light on the ground of
-/// airless bodies. Skips bodies off screen or under [`MIN_VISIBLE_PX`],
-/// vertices hidden behind the planet, and shells whose inputs have not
-/// changed.
+/// frame, in the eclipses of the bodies that may hide each star from it
+/// (see [`eclipse_candidates`]). Skips bodies off screen or under
+/// [`MIN_VISIBLE_PX`], vertices hidden behind the planet, and shells whose
+/// inputs have not changed.
 #[allow(clippy::too_many_arguments)]
 pub fn update_vertex_colours(
     camera: Res<Camera>,
@@ -176,26 +163,21 @@ pub fn update_vertex_colours(
     custom: Res<CustomLight>,
     settings: Res<ScatterSettings>,
     system: Res<SolarSystem>,
-    bodies: Query<ColouredBody>,
+    bodies: Query<AtmosphereBody>,
+    spheres: Query<(&WorldPosition, &Radius)>,
     stars: Query<(&WorldPosition, &Light)>,
-    star_radii: Query<&Radius, With<Light>>,
     mut shells: Query<(&Shell, &mut VertexColours)>,
     mut timings: ResMut<Timings>,
 ) {
     let start = std::time::Instant::now();
-    let occluders = occluders(&system, &bodies);
+    let occluders = occluders(&system, &spheres);
     let mut jobs = Vec::new();
     for (shell, colours) in shells.iter_mut() {
-        let Ok((position, orientation, radius, atmosphere, table, ms)) = bodies.get(shell.body)
-        else {
+        let Ok((position, orientation, atmosphere, table, ms)) = bodies.get(shell.body) else {
             continue;
         };
-        let reach_m = atmosphere.map_or(radius.0, |a| a.top_radius as f64);
+        let reach_m = atmosphere.top_radius as f64;
         if !sphere_visible(&camera, &viewport, position.0, reach_m, MIN_VISIBLE_PX) {
-            continue;
-        }
-        // An atmosphere without its table (refused) is not coloured.
-        if atmosphere.is_some() && table.is_none() {
             continue;
         }
         let to_body = orientation.0.inverse();
@@ -205,33 +187,34 @@ pub fn update_vertex_colours(
             centre: position.0,
             radius: reach_m,
         };
+        let in_body_frame = |p: DVec3| to_body * (p - position.0);
         let occlusions: Vec<Occlusion> = lights
             .iter()
-            .map(|light| occlusion_for(light, target, to_body, &occluders, &stars, &star_radii))
-            .collect();
-        let colours = colours.into_inner();
-        let (air, table_changed) = match (atmosphere, table) {
-            (Some(atmosphere), Some(table)) => {
-                // Without its table (still building) a body scatters once.
-                let ms = ms.filter(|_| settings.orders == Orders::All);
-                let changed = table.is_changed() || ms.as_ref().is_some_and(|ms| ms.is_changed());
-                let air = Air {
-                    atmosphere,
-                    table: table.into_inner(),
-                    ms: ms.map(Ref::into_inner),
+            .map(|light| {
+                let Some((star, candidates)) =
+                    eclipse_candidates(light, target, &occluders, &spheres)
+                else {
+                    return Occlusion::default();
                 };
-                (Some(air), changed)
-            }
-            _ => {
-                // Airless ground outside every eclipse keeps the renderer's
-                // full light, with no colours to upload.
-                if occlusions.iter().all(Occlusion::is_empty) {
-                    colours.lights.clear();
-                    continue;
+                Occlusion {
+                    star_centre: in_body_frame(star.centre),
+                    star_radius: star.radius,
+                    occluders: candidates
+                        .into_iter()
+                        .map(|o| Occluder {
+                            centre: in_body_frame(o.centre),
+                            radius: o.radius,
+                        })
+                        .collect(),
                 }
-                (None, false)
-            }
-        };
+            })
+            .collect();
+        // Without its table (still building) a body scatters once.
+        let ms = ms.filter(|_| settings.orders == Orders::All);
+        let table_changed = table.is_changed() || ms.as_ref().is_some_and(|ms| ms.is_changed());
+        let table = table.into_inner();
+        let ms = ms.map(Ref::into_inner);
+        let colours = colours.into_inner();
         colours
             .lights
             .retain(|c| lights.iter().any(|l| l.source == c.source));
@@ -262,8 +245,9 @@ pub fn update_vertex_colours(
             entry.inputs = Some(inputs);
             entry.to_light = to_light;
             jobs.push(Job {
-                air,
-                ground_radius: radius.0 as f32,
+                atmosphere,
+                table,
+                ms,
                 shell,
                 sight,
                 colours: entry,
@@ -276,56 +260,49 @@ pub fn update_vertex_colours(
 }
 
 /// Every planet and moon as a sphere that may hide a star, with its entity.
-fn occluders(system: &SolarSystem, bodies: &Query<ColouredBody>) -> Vec<(Entity, Occluder)> {
+pub(crate) fn occluders(
+    system: &SolarSystem,
+    spheres: &Query<(&WorldPosition, &Radius)>,
+) -> Vec<(Entity, Occluder)> {
     system
         .bodies
         .iter()
         .filter(|body| !system.stars.contains(body))
         .filter_map(|&body| {
-            let (position, _, radius, ..) = bodies.get(body).ok()?;
-            Some((
-                body,
-                Occluder {
-                    centre: position.0,
-                    radius: radius.0,
-                },
-            ))
+            let (position, radius) = spheres.get(body).ok()?;
+            let sphere = Occluder {
+                centre: position.0,
+                radius: radius.0,
+            };
+            Some((body, sphere))
         })
         .collect()
 }
 
-/// The star of `light` and the spheres of `occluders` that may hide part of
-/// it from the sphere `target` (a body to its air's top, world metres), in
-/// the body's frame (`to_body` turns world axes into it): the broad phase
-/// of the eclipses. Empty for the custom light, which has no disc.
-fn occlusion_for(
+/// The star of `light` as a sphere, and the spheres of `occluders` that may
+/// hide part of it from the sphere `target` (a body to its air's top), all
+/// in world metres: the broad phase of the eclipses, which the vertex
+/// colours and the ground's shading share. None for the custom light,
+/// which has no disc.
+pub(crate) fn eclipse_candidates(
     light: &IncidentLight,
     target: Occluder,
-    to_body: DQuat,
     occluders: &[(Entity, Occluder)],
-    stars: &Query<(&WorldPosition, &Light)>,
-    star_radii: &Query<&Radius, With<Light>>,
-) -> Occlusion {
+    spheres: &Query<(&WorldPosition, &Radius)>,
+) -> Option<(Occluder, Vec<Occluder>)> {
     let LightSource::Star(star) = light.source else {
-        return Occlusion::default();
+        return None;
     };
-    let (Ok((star_position, _)), Ok(star_radius)) = (stars.get(star), star_radii.get(star)) else {
-        return Occlusion::default();
+    let (position, radius) = spheres.get(star).ok()?;
+    let star = Occluder {
+        centre: position.0,
+        radius: radius.0,
     };
     let others = occluders.iter().map(|(_, o)| *o);
-    let candidates = shadow_candidates(target, star_position.0, star_radius.0, others);
-    let in_body_frame = |p: DVec3| to_body * (p - target.centre);
-    Occlusion {
-        star_centre: in_body_frame(star_position.0),
-        star_radius: star_radius.0,
-        occluders: candidates
-            .into_iter()
-            .map(|o| Occluder {
-                centre: in_body_frame(o.centre),
-                radius: o.radius,
-            })
-            .collect(),
-    }
+    Some((
+        star,
+        shadow_candidates(target, star.centre, star.radius, others),
+    ))
 }
 
 impl Job<'_> {
@@ -335,63 +312,50 @@ impl Job<'_> {
         let visible = visible_vertices(
             positions,
             &self.sight,
-            self.ground_radius,
+            self.atmosphere.planet_radius,
             self.shell.edge_angle_rad,
         );
         let gathered: Vec<Vec3> = visible.iter().map(|&i| positions[i as usize]).collect();
         let mut out = vec![Scattering::NONE; gathered.len()];
         let to_light = self.colours.to_light;
-        let camera = self.sight.camera;
+        let (atmosphere, table, camera) = (self.atmosphere, self.table, self.sight.camera);
         let occlusion = &self
             .colours
             .inputs
             .as_ref()
             .expect("a job's inputs are set")
             .occlusion;
-        let ground = self.shell.kind == ShellKind::Ground;
-        let mut light = ground.then(|| GroundLight {
-            sunlight: vec![Vec3::ONE; gathered.len()],
-            skylight: vec![Vec3::ZERO; gathered.len()],
-        });
-        if let Some(Air {
-            atmosphere,
-            table,
-            ms,
-        }) = self.air
-        {
-            match (ms, occlusion.is_empty()) {
-                (Some(ms), true) => scatter_all_orders_many(
-                    atmosphere, table, ms, camera, to_light, samples, &gathered, &mut out,
-                ),
-                (None, true) => scatter_many(
-                    atmosphere, table, camera, to_light, samples, &gathered, &mut out,
-                ),
-                (ms, false) => scatter_eclipsed_many(
-                    atmosphere, table, ms, camera, to_light, samples, occlusion, &gathered,
-                    &mut out,
-                ),
-            }
-            if let Some(light) = &mut light {
-                transmittance_many(atmosphere, table, to_light, &gathered, &mut light.sunlight);
-                if let Some(ms) = ms {
-                    let skylight = &mut light.skylight;
-                    sky_irradiance_many(atmosphere, table, ms, to_light, &gathered, skylight);
+        match (self.ms, occlusion.is_empty()) {
+            (Some(ms), true) => scatter_all_orders_many(
+                atmosphere, table, ms, camera, to_light, samples, &gathered, &mut out,
+            ),
+            (None, true) => scatter_many(
+                atmosphere, table, camera, to_light, samples, &gathered, &mut out,
+            ),
+            (ms, false) => scatter_eclipsed_many(
+                atmosphere, table, ms, camera, to_light, samples, occlusion, &gathered, &mut out,
+            ),
+        }
+        let ground = (self.shell.kind == ShellKind::Ground).then(|| {
+            // The eclipse's share of the sunlight is the ground shader's, per
+            // pixel: an umbra can be narrower than the mesh's triangles.
+            let mut sunlight = vec![Vec3::ZERO; gathered.len()];
+            transmittance_many(atmosphere, table, to_light, &gathered, &mut sunlight);
+            let mut skylight = vec![Vec3::ZERO; gathered.len()];
+            if let Some(ms) = self.ms {
+                sky_irradiance_many(atmosphere, table, ms, to_light, &gathered, &mut skylight);
+                if !occlusion.is_empty() {
+                    // The sky over an eclipsed point is taken to be as
+                    // eclipsed as the point, as at the nodes of the colours.
+                    let mut seen = vec![1.0; gathered.len()];
+                    visible_fraction_many(occlusion, &gathered, &mut seen);
+                    for (sky, seen) in skylight.iter_mut().zip(seen) {
+                        *sky *= seen;
+                    }
                 }
             }
-        }
-        if let Some(light) = &mut light
-            && !occlusion.is_empty()
-        {
-            // The sky over an eclipsed point is taken to be as eclipsed as
-            // the point, as at the nodes of the colours.
-            let mut seen = vec![1.0; gathered.len()];
-            visible_fraction_many(occlusion, &gathered, &mut seen);
-            for ((sun, sky), seen) in light.sunlight.iter_mut().zip(&mut light.skylight).zip(seen) {
-                *sun *= seen;
-                *sky *= seen;
-            }
-        }
-        let ground = light;
+            GroundLight { sunlight, skylight }
+        });
         let coloured = visible.len() as u64;
         self.colours
             .write(visible, &out, ground.as_ref(), positions.len());

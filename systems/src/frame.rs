@@ -15,7 +15,7 @@ use glam::{Mat4, Quat, Vec3};
 use crate::atmosphere::{Atmosphere, Scattering};
 use crate::body::{Light, Orientation, Radius, Surface, WorldPosition};
 use crate::camera::{Camera, Viewport, sphere_visible};
-use crate::colours::{MIN_VISIBLE_PX, VertexColours};
+use crate::colours::{MIN_VISIBLE_PX, VertexColours, eclipse_candidates, occluders};
 use crate::eclipse::{Occluder, visible_fraction};
 use crate::light::{CustomLight, LightSelection, incident_lights};
 use crate::mesh::{Shell, Shells};
@@ -119,6 +119,10 @@ impl BodyUniform {
     }
 }
 
+/// The most occluders one light's eclipse of one body passes to the
+/// ground shader; the broad phase rarely finds more than one.
+pub const MAX_OCCLUDERS: usize = 4;
+
 /// Per-light shader constants. Mirrored in shaders/body.wgsl as `Light`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
@@ -128,6 +132,13 @@ pub struct LightUniform {
     /// Irradiance at the body, linear RGB, in the renderer's units
     /// (W/m² scaled so that the Sun at 1 AU is 20); w unused.
     pub irradiance: [f32; 4],
+    /// The star, its centre relative to the camera (world axes, metres)
+    /// and its radius (metres) in w; w is 0 for a light with no disc.
+    pub star: [f32; 4],
+    /// The spheres that may hide part of the star from the body, as
+    /// `star`; w is 0 past the last. The ground shades their eclipse per
+    /// pixel.
+    pub occluders: [[f32; 4]; MAX_OCCLUDERS],
 }
 
 /// A star as an emissive disc, drawn as one instance. Mirrored in
@@ -165,7 +176,7 @@ pub fn extract_frame(
     system: Res<SolarSystem>,
     bodies: Query<DrawnBody>,
     stars: Query<(&WorldPosition, &Light)>,
-    star_radii: Query<&Radius, With<Light>>,
+    spheres: Query<(&WorldPosition, &Radius)>,
     shells: Query<(&Shell, Option<&VertexColours>)>,
     mut frame: ResMut<FrameData>,
     mut timings: ResMut<Timings>,
@@ -180,6 +191,7 @@ pub fn extract_frame(
     frame.bodies.clear();
     let empty: Arc<Vec<Scattering>> = Arc::default();
     let no_sunlight: Arc<Vec<Vec3>> = Arc::default();
+    let occluders = occluders(&system, &spheres);
     for &body in &system.bodies {
         let Ok((position, orientation, radius, surface, body_shells, atmosphere)) =
             bodies.get(body)
@@ -198,10 +210,29 @@ pub fn extract_frame(
         let lights = lights
             .iter()
             .map(|light| {
-                let uniform = LightUniform {
+                let target = Occluder {
+                    centre: position.0,
+                    radius: top_radius,
+                };
+                let relative = |o: Occluder| {
+                    (o.centre - camera.position)
+                        .as_vec3()
+                        .extend(o.radius as f32)
+                        .to_array()
+                };
+                let eclipse = eclipse_candidates(light, target, &occluders, &spheres);
+                let mut uniform = LightUniform {
                     to_light: light.to_light.as_vec3().extend(0.0).to_array(),
                     irradiance: light.irradiance.extend(0.0).to_array(),
+                    star: [0.0; 4],
+                    occluders: [[0.0; 4]; MAX_OCCLUDERS],
                 };
+                if let Some((star, candidates)) = eclipse {
+                    uniform.star = relative(star);
+                    for (slot, occluder) in uniform.occluders.iter_mut().zip(candidates) {
+                        *slot = relative(occluder);
+                    }
+                }
                 let find = |colours: Option<&VertexColours>| {
                     colours
                         .and_then(|c| c.lights.iter().find(|l| l.source == light.source).cloned())
@@ -245,24 +276,13 @@ pub fn extract_frame(
         });
     }
     frame.stars.clear();
-    let occluders: Vec<Occluder> = system
-        .bodies
-        .iter()
-        .filter(|body| !system.stars.contains(body))
-        .filter_map(|&body| {
-            let (position, _, radius, ..) = bodies.get(body).ok()?;
-            Some(Occluder {
-                centre: position.0,
-                radius: radius.0,
-            })
-        })
-        .collect();
+    let spheres_in_front: Vec<Occluder> = occluders.iter().map(|(_, o)| *o).collect();
     for &star in &system.stars {
-        let (Ok((position, light)), Ok(radius)) = (stars.get(star), star_radii.get(star)) else {
+        let (Ok((position, light)), Ok((_, radius))) = (stars.get(star), spheres.get(star)) else {
             continue;
         };
         let centre = (position.0 - camera.position).as_vec3();
-        let seen = visible_fraction(camera.position, position.0, radius.0, &occluders);
+        let seen = visible_fraction(camera.position, position.0, radius.0, &spheres_in_front);
         frame.stars.push(StarDraw {
             centre_radius: centre.extend(radius.0 as f32).to_array(),
             // Compressed orbits bring the star closer than its light says,
