@@ -6,7 +6,9 @@
 //!
 //! `cargo bench -p orrery-systems --bench atmosphere`
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod support;
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
@@ -15,28 +17,11 @@ use orrery_systems::atmosphere::{
     Atmosphere, InstructionSet, MultipleScatteringTable, OpticalDepthTable, Scattering,
     TableLayout, scatter_all_orders_many, scatter_many, scatter_reference,
 };
+use support::{body_vertices, seconds_per_call};
 
 const LAYOUTS: [TableLayout; 2] = [TableLayout::Horizon, TableLayout::Uniform];
 const SIZES: [usize; 2] = [128, 256];
 const SAMPLES: [u32; 4] = [3, 4, 8, 16];
-
-/// Vertices of a sky shell and a ground sphere, 20,481 each (about the
-/// default mesh of one body), spread evenly on a Fibonacci spiral.
-fn body_vertices(atmosphere: &Atmosphere) -> Vec<Vec3> {
-    let n = 20_481;
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    [atmosphere.top_radius, atmosphere.planet_radius]
-        .into_iter()
-        .flat_map(|radius| {
-            (0..n).map(move |i| {
-                let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-                let s = (1.0 - z * z).sqrt();
-                let phi = golden * i as f32;
-                Vec3::new(s * phi.cos(), s * phi.sin(), z) * radius
-            })
-        })
-        .collect()
-}
 
 /// A camera in orbit, three planet radii out, with the sun 45 degrees off.
 fn orbit(atmosphere: &Atmosphere) -> (Vec3, Vec3) {
@@ -123,22 +108,6 @@ fn bench(c: &mut Criterion) {
     c.bench_function("reference_per_vertex", |b| {
         b.iter(|| scatter_reference(&earth, camera, vertices[20_481], to_light))
     });
-}
-
-/// Seconds per call of `f`, the best of several runs of at least 0.2 s.
-fn seconds_per_call(mut f: impl FnMut()) -> f64 {
-    f();
-    (0..5)
-        .map(|_| {
-            let start = Instant::now();
-            let mut calls = 0;
-            while start.elapsed() < Duration::from_millis(200) {
-                f();
-                calls += 1;
-            }
-            start.elapsed().as_secs_f64() / calls as f64
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 fn print_summary() {

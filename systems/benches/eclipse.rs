@@ -6,7 +6,9 @@
 //!
 //! `cargo bench -p orrery-systems --bench eclipse`
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod support;
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use glam::{DVec3, Vec3};
@@ -15,24 +17,7 @@ use orrery_systems::atmosphere::{
     scatter_all_orders_many, scatter_eclipsed_many, scatter_many,
 };
 use orrery_systems::eclipse::Occluder;
-
-/// Vertices of a sky shell and a ground sphere, 20,481 each, on a
-/// Fibonacci spiral.
-fn body_vertices(atmosphere: &Atmosphere) -> Vec<Vec3> {
-    let n = 20_481;
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    [atmosphere.top_radius, atmosphere.planet_radius]
-        .into_iter()
-        .flat_map(|radius| {
-            (0..n).map(move |i| {
-                let z = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-                let s = (1.0 - z * z).sqrt();
-                let phi = golden * i as f32;
-                Vec3::new(s * phi.cos(), s * phi.sin(), z) * radius
-            })
-        })
-        .collect()
-}
+use support::{body_vertices, seconds_per_call};
 
 /// The camera three radii out, the Sun 45 degrees off it, and the Moon
 /// between them with its penumbra's edge across the middle of the disc.
@@ -103,22 +88,6 @@ fn bench(c: &mut Criterion) {
         }
         group.finish();
     }
-}
-
-/// Seconds per call of `f`, the best of several runs of at least 0.2 s.
-fn seconds_per_call(mut f: impl FnMut()) -> f64 {
-    f();
-    (0..5)
-        .map(|_| {
-            let start = Instant::now();
-            let mut calls = 0u32;
-            while start.elapsed() < Duration::from_millis(200) {
-                f();
-                calls += 1;
-            }
-            start.elapsed().as_secs_f64() / f64::from(calls)
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 fn print_summary() {
