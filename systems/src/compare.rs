@@ -5,20 +5,22 @@
 //! (or an edited variant of one) and a camera placed by the same rule: the
 //! same altitude, the same view direction relative to the local horizon and
 //! the light, and the same elevation of the light. What differs on screen is
-//! then the atmosphere alone.
+//! then the atmosphere alone. A view file can place them instead: the same
+//! place on each body at the same moment, such as an eclipse beside the
+//! same moment without the Moon.
 
 use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use bevy_ecs::prelude::*;
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 
 use crate::atmosphere::{
     Atmosphere, AtmosphereError, MultipleScatteringTable, Scattering, scatter_all_orders_reference,
     scatter_reference,
 };
-use crate::body::{Light, Orientation, SUN_AT_1_AU_UNITS, WorldPosition};
+use crate::body::{Light, Orientation, SUN_AT_1_AU_UNITS, Spin, WorldPosition};
 use crate::camera::{Camera, CameraRig, DRAG_RAD_PER_PX, Viewport, ZOOM_PER_STEP};
 use crate::clock::Clock;
 use crate::colours::{VertexColours, visible_vertex_indices};
@@ -29,7 +31,7 @@ use crate::scene::Scene;
 use crate::simulation::{Simulation, UnknownBody};
 use crate::system::SolarSystem;
 use crate::tables::{Orders, ScatterSettings};
-use crate::view::{CameraSpec, LightSpec, ViewError, ViewSpec};
+use crate::view::{CameraSpec, LightSpec, ViewError, ViewSpec, selected_light_direction};
 
 /// The most viewports compare mode splits the window into.
 pub const MAX_VIEWPORTS: usize = 4;
@@ -147,6 +149,9 @@ pub enum CompareError {
         left_out: String,
         problem: LeftOutProblem,
     },
+    /// A view to place the viewports by has its camera at a fixed world
+    /// position, which is on no viewport's body.
+    AbsoluteCamera,
 }
 
 impl fmt::Display for CompareError {
@@ -184,6 +189,11 @@ impl fmt::Display for CompareError {
                     }
                 }
             }
+            CompareError::AbsoluteCamera => write!(
+                f,
+                "compare mode places each camera on its viewport's body, and the view's camera \
+                 is at a fixed world position (`Absolute`); use a `Body` camera"
+            ),
         }
     }
 }
@@ -203,6 +213,10 @@ pub struct CompareViewport {
     /// The body's own atmosphere, as the scene gives it, for a variant to
     /// return to; `None` for an airless body.
     own_atmosphere: Option<Atmosphere>,
+    /// The body's spin as the scene gives it, which placing under the
+    /// light turns and a view's time of day needs again; `None` for a body
+    /// that does not spin.
+    own_spin: Option<Spin>,
 }
 
 impl CompareViewport {
@@ -304,6 +318,9 @@ const MAX_DRAG_PITCH_DEG: f64 = 88.8;
 pub struct Comparison {
     pub same_view: SameView,
     pub viewports: Vec<CompareViewport>,
+    /// The view the viewports were placed by, if the shared view's latitude
+    /// and light elevation have not placed them since.
+    placed_by: Option<ViewSpec>,
 }
 
 impl Comparison {
@@ -311,6 +328,32 @@ impl Comparison {
     /// Refuses unknown bodies, invalid variants and conditions a body cannot
     /// meet (a light that never reaches the elevation at that latitude).
     pub fn new(
+        scene: &Scene,
+        choices: &[ViewportChoice],
+        same_view: SameView,
+        subdivisions: u32,
+    ) -> Result<Self, CompareError> {
+        let mut comparison = Self::unplaced(scene, choices, same_view, subdivisions)?;
+        comparison.place(0.0)?;
+        Ok(comparison)
+    }
+
+    /// Builds up to [`MAX_VIEWPORTS`] viewports of `scene` placed by `view`
+    /// (see [`Comparison::place_view`]). Refuses what [`Comparison::new`]
+    /// refuses and a view a viewport cannot meet.
+    pub fn with_view(
+        scene: &Scene,
+        choices: &[ViewportChoice],
+        view: &ViewSpec,
+        subdivisions: u32,
+    ) -> Result<Self, CompareError> {
+        let mut comparison = Self::unplaced(scene, choices, SameView::default(), subdivisions)?;
+        comparison.place_view(view)?;
+        Ok(comparison)
+    }
+
+    /// The viewports as their scenes leave them, before any placing.
+    fn unplaced(
         scene: &Scene,
         choices: &[ViewportChoice],
         same_view: SameView,
@@ -330,6 +373,7 @@ impl Comparison {
                 let body = sim.body_named(&choice.body)?;
                 let mut viewport = CompareViewport {
                     own_atmosphere: sim.world.get::<Atmosphere>(body).copied(),
+                    own_spin: sim.world.get::<Spin>(body).copied(),
                     choice: ViewportChoice {
                         left_out: choice.left_out.clone(),
                         ..ViewportChoice::of(&choice.body)
@@ -341,18 +385,18 @@ impl Comparison {
                 Ok(viewport)
             })
             .collect::<Result<Vec<_>, CompareError>>()?;
-        let mut comparison = Self {
+        Ok(Self {
             same_view,
             viewports,
-        };
-        comparison.place(0.0)?;
-        Ok(comparison)
+            placed_by: None,
+        })
     }
 
     /// Puts every viewport's camera and clock where the shared view says, at
     /// simulated time `time_s`.
     pub fn place(&mut self, time_s: f64) -> Result<(), CompareError> {
         let same = self.same_view;
+        self.placed_by = None;
         for viewport in &mut self.viewports {
             let view = ViewSpec {
                 focus: viewport.choice.body.clone(),
@@ -387,6 +431,65 @@ impl Comparison {
         Ok(())
     }
 
+    /// Puts every viewport's clock, light and camera where `view` says, each
+    /// on its own body (the view's focus names none of them), and makes the
+    /// shared view the view's, so that drags, the wheel and the controls go
+    /// on from there. Every viewport gets the view's exposure, so that
+    /// their brightness compares honestly. Refuses a view with an absolute
+    /// camera, and one a viewport cannot meet; then the viewports are as
+    /// the refusal left them, to be placed again.
+    pub fn place_view(&mut self, view: &ViewSpec) -> Result<(), CompareError> {
+        let CameraSpec::Body {
+            altitude_m,
+            latitude_deg,
+            pitch_deg,
+            ..
+        } = view.camera
+        else {
+            return Err(CompareError::AbsoluteCamera);
+        };
+        for viewport in &mut self.viewports {
+            let body = viewport.sim.body_named(&viewport.choice.body)?;
+            // The view's time of day is the scene's spin at its time, not
+            // one turned for an earlier placement.
+            if let Some(spin) = viewport.own_spin {
+                viewport.sim.world.entity_mut(body).insert(spin);
+            }
+            let own = ViewSpec {
+                focus: viewport.choice.body.clone(),
+                ..view.clone()
+            };
+            own.apply(&mut viewport.sim)
+                .map_err(|error| CompareError::View {
+                    body: viewport.choice.body.clone(),
+                    error,
+                })?;
+        }
+        let (heading_deg, sun_elevation_deg) = self
+            .viewports
+            .first()
+            .and_then(|v| bearing_from_light(&v.sim))
+            .unwrap_or((0.0, 0.0));
+        self.same_view = SameView {
+            altitude_m,
+            latitude_deg,
+            heading_deg,
+            pitch_deg,
+            sun_elevation_deg,
+            fov_deg: view.fov_deg,
+            exposure: view.exposure,
+            exposure_per_light: false,
+        };
+        self.placed_by = Some(view.clone());
+        Ok(())
+    }
+
+    /// The view the viewports were placed by, unless the shared view's
+    /// latitude or light elevation has placed them since.
+    pub fn placed_by(&self) -> Option<&ViewSpec> {
+        self.placed_by.as_ref()
+    }
+
     /// Sets the conditions every viewport shares, live. A new latitude or
     /// light elevation places every viewport again; anything else only
     /// moves the cameras, which is cheap enough for every frame of a drag.
@@ -403,12 +506,22 @@ impl Comparison {
             .viewports
             .first()
             .map_or(0.0, |v| v.sim.world.resource::<Clock>().time_s);
+        let old_view = self.placed_by.take();
         self.same_view = same;
         let placed = self.place(time_s);
         if placed.is_err() {
-            self.same_view = old;
-            // The old conditions were met before, so they are met again.
-            self.place(time_s)?;
+            // The old placement was met before, so it is met again; after a
+            // view, the drags since then carry over as move_cameras does.
+            match &old_view {
+                Some(view) => {
+                    self.place_view(view)?;
+                    self.move_cameras(old);
+                }
+                None => {
+                    self.same_view = old;
+                    self.place(time_s)?;
+                }
+            }
         }
         placed
     }
@@ -422,8 +535,7 @@ impl Comparison {
         }
         let drag_deg = (drag_px.as_dvec2() * DRAG_RAD_PER_PX).map(f64::to_degrees);
         let mut same = self.same_view;
-        // Kept in (-180, 180], the range of the compare panel's slider.
-        same.heading_deg = 180.0 - (180.0 - (same.heading_deg + drag_deg.x)).rem_euclid(360.0);
+        same.heading_deg = wrap_deg(same.heading_deg + drag_deg.x);
         same.pitch_deg =
             (same.pitch_deg + drag_deg.y).clamp(-MAX_DRAG_PITCH_DEG, MAX_DRAG_PITCH_DEG);
         self.move_cameras(same);
@@ -476,6 +588,35 @@ impl Comparison {
             viewport.sim.update(real_delta_s);
         }
     }
+}
+
+/// `angle_deg` in (-180, 180], the range of the compare panel's heading
+/// slider.
+fn wrap_deg(angle_deg: f64) -> f64 {
+    180.0 - (180.0 - angle_deg).rem_euclid(360.0)
+}
+
+/// The camera's heading from the light's azimuth and the light's elevation
+/// above the horizon, degrees, for a camera on its body; `None` for any
+/// other camera.
+fn bearing_from_light(sim: &Simulation) -> Option<(f64, f64)> {
+    let world = &sim.world;
+    let CameraRig::Body(view) = *world.resource::<CameraRig>() else {
+        return None;
+    };
+    let centre = world.get::<WorldPosition>(view.body)?.0;
+    let pole = world.get::<Orientation>(view.body)?.0 * DVec3::Y;
+    let up = (world.resource::<Camera>().position - centre).normalize_or(DVec3::Y);
+    // The rig's heading is from the north of a frame that shares the
+    // body's pole, whichever frame it is.
+    let north = (pole - up * pole.dot(up)).normalize_or(DVec3::Z);
+    let east = north.cross(up);
+    let to_light = selected_light_direction(world, view.body).ok()?;
+    let light_azimuth_rad = to_light.dot(east).atan2(to_light.dot(north));
+    Some((
+        wrap_deg((view.heading_rad - light_azimuth_rad).to_degrees()),
+        to_light.dot(up).clamp(-1.0, 1.0).asin().to_degrees(),
+    ))
 }
 
 /// `scene` without the bodies `choice` leaves out. Refuses names the scene

@@ -13,14 +13,17 @@ use orrery_systems::atmosphere::{
 use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::{Camera, CameraRig, look_rotation};
 use orrery_systems::camera::{DRAG_RAD_PER_PX, Viewport};
+use orrery_systems::clock::Clock;
 use orrery_systems::compare::{
     CompareError, CompareViewport, Comparison, LeftOutProblem, ReferenceJob, SameView,
     ViewportChoice,
 };
 use orrery_systems::light::LightSelection;
 use orrery_systems::scene::Scene;
+use orrery_systems::simulation::Simulation;
 use orrery_systems::tables::Orders;
 use orrery_systems::timings::Timings;
+use orrery_systems::view::{CameraSpec, ViewSpec};
 
 fn scene() -> Scene {
     Scene::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/solar_system.ron"))
@@ -633,4 +636,190 @@ fn leaving_out_what_cannot_be_left_out_says_why() {
     let mut sim = comparison.viewports.into_iter().next().unwrap().sim;
     assert!(sim.body_named("Saturn").is_err() && sim.body_named("Titan").is_err());
     assert!(sim.body_named("Moon").is_ok());
+}
+
+fn eclipse_view() -> ViewSpec {
+    let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets");
+    ViewSpec::load(&assets.join("views/earth_total_eclipse.ron")).unwrap()
+}
+
+/// The camera's position relative to the centre of its viewport's Earth,
+/// metres.
+fn camera_from_earth(sim: &mut Simulation) -> DVec3 {
+    let earth = sim.body_named("Earth").unwrap();
+    let centre = sim.world.get::<WorldPosition>(earth).unwrap().0;
+    sim.world.resource::<Camera>().position - centre
+}
+
+/// Sunlight reaching the Earth's ground at the vertex nearest the camera,
+/// in a viewport's frame data, summed over the channels.
+fn earth_sunlight_below_camera(viewport: &CompareViewport) -> f32 {
+    let world = &viewport.sim.world;
+    let earth = viewport
+        .sim
+        .frame()
+        .bodies
+        .iter()
+        .find(|b| world.get::<Name>(b.body).map(|n| n.as_str()) == Some("Earth"))
+        .expect("the Earth drawn");
+    // The model matrix puts the camera at the origin.
+    let camera_from_body = glam::Mat4::from_cols_array_2d(&earth.uniform.model);
+    let nearest = (0..earth.ground.positions.len())
+        .min_by(|&a, &b| {
+            let distance = |i: usize| {
+                camera_from_body
+                    .transform_point3(earth.ground.positions[i])
+                    .length()
+            };
+            distance(a).total_cmp(&distance(b))
+        })
+        .unwrap();
+    let sunlight = earth.lights[0].ground_sunlight[nearest];
+    sunlight.x + sunlight.y + sunlight.z
+}
+
+#[test]
+fn a_view_places_each_viewport_at_its_moment_and_place_even_without_the_moon() {
+    let scene = scene();
+    let view = eclipse_view();
+    // Placed at sunset first, as compare mode opens, which turns each
+    // Earth: the view must not inherit that turn.
+    let mut comparison = Comparison::new(
+        &scene,
+        &[choice("Earth"), choice("Earth").without(&["Moon"])],
+        SameView::default(),
+        // Vertices a few hundred kilometres apart, so that the one nearest
+        // the camera is well inside the Moon's penumbra.
+        4,
+    )
+    .unwrap();
+    comparison.place_view(&view).unwrap();
+    // The reference: the view applied to the whole scene, as the window
+    // applies it.
+    let mut reference = Simulation::new(&scene, 1);
+    view.apply(&mut reference).unwrap();
+    let expected = camera_from_earth(&mut reference);
+    for viewport in &mut comparison.viewports {
+        let sim = &mut viewport.sim;
+        assert_eq!(sim.world.resource::<Clock>().time_s, view.time_s);
+        let found = camera_from_earth(sim);
+        assert!((found - expected).length() < 1e-3, "{found} vs {expected}");
+        let camera = *sim.world.resource::<Camera>();
+        assert_eq!(camera.exposure, view.exposure);
+        assert_close(camera.fov_y_rad.to_degrees(), view.fov_deg, 1e-9, "fov");
+    }
+    let [full, without] = &mut comparison.viewports[..] else {
+        panic!()
+    };
+    // The view faces the horizon, away from the Sun and the Moon before it.
+    assert!(full.sim.body_named("Moon").is_ok());
+    assert!(
+        !drawn(without).iter().any(|n| n == "Moon"),
+        "{:?}",
+        drawn(without)
+    );
+    // The Moon's shadow on the ground below: well under the sunlight of the
+    // same moment without the Moon.
+    let eclipsed = earth_sunlight_below_camera(full);
+    let daylight = earth_sunlight_below_camera(without);
+    assert!(eclipsed < 0.2 * daylight, "{eclipsed} vs {daylight}");
+}
+
+#[test]
+fn after_a_view_drags_and_controls_go_on_from_it_until_the_light_elevation_changes() {
+    let view = eclipse_view();
+    let CameraSpec::Body {
+        latitude_deg,
+        pitch_deg,
+        altitude_m,
+        ..
+    } = view.camera
+    else {
+        panic!()
+    };
+    let mut comparison = Comparison::with_view(
+        &scene(),
+        &[choice("Earth"), choice("Earth").without(&["Moon"])],
+        &view,
+        1,
+    )
+    .unwrap();
+    let same = comparison.same_view;
+    assert_eq!(
+        (
+            same.altitude_m,
+            same.latitude_deg,
+            same.pitch_deg,
+            same.fov_deg
+        ),
+        (altitude_m, latitude_deg, pitch_deg, view.fov_deg)
+    );
+    assert_eq!(
+        (same.exposure, same.exposure_per_light),
+        (view.exposure, false)
+    );
+    // The shared heading and light elevation are the camera's, measured
+    // from the light.
+    let placed = relative(&comparison.viewports[0]);
+    assert_close(same.heading_deg, placed.heading_deg, 1e-6, "heading");
+    assert_close(
+        same.sun_elevation_deg,
+        placed.light_elevation_deg,
+        1e-6,
+        "elevation",
+    );
+    assert_eq!(comparison.placed_by(), Some(&view));
+
+    comparison.turn(Vec2::new(40.0, 0.0));
+    comparison.zoom(-2.0);
+    let mut brighter = comparison.same_view;
+    brighter.exposure = 30.0;
+    comparison.set_same_view(brighter).unwrap();
+    comparison.update(0.0, &[]);
+    let turn_deg = (40.0 * DRAG_RAD_PER_PX).to_degrees();
+    for viewport in &comparison.viewports {
+        let moved = relative(viewport);
+        assert_close(
+            moved.heading_deg,
+            placed.heading_deg + turn_deg,
+            1e-6,
+            "heading",
+        );
+        assert_close(moved.pitch_deg, pitch_deg, 1e-6, "pitch");
+        assert!(moved.altitude_m > altitude_m, "{moved:?}");
+        let world = &viewport.sim.world;
+        assert_eq!(world.resource::<Clock>().time_s, view.time_s);
+        assert_eq!(world.resource::<Camera>().exposure, 30.0);
+    }
+    assert_eq!(comparison.placed_by(), Some(&view));
+
+    // A new light elevation is the shared rule's, at the view's moment.
+    let mut evening = comparison.same_view;
+    evening.sun_elevation_deg = 3.0;
+    comparison.set_same_view(evening).unwrap();
+    comparison.update(0.0, &[]);
+    assert_eq!(comparison.placed_by(), None);
+    for viewport in &comparison.viewports {
+        let world = &viewport.sim.world;
+        assert_eq!(world.resource::<Clock>().time_s, view.time_s);
+        assert_close(
+            relative(viewport).light_elevation_deg,
+            3.0,
+            1e-6,
+            "elevation",
+        );
+    }
+}
+
+#[test]
+fn a_view_from_a_fixed_world_position_is_refused() {
+    let view = ViewSpec {
+        camera: CameraSpec::Absolute {
+            position_m: [0.0, 0.0, 1e12],
+            look_at_m: [0.0; 3],
+        },
+        ..eclipse_view()
+    };
+    let refused = Comparison::with_view(&scene(), &[choice("Earth")], &view, 1).err();
+    assert_eq!(refused, Some(CompareError::AbsoluteCamera));
 }
