@@ -48,14 +48,25 @@ pub struct WindowOptions {
     pub view: Option<PathBuf>,
     /// Close after this many frames.
     pub frames: Option<u64>,
-    /// Open in compare mode with a viewport for each of these bodies, as
-    /// named on the command line (1 to [`MAX_VIEWPORTS`]).
-    pub compare: Option<Vec<String>>,
+    /// Open in compare mode with these viewports (1 to [`MAX_VIEWPORTS`]).
+    pub compare: Option<Vec<CompareEntry>>,
     /// Save the last frame drawn to this PNG; only with `frames`.
     pub screenshot: Option<PathBuf>,
     /// The orders of scattering drawn, in the main view and in every
     /// compare viewport.
     pub orders: Option<Orders>,
+    /// Tone-map exposure instead of the view's or compare mode's, > 0.
+    pub exposure: Option<f32>,
+}
+
+/// One `--compare` viewport, its names as written on the command line;
+/// whether the scene has them is for the scene to say.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CompareEntry {
+    /// The body the viewport stands on.
+    pub body: String,
+    /// The bodies its world is built without.
+    pub without: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -148,16 +159,21 @@ pub fn usage() -> String {
 Orrery: a small solar system whose bodies have physically based atmospheres.
 
 Usage:
-  orrery [--scene FILE.ron] [--view FILE.ron] [--compare BODY,BODY,...] [--orders single|all] [--frames N [--screenshot FILE.png]]
+  orrery [--scene FILE.ron] [--view FILE.ron] [--compare VIEWPORT,VIEWPORT,...] [--orders single|all] [--exposure K] [--frames N [--screenshot FILE.png]]
       Open the window, on the scene (default: the built-in solar system) seen
       from the view (default: the Earth from orbit, as in
       assets/views/earth_orbit.ron). With --compare, open in compare mode:
-      the view split into one viewport per body (1 to {max_viewports}), all at
-      sunset from 2 m up. --orders draws light scattered once (single) or
-      every order of it and the sky's light on the ground (all, the default),
-      in the view and every compare viewport. With --frames, close after N
-      frames; with --screenshot as well, save the last frame, UI included,
-      as a PNG. Press F1 in the window for the controls.
+      the view split into viewports (1 to {max_viewports}), each BODY, or
+      BODY without BODY[+BODY...] for a world built without those bodies
+      (e.g. \"Earth,Earth without Moon\"), all at sunset from 2 m up, or,
+      with --view as well, each at that view's time and place on its own
+      body, with the view's exposure. --exposure K replaces the view's
+      exposure (and compare mode's), the k of the tone map 1 - exp(-k L).
+      --orders draws light scattered once (single) or every order of it and
+      the sky's light on the ground (all, the default), in the view and
+      every compare viewport. With --frames, close after N frames; with
+      --screenshot as well, save the last frame, UI included, as a PNG.
+      Press F1 in the window for the controls.
 
   orrery table --preset earth|oneil-2004|mars-like|venus-like|titan-like [--layout horizon|uniform] [--size WxH] --out FILE.png
       Build an optical-depth lookup table and write its four channels side by
@@ -238,13 +254,18 @@ fn parse_window(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
                 &flag,
                 count(&flag, &args.value(&flag)?)?,
             )?,
-            "--compare" => set(&mut options.compare, &flag, body_list(&args.value(&flag)?)?)?,
+            "--compare" => set(
+                &mut options.compare,
+                &flag,
+                compare_entries(&args.value(&flag)?)?,
+            )?,
             "--screenshot" => set(&mut options.screenshot, &flag, args.value_os(&flag)?.into())?,
             "--orders" => set(
                 &mut options.orders,
                 &flag,
                 orders_named(&args.value(&flag)?)?,
             )?,
+            "--exposure" => set(&mut options.exposure, &flag, exposure(&args.value(&flag)?)?)?,
             "--help" | "-h" => return Ok(Command::Help),
             other => return Err(invalid(format!("unknown option `{other}`"))),
         }
@@ -386,6 +407,19 @@ fn time_s(flag: &str, value: &str) -> Result<f64, ParseError> {
         })
 }
 
+/// The value of `--exposure`: a positive number.
+fn exposure(value: &str) -> Result<f32, ParseError> {
+    value
+        .parse::<f32>()
+        .ok()
+        .filter(|k| k.is_finite() && *k > 0.0)
+        .ok_or_else(|| {
+            invalid(format!(
+                "`--exposure` expects a number above 0, e.g. 4, got `{value}`"
+            ))
+        })
+}
+
 /// The arguments after the subcommand, read as flags each followed by its value.
 struct Args<I>(I);
 
@@ -443,11 +477,11 @@ fn count<T: FromStr + PartialOrd + From<u8>>(flag: &str, value: &str) -> Result<
         })
 }
 
-/// The value of `--compare`: 1 to [`MAX_VIEWPORTS`] body names separated
-/// by commas. Whether the scene has them is for the scene to say.
-fn body_list(value: &str) -> Result<Vec<String>, ParseError> {
-    let names: Vec<String> = value.split(',').map(|n| n.trim().to_owned()).collect();
-    if names.iter().any(String::is_empty) {
+/// The value of `--compare`: 1 to [`MAX_VIEWPORTS`] viewports separated by
+/// commas, each `BODY` or `BODY without BODY[+BODY...]`.
+fn compare_entries(value: &str) -> Result<Vec<CompareEntry>, ParseError> {
+    let names: Vec<&str> = value.split(',').map(str::trim).collect();
+    if names.iter().any(|n| n.is_empty()) {
         return Err(invalid(format!(
             "`--compare` expects body names separated by commas, e.g. Earth,Mars,Titan, got `{value}`"
         )));
@@ -458,7 +492,30 @@ fn body_list(value: &str) -> Result<Vec<String>, ParseError> {
             names.len()
         )));
     }
-    Ok(names)
+    names.into_iter().map(compare_entry).collect()
+}
+
+/// One viewport of `--compare`: `BODY` or `BODY without BODY[+BODY...]`,
+/// names of any number of words.
+fn compare_entry(entry: &str) -> Result<CompareEntry, ParseError> {
+    let words: Vec<&str> = entry.split_whitespace().collect();
+    let mut parts = words.split(|w| w.eq_ignore_ascii_case("without"));
+    let body = parts.next().unwrap_or_default().join(" ");
+    let without: Vec<String> = match parts.next() {
+        Some(rest) => rest
+            .join(" ")
+            .split('+')
+            .map(|n| n.trim().to_owned())
+            .collect(),
+        None => Vec::new(),
+    };
+    if body.is_empty() || without.iter().any(String::is_empty) || parts.next().is_some() {
+        return Err(invalid(format!(
+            "`--compare` expects each viewport as BODY or BODY without BODY[+BODY...], \
+             e.g. `Earth,Earth without Moon`, got `{entry}`"
+        )));
+    }
+    Ok(CompareEntry { body, without })
 }
 
 fn preset_named(name: &str) -> Result<Preset, ParseError> {
@@ -547,6 +604,72 @@ mod tests {
         assert_eq!(parse_strs(&["--frames", "3", "-h"]), Ok(Command::Help));
     }
 
+    fn entry(body: &str, without: &[&str]) -> CompareEntry {
+        CompareEntry {
+            body: body.to_owned(),
+            without: without.iter().map(|&b| b.to_owned()).collect(),
+        }
+    }
+
+    #[test]
+    fn compare_entries_may_leave_bodies_out() {
+        let compare = |value: &str| match parse_strs(&["--compare", value]) {
+            Ok(Command::Window(options)) => options.compare.unwrap(),
+            other => panic!("{value}: {other:?}"),
+        };
+        assert_eq!(
+            compare("Earth,Earth without Moon"),
+            [entry("Earth", &[]), entry("Earth", &["Moon"])]
+        );
+        assert_eq!(
+            compare(" Earth  WITHOUT  Saturn + Titan ,Mars without Phobos+Deimos"),
+            [
+                entry("Earth", &["Saturn", "Titan"]),
+                entry("Mars", &["Phobos", "Deimos"])
+            ]
+        );
+        // Names of several words, on either side.
+        assert_eq!(
+            compare("New Earth without Big Moon+Sun"),
+            [entry("New Earth", &["Big Moon", "Sun"])]
+        );
+    }
+
+    #[test]
+    fn exposure_flag() {
+        assert_eq!(
+            parse_strs(&["--exposure", "4.5"]),
+            Ok(Command::Window(WindowOptions {
+                exposure: Some(4.5),
+                ..WindowOptions::default()
+            }))
+        );
+        for bad in ["0", "-2", "bright", "inf", "NaN"] {
+            let message = error_of(&["--exposure", bad]);
+            assert!(message.contains(&format!("got `{bad}`")), "{message}");
+        }
+    }
+
+    #[test]
+    fn bad_compare_entries_say_why() {
+        for bad in [
+            "Earth without",
+            "without Moon",
+            "Earth without Moon+",
+            "Earth without +Moon",
+            "Earth without Moon without Sun",
+            "Earth,without",
+        ] {
+            let message = error_of(&["--compare", bad]);
+            assert!(
+                message.contains("BODY without BODY[+BODY...]") && message.contains("got `"),
+                "{bad}: {message}"
+            );
+        }
+        let message = error_of(&["--compare", "Earth,Earth without Moon+"]);
+        assert!(message.ends_with("got `Earth without Moon+`"), "{message}");
+    }
+
     #[test]
     fn compare_and_screenshot_flags() {
         assert_eq!(
@@ -560,7 +683,11 @@ mod tests {
             ]),
             Ok(Command::Window(WindowOptions {
                 frames: Some(10),
-                compare: Some(vec!["Earth".into(), "Mars".into(), "Titan".into()]),
+                compare: Some(vec![
+                    entry("Earth", &[]),
+                    entry("Mars", &[]),
+                    entry("Titan", &[])
+                ]),
                 screenshot: Some(PathBuf::from("shot.png")),
                 ..WindowOptions::default()
             }))
@@ -569,7 +696,7 @@ mod tests {
         assert_eq!(
             one,
             Ok(Command::Window(WindowOptions {
-                compare: Some(vec!["Moon".into()]),
+                compare: Some(vec![entry("Moon", &[])]),
                 ..WindowOptions::default()
             }))
         );
@@ -601,7 +728,7 @@ mod tests {
         assert_eq!(
             parse_strs(&["--orders", "single", "--compare", "Earth"]),
             Ok(Command::Window(WindowOptions {
-                compare: Some(vec!["Earth".into()]),
+                compare: Some(vec![entry("Earth", &[])]),
                 orders: Some(Orders::Single),
                 ..WindowOptions::default()
             }))

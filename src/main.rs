@@ -17,13 +17,16 @@ use orrery::ui::table_image;
 use orrery::ui::{self, AppInfo};
 use orrery::window::{self, AppError};
 use orrery_systems::atmosphere::OpticalDepthTable;
+use orrery_systems::compare::ViewportChoice;
 use orrery_systems::eclipse::{EclipseEvent, Ephemeris, SEARCH_SPAN_S, find_eclipses};
 use orrery_systems::scene::{Scene, SceneError};
 use orrery_systems::simulation::Simulation;
 use orrery_systems::tables::{Orders, ScatterSettings};
 use orrery_systems::view::ViewSpec;
 
-use cli::{Command, EclipseOptions, ParseError, RenderOptions, TableOptions, WindowOptions};
+use cli::{
+    Command, CompareEntry, EclipseOptions, ParseError, RenderOptions, TableOptions, WindowOptions,
+};
 
 /// How a run can fail; the two kinds exit differently so that scripts can
 /// tell a mistyped command from a full disk.
@@ -200,11 +203,14 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         None => Scene::parse(DEFAULT_SCENE.0, DEFAULT_SCENE.1),
     }
     .map_err(file_error)?;
-    let view = match &options.view {
+    let mut view = match &options.view {
         Some(path) => ViewSpec::load(path),
         None => ViewSpec::parse(DEFAULT_VIEW.0, DEFAULT_VIEW.1),
     }
     .map_err(file_error)?;
+    if let Some(exposure) = options.exposure {
+        view.exposure = exposure;
+    }
     let orders = options.orders.unwrap_or_default();
     let mut sim = Simulation::with_default_meshes(&scene);
     sim.world.resource_mut::<ScatterSettings>().orders = orders;
@@ -214,9 +220,17 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         frames: options.frames,
         screenshot: options.screenshot.clone(),
     };
-    if let Some(bodies) = &options.compare {
-        sim.world
-            .insert_resource(compare_mode(&scene, bodies, orders)?);
+    if let Some(entries) = &options.compare {
+        // Only a view asked for places compare mode; the default one is the
+        // main view's alone.
+        let placed_by = options.view.as_ref().map(|_| &view);
+        sim.world.insert_resource(compare_mode(
+            &scene,
+            entries,
+            orders,
+            options.exposure,
+            placed_by,
+        )?);
     }
     sim.world.insert_resource(LoadedScene(scene));
     sim.world.insert_resource(AppInfo {
@@ -233,38 +247,56 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
     })
 }
 
-/// Compare mode open on `bodies`, each drawing `orders`, under the default
-/// same view; each name is the scene's own spelling of it, whatever its
-/// case on the command line.
-fn compare_mode(scene: &Scene, bodies: &[String], orders: Orders) -> Result<CompareState, Failure> {
-    let names = bodies
+/// Compare mode open on `entries`, each drawing `orders`, placed by `view`
+/// or under the default same view with `exposure` if given; each name is the scene's own spelling
+/// of it, whatever its case on the command line.
+fn compare_mode(
+    scene: &Scene,
+    entries: &[CompareEntry],
+    orders: Orders,
+    exposure: Option<f32>,
+    view: Option<&ViewSpec>,
+) -> Result<CompareState, Failure> {
+    let named = |wanted: &str, stars: bool| {
+        scene
+            .bodies
+            .iter()
+            .find(|b| b.name.eq_ignore_ascii_case(wanted))
+            .map(|b| b.name.as_str())
+            .ok_or_else(|| {
+                let known: Vec<&str> = scene
+                    .bodies
+                    .iter()
+                    .filter(|b| stars || b.star.is_none())
+                    .map(|b| b.name.as_str())
+                    .collect();
+                Failure::Usage(format!(
+                    "`--compare`: the scene has no body named `{wanted}`; it has {}",
+                    known.join(", ")
+                ))
+            })
+    };
+    let choices = entries
         .iter()
-        .map(|wanted| {
-            scene
-                .bodies
+        .map(|entry| {
+            let without = entry
+                .without
                 .iter()
-                .find(|b| b.name.eq_ignore_ascii_case(wanted))
-                .map(|b| b.name.as_str())
-                .ok_or_else(|| {
-                    let known: Vec<&str> = scene
-                        .bodies
-                        .iter()
-                        .filter(|b| b.star.is_none())
-                        .map(|b| b.name.as_str())
-                        .collect();
-                    Failure::Usage(format!(
-                        "`--compare`: the scene has no body named `{wanted}`; it has {}",
-                        known.join(", ")
-                    ))
-                })
+                .map(|name| named(name, true))
+                .collect::<Result<Vec<&str>, Failure>>()?;
+            let choice = ViewportChoice {
+                orders,
+                ..ViewportChoice::of(named(&entry.body, false)?)
+            };
+            Ok(choice.without(&without))
         })
-        .collect::<Result<Vec<&str>, Failure>>()?;
-    let mut state = CompareState::with_bodies(&names);
-    for choice in &mut state.choices {
-        choice.orders = orders;
-    }
+        .collect::<Result<Vec<ViewportChoice>, Failure>>()?;
+    let mut state = CompareState::with_choices(choices);
     state.open = true;
-    state.apply(scene);
+    if let Some(exposure) = exposure {
+        state.same_view.exposure = exposure;
+    }
+    state.apply_at(scene, view);
     match state.error.take() {
         Some(error) => Err(Failure::Usage(format!("`--compare`: {error}"))),
         None => Ok(state),

@@ -168,6 +168,26 @@ fn bad_input_exits_2_and_names_the_problem() {
         (&["--compare", "Sun", "--frames", "1"], "Sun is a star"),
         (&["--compare", "Earth,Mars,Titan,Venus,Moon"], "at most 4"),
         (&["--compare", "Earth,,Mars"], "separated by commas"),
+        (
+            &["--compare", "Earth,Earth without Vulcan"],
+            "no body named `Vulcan`",
+        ),
+        (
+            &["--compare", "Earth without earth"],
+            "Earth without Earth: a viewport cannot leave out the body it stands on",
+        ),
+        (
+            &["--compare", "Mars without Earth"],
+            "Mars without Earth: Moon orbits Earth, so leave Moon out too",
+        ),
+        (
+            &["--compare", "Earth without"],
+            "BODY without BODY[+BODY...]",
+        ),
+        (
+            &["--exposure", "0"],
+            "`--exposure` expects a number above 0",
+        ),
         (&["--screenshot", out], "needs `--frames`"),
         (&["--orders", "every"], "not `every`"),
         (

@@ -15,6 +15,7 @@ pub mod split;
 use bevy_ecs::prelude::*;
 use orrery_systems::compare::{Comparison, SameView, ViewportChoice};
 use orrery_systems::scene::Scene;
+use orrery_systems::view::ViewSpec;
 
 use crate::render::Pipelines;
 use method::{MethodComparison, MethodViews};
@@ -60,9 +61,15 @@ impl CompareState {
     /// Closed, with a viewport for each of `bodies` under the default
     /// view, not yet built.
     pub fn with_bodies(bodies: &[&str]) -> Self {
+        Self::with_choices(bodies.iter().map(|b| ViewportChoice::of(b)).collect())
+    }
+
+    /// Closed, with `choices` for its viewports under the default view, not
+    /// yet built.
+    pub fn with_choices(choices: Vec<ViewportChoice>) -> Self {
         Self {
             open: false,
-            choices: bodies.iter().map(|b| ViewportChoice::of(b)).collect(),
+            choices,
             same_view: SameView::default(),
             editing: None,
             comparison: None,
@@ -73,11 +80,28 @@ impl CompareState {
         }
     }
 
-    /// Builds the viewports from the choices and the shared view; keeps the
+    /// Builds the viewports from the choices and the shared view, or at the
+    /// view the comparison it replaces was placed by, if any; keeps the
     /// previous comparison and says why when that fails.
     pub fn apply(&mut self, scene: &Scene) {
-        match Comparison::new(scene, &self.choices, self.same_view, SUBDIVISIONS) {
+        let view = self
+            .comparison
+            .as_ref()
+            .and_then(|c| c.placed_by().cloned());
+        self.apply_at(scene, view.as_ref());
+    }
+
+    /// Builds the viewports from the choices, placed by `view`, or under
+    /// the shared view for `None`; keeps the previous comparison and says
+    /// why when that fails.
+    pub fn apply_at(&mut self, scene: &Scene, view: Option<&ViewSpec>) {
+        let built = match view {
+            Some(view) => Comparison::with_view(scene, &self.choices, view, SUBDIVISIONS),
+            None => Comparison::new(scene, &self.choices, self.same_view, SUBDIVISIONS),
+        };
+        match built {
             Ok(comparison) => {
+                self.same_view = comparison.same_view;
                 self.comparison = Some(comparison);
                 self.method = None;
                 self.error = None;

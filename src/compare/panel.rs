@@ -233,7 +233,8 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
         if ui
             .button("Same view")
             .on_hover_text(
-                "Build the viewports from these bodies and variants, under the conditions below",
+                "Build the viewports from these bodies and variants, under the conditions below, \
+                 or at the view they were placed by until the light elevation or latitude changes",
             )
             .clicked()
         {
@@ -269,9 +270,12 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
         .as_ref()
         .map_or(state.same_view, |c| c.same_view);
     egui::Grid::new("same view").num_columns(2).show(ui, |ui| {
+        // A view file may place the viewports beyond a slider's range; the
+        // slider shows that value rather than change it.
         let row = |ui: &mut egui::Ui, name: &str, slider: egui::Slider<'_>| {
             let label = ui.label(name);
-            ui.add(slider).labelled_by(label.id);
+            ui.add(slider.clamping(egui::SliderClamping::Edits))
+                .labelled_by(label.id);
             ui.end_row();
         };
         row(
