@@ -13,7 +13,8 @@ use orrery::offscreen::{Headless, Image};
 use orrery::render::{ColourKind, FrameProblem, RenderError};
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, Scattering, scatter};
 use orrery_systems::frame::{
-    BodyDraw, BodyLight, BodyUniform, CameraData, FrameData, LightUniform, ShellMesh, StarDraw,
+    BodyDraw, BodyLight, BodyUniform, CameraData, FrameData, LightUniform, MAX_OCCLUDERS,
+    ShellMesh, StarDraw,
 };
 
 const WIDTH: u32 = 96;
@@ -157,6 +158,9 @@ fn scene(placement: &Placement, revision: u64) -> FrameData {
                 uniform: LightUniform {
                     to_light: to_light.extend(0.0).to_array(),
                     irradiance: [SUN_IRRADIANCE; 4],
+                    // No star's disc: nothing to eclipse.
+                    star: [0.0; 4],
+                    occluders: [[0.0; 4]; MAX_OCCLUDERS],
                 },
                 ground: Arc::new(colours(&ground)),
                 sky: Arc::new(colours(&sky)),

@@ -186,10 +186,10 @@ fn atan2_upper<const N: usize>(y: Lanes<N>, x: Lanes<N>) -> Lanes<N> {
     let den = Lanes::select(steep, y, ax).max(Lanes::splat(1e-30));
     let z = num / den;
     let z2 = z * z;
-    let poly = ((((((z2 * -0.004_054_058 + 0.021_861_229) * z2 - 0.055_909_886) * z2
-        + 0.096_420_044)
+    let poly = ((((((z2 * -0.004_054_058 + 0.021_861_23) * z2 - 0.055_909_886) * z2
+        + 0.096_420_04)
         * z2
-        - 0.139_085_335)
+        - 0.139_085_34)
         * z2
         + 0.199_465_36)
         * z2
