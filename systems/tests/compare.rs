@@ -653,7 +653,11 @@ fn camera_from_earth(sim: &mut Simulation) -> DVec3 {
 
 /// Sunlight reaching the Earth's ground at the vertex nearest the camera,
 /// in a viewport's frame data, summed over the channels.
-fn earth_sunlight_below_camera(viewport: &CompareViewport) -> f32 {
+/// The sky's light on the Earth's ground vertex nearest the camera, summed
+/// over RGB, and the Earth's first light's occluders' radii (metres): what
+/// the frame tells of the eclipse there (the ground's direct sunlight is
+/// eclipsed per pixel, in the shader, from those occluders).
+fn earth_eclipse_below_camera(viewport: &CompareViewport) -> (f32, Vec<f32>) {
     let world = &viewport.sim.world;
     let earth = viewport
         .sim
@@ -674,8 +678,15 @@ fn earth_sunlight_below_camera(viewport: &CompareViewport) -> f32 {
             distance(a).total_cmp(&distance(b))
         })
         .unwrap();
-    let sunlight = earth.lights[0].ground_sunlight[nearest];
-    sunlight.x + sunlight.y + sunlight.z
+    let light = &earth.lights[0];
+    let skylight = light.ground_skylight[nearest];
+    let occluders = light
+        .uniform
+        .occluders
+        .iter()
+        .map(|o| o[3])
+        .filter(|&r| r > 0.0);
+    (skylight.x + skylight.y + skylight.z, occluders.collect())
 }
 
 #[test]
@@ -718,11 +729,14 @@ fn a_view_places_each_viewport_at_its_moment_and_place_even_without_the_moon() {
         "{:?}",
         drawn(without)
     );
-    // The Moon's shadow on the ground below: well under the sunlight of the
-    // same moment without the Moon.
-    let eclipsed = earth_sunlight_below_camera(full);
-    let daylight = earth_sunlight_below_camera(without);
+    // The Moon's shadow on the ground below: the sky's light there well
+    // under that of the same moment without the Moon, and the Moon handed
+    // to the ground's shading as the one occluder.
+    let (eclipsed, moon) = earth_eclipse_below_camera(full);
+    let (daylight, none) = earth_eclipse_below_camera(without);
     assert!(eclipsed < 0.2 * daylight, "{eclipsed} vs {daylight}");
+    assert_eq!(moon, vec![1.7374e6]);
+    assert!(none.is_empty(), "{none:?}");
 }
 
 #[test]
