@@ -29,7 +29,7 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ),
     (
         "Time panel",
-        "pause, rate 1x to 10^6x, step, time of day when landed",
+        "pause, rate 1x to 10^6x, step, time of day when landed; Next eclipse for the focused body",
     ),
     (
         "Light panel",
