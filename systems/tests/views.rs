@@ -175,3 +175,37 @@ fn the_time_of_day_control_turns_the_body_under_the_light() {
         "9 h and 15 h are symmetric about noon"
     );
 }
+
+/// The eclipse views show eclipses: in totality on the ground the Sun's
+/// glow goes out (the frame's share of its disc seen is 0); 20,000 km over
+/// the Moon's shadow the camera is in the penumbra itself, and sees part of
+/// the Sun; and the Moon is handed to the Earth's ground shading as the
+/// body that may hide the Sun. At noon on an ordinary day none is.
+#[test]
+fn the_eclipse_views_are_at_their_eclipses() {
+    let scene = Scene::load(&assets().join("solar_system.ron")).unwrap();
+    let seen = |view_name: &str| {
+        let view = ViewSpec::load(&assets().join("views").join(view_name)).unwrap();
+        let mut sim = Simulation::new(&scene, 2);
+        view.apply(&mut sim).unwrap();
+        sim.update(0.0);
+        let frame = sim.frame();
+        let occluders: Vec<f32> = frame
+            .bodies
+            .iter()
+            .flat_map(|b| b.lights.iter())
+            .flat_map(|l| l.uniform.occluders.iter().map(|o| o[3]))
+            .filter(|&r| r > 0.0)
+            .collect();
+        (frame.stars[0].radiance[3], occluders)
+    };
+    let (in_totality, moon) = seen("earth_total_eclipse.ron");
+    assert_eq!(in_totality, 0.0);
+    assert_eq!(moon, vec![1.7374e6]);
+    let (from_space, moon) = seen("earth_moon_shadow.ron");
+    assert!(from_space > 0.0 && from_space < 1.0, "{from_space}");
+    assert!(moon.contains(&1.7374e6), "{moon:?}");
+    let (at_noon, none) = seen("earth_noon.ron");
+    assert_eq!(at_noon, 1.0);
+    assert!(none.is_empty(), "{none:?}");
+}
