@@ -361,9 +361,9 @@ fn moon_over(ground: Vec3, to_light: Vec3, offset_m: f64) -> Occlusion {
 /// Inside the Moon's penumbra and at its edge the colours meet the
 /// single-scattering targets from 16 samples on (median 1 %, 99th
 /// percentile 5 %) against the reference eclipsed point by point. In
-/// totality the umbra's edge crosses the view segments as a kink that the
-/// nodes do not follow: there the targets hold at 64 samples (16 give a
-/// 99th percentile near 10 %, on the views from the ground and low down).
+/// totality, where the nodes leave out the umbra but the penumbra's light
+/// rises steeply beside it, the targets hold at 64 samples (16 give a 99th
+/// percentile of 7 %, on the views from the ground and low down).
 #[test]
 fn eclipsed_colours_meet_the_single_scattering_targets() {
     let atmosphere = Atmosphere::earth();

@@ -45,12 +45,113 @@ pub(crate) struct Shade {
     star_radius: f32,
     /// centres (metres) and radii (metres) squared
     occluders: Vec<(Vec3, f32, f32)>,
+    /// the first occluder's umbra, where it has one
+    umbra: Option<Umbra>,
+}
+
+/// The cone behind an occluder from which none of the star is seen, in the
+/// body's frame: the view segments' nodes leave it out, as they leave out
+/// the planet's own shadow, so that they go where the light is.
+#[derive(Clone, Copy, Debug)]
+struct Umbra {
+    /// metres
+    apex: Vec3,
+    /// unit vector from the star through the occluder toward the apex
+    axis: Vec3,
+    /// cos^2 of the cone's half-angle
+    cos_sq: f32,
+    /// metres from the occluder's centre to the apex
+    length: f32,
+}
+
+impl Umbra {
+    /// The umbra of the sphere `occluder` under the star, or none where the
+    /// star is no larger than it.
+    fn new(star_centre: DVec3, star_radius: f64, occluder: &Occluder) -> Option<Self> {
+        let from_star = occluder.centre - star_centre;
+        let distance = from_star.length();
+        let shrink = star_radius - occluder.radius;
+        if !(shrink > 0.0 && distance > star_radius + occluder.radius) {
+            return None;
+        }
+        let axis = from_star / distance;
+        let length = distance * occluder.radius / shrink;
+        let sin = shrink / distance;
+        Some(Self {
+            apex: (occluder.centre + axis * length).as_vec3(),
+            axis: axis.as_vec3(),
+            cos_sq: (1.0 - sin * sin) as f32,
+            length: length as f32,
+        })
+    }
+
+    /// Where each lane's line `from + t direction` runs inside the cone
+    /// between the occluder and the apex: `[lo, hi]`, empty when lo >= hi.
+    #[inline(always)]
+    fn crossing<const N: usize>(
+        &self,
+        from: &Lanes3<N>,
+        direction: &Lanes3<N>,
+    ) -> (Lanes<N>, Lanes<N>) {
+        let axis = Lanes3::splat(self.axis);
+        let q = from.sub(Lanes3::splat(self.apex));
+        let (qu, wu) = (q.dot(axis), direction.dot(axis));
+        // Inside the double cone where a t^2 + 2 b t + c <= 0.
+        let a = -(wu * wu) + self.cos_sq;
+        let b = q.dot(*direction) * self.cos_sq - qu * wu;
+        let c = q.dot(q) * self.cos_sq - qu * qu;
+        let disc = b * b - a * c;
+        let root = disc.max(Lanes::splat(0.0)).sqrt();
+        let tiny = |x: Lanes<N>, floor: f32| {
+            Lanes::select(x.abs().lt(Lanes::splat(floor)), Lanes::splat(floor), x)
+        };
+        let safe_a = tiny(a, 1e-12);
+        let (r1, r2) = ((-b - root) / safe_a, (-b + root) / safe_a);
+        let (t_minus, t_plus) = (r1.min(r2), r1.max(r2));
+        // On the umbra's nappe: -length < (q + t w) . axis < 0.
+        let inverse_wu = Lanes::splat(1.0) / tiny(wu, 1e-20);
+        let (s1, s2) = (-qu * inverse_wu, (-qu - self.length) * inverse_wu);
+        let (s_lo, s_hi) = (s1.min(s2), s1.max(s2));
+        each_pair(|i| {
+            if disc.0[i] <= 0.0 || a.0[i].abs() < 1e-12 {
+                return (0.0, 0.0);
+            }
+            if a.0[i] > 0.0 {
+                (t_minus.0[i].max(s_lo.0[i]), t_plus.0[i].min(s_hi.0[i]))
+            } else {
+                // Outside the roots, where the nappe's bounds keep one side.
+                let before = (s_lo.0[i], t_minus.0[i].min(s_hi.0[i]));
+                let after = (t_plus.0[i].max(s_lo.0[i]), s_hi.0[i]);
+                if before.1 - before.0 >= after.1 - after.0 {
+                    before
+                } else {
+                    after
+                }
+            }
+        })
+    }
+}
+
+/// Two lanes from one per-lane function.
+#[inline(always)]
+fn each_pair<const N: usize>(f: impl Fn(usize) -> (f32, f32)) -> (Lanes<N>, Lanes<N>) {
+    let (mut a, mut b) = ([0.0; N], [0.0; N]);
+    for i in 0..N {
+        (a[i], b[i]) = f(i);
+    }
+    (Lanes(a), Lanes(b))
 }
 
 impl Shade {
     pub fn new(occlusion: &Occlusion) -> Self {
         let finite = occlusion.star_centre.is_finite() && occlusion.star_radius.is_finite();
+        let umbra = occlusion
+            .occluders
+            .first()
+            .filter(|o| finite && o.centre.is_finite() && o.radius.is_finite())
+            .and_then(|o| Umbra::new(occlusion.star_centre, occlusion.star_radius, o));
         Self {
+            umbra,
             star: occlusion.star_centre.as_vec3(),
             star_radius: occlusion.star_radius.max(0.0) as f32,
             occluders: occlusion
@@ -72,6 +173,17 @@ impl Shade {
 
     pub fn is_empty(&self) -> bool {
         self.occluders.is_empty()
+    }
+
+    /// Where each lane's line `from + t direction` runs through the first
+    /// occluder's umbra, `[lo, hi]`; none without an umbra.
+    #[inline(always)]
+    pub fn umbra_crossing<const N: usize>(
+        &self,
+        from: &Lanes3<N>,
+        direction: &Lanes3<N>,
+    ) -> Option<(Lanes<N>, Lanes<N>)> {
+        self.umbra.map(|u| u.crossing(from, direction))
     }
 
     /// The share of the star seen from each lane's `point` (metres, body

@@ -621,7 +621,16 @@ impl View {
         let vertex_depth = self.depth_from_camera(&segment.line, vertex_lengths);
         let transmittance = vertex_depth.exp_neg::<S>();
 
-        let cuts = segment.cuts(&vertex, light, self.planet_radius);
+        let mut cuts = segment.cuts(&vertex, light, self.planet_radius);
+        if let Some((lo, hi)) = self.shade.umbra_crossing(&vertex, &segment.direction) {
+            // The umbra is dark as the planet's shadow is: where a lane has
+            // no shadow's gap, its stretch in the umbra becomes the gap.
+            let (lo, hi) = (lo.max(segment.t_vertex), hi.min(segment.t_camera));
+            let take: Mask<N> =
+                each(|i| cuts.gap_lo.0[i] >= segment.t_camera.0[i] && lo.0[i] < hi.0[i]);
+            cuts.gap_lo = Lanes::select(take, lo, cuts.gap_lo);
+            cuts.gap_hi = Lanes::select(take, hi, cuts.gap_hi);
+        }
         let at_vertex = mean(vertex_depth);
         let at_cuts = self.depths_at_cuts::<N, S>(table, &segment, &cuts, at_vertex);
         let light_depths =
