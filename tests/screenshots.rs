@@ -45,7 +45,7 @@ fn headless() -> &'static Mutex<Headless> {
 
 fn render(view_name: &str) -> Image {
     let (scene, view) = scene_and_view(view_name);
-    render_scene(&scene, &view, view_name)
+    render_scene(&scene, &view, view_name, SUBDIVISIONS)
 }
 
 /// The default scene and the shipped view called `view_name`.
@@ -56,11 +56,11 @@ fn scene_and_view(view_name: &str) -> (Scene, ViewSpec) {
     (scene, view)
 }
 
-fn render_scene(scene: &Scene, view: &ViewSpec, view_name: &str) -> Image {
+fn render_scene(scene: &Scene, view: &ViewSpec, view_name: &str, subdivisions: u32) -> Image {
     let mut headless = headless().lock().unwrap_or_else(|e| e.into_inner());
     // What the window draws unless told otherwise.
     let orders = Orders::default();
-    render_view(&mut headless, scene, view, SIZE, SUBDIVISIONS, orders)
+    render_view(&mut headless, scene, view, SIZE, subdivisions, orders)
         .unwrap_or_else(|e| panic!("{view_name}: {e}"))
 }
 
@@ -274,10 +274,14 @@ fn brightness(image: &Image, from: (u32, u32), to: (u32, u32)) -> f64 {
 #[test]
 fn a_total_eclipse_darkens_the_sky_overhead_and_leaves_a_glow_at_the_horizon() {
     let (scene, view) = scene_and_view("earth_total_eclipse");
-    let eclipse = render_scene(&scene, &view, "earth_total_eclipse");
+    // The window's meshes: on coarser ones the sky's vertices round the
+    // zenith lie outside the umbra, and their light spreads over it.
+    let subdivisions = orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
+    let eclipse = render_scene(&scene, &view, "earth_total_eclipse", subdivisions);
     let mut no_moon = scene.clone();
     no_moon.bodies.retain(|b| b.name != "Moon");
-    let daylight = render_scene(&no_moon, &view, "earth_total_eclipse without the Moon");
+    let without = "earth_total_eclipse without the Moon";
+    let daylight = render_scene(&no_moon, &view, without, subdivisions);
     // The view is pitched 12 degrees with a 90 degree field.
     let overhead = ((60, 0), (100, 6));
     let dark = brightness(&eclipse, overhead.0, overhead.1);
@@ -336,12 +340,12 @@ fn the_moons_shadow_on_the_earth_is_a_dark_spot_with_a_soft_edge() {
 /// still lit in part.
 fn partly_eclipsed(view_name: &str) {
     let (scene, view) = scene_and_view(view_name);
-    let eclipse = render_scene(&scene, &view, view_name);
+    let eclipse = render_scene(&scene, &view, view_name, SUBDIVISIONS);
     let before = ViewSpec {
         time_s: view.time_s - 8.0 * 3600.0,
         ..view
     };
-    let lit = render_scene(&scene, &before, view_name);
+    let lit = render_scene(&scene, &before, view_name, SUBDIVISIONS);
     let whole = ((0, 0), SIZE);
     let (dark, full) = (
         brightness(&eclipse, whole.0, whole.1),
