@@ -259,22 +259,21 @@ pub fn update_vertex_colours(
     timings.record("update_vertex_colours", start);
 }
 
-/// Every planet and moon as a sphere that may hide a star, with its entity.
+/// Every planet and moon as a sphere that may hide a star.
 pub(crate) fn occluders(
     system: &SolarSystem,
     spheres: &Query<(&WorldPosition, &Radius)>,
-) -> Vec<(Entity, Occluder)> {
+) -> Vec<Occluder> {
     system
         .bodies
         .iter()
         .filter(|body| !system.stars.contains(body))
         .filter_map(|&body| {
             let (position, radius) = spheres.get(body).ok()?;
-            let sphere = Occluder {
+            Some(Occluder {
                 centre: position.0,
                 radius: radius.0,
-            };
-            Some((body, sphere))
+            })
         })
         .collect()
 }
@@ -287,7 +286,7 @@ pub(crate) fn occluders(
 pub(crate) fn eclipse_candidates(
     light: &IncidentLight,
     target: Occluder,
-    occluders: &[(Entity, Occluder)],
+    occluders: &[Occluder],
     spheres: &Query<(&WorldPosition, &Radius)>,
 ) -> Option<(Occluder, Vec<Occluder>)> {
     let LightSource::Star(star) = light.source else {
@@ -298,7 +297,7 @@ pub(crate) fn eclipse_candidates(
         centre: position.0,
         radius: radius.0,
     };
-    let others = occluders.iter().map(|(_, o)| *o);
+    let others = occluders.iter().copied();
     Some((
         star,
         shadow_candidates(target, star.centre, star.radius, others),

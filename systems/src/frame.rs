@@ -276,13 +276,12 @@ pub fn extract_frame(
         });
     }
     frame.stars.clear();
-    let spheres_in_front: Vec<Occluder> = occluders.iter().map(|(_, o)| *o).collect();
     for &star in &system.stars {
         let (Ok((position, light)), Ok((_, radius))) = (stars.get(star), spheres.get(star)) else {
             continue;
         };
         let centre = (position.0 - camera.position).as_vec3();
-        let seen = visible_fraction(camera.position, position.0, radius.0, &spheres_in_front);
+        let seen = visible_fraction(camera.position, position.0, radius.0, &occluders);
         frame.stars.push(StarDraw {
             centre_radius: centre.extend(radius.0 as f32).to_array(),
             // Compressed orbits bring the star closer than its light says,
