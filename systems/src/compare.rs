@@ -408,6 +408,7 @@ impl Comparison {
                     pitch_deg: same.pitch_deg,
                     on_ground: true,
                     sun_elevation_deg: Some(same.sun_elevation_deg),
+                    solar_hour: None,
                 },
                 fov_deg: same.fov_deg,
                 light: LightSpec::FirstStar,

@@ -4,11 +4,12 @@
 use std::fmt;
 use std::path::Path;
 
+use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::body::{Orientation, Spin, WorldPosition};
+use crate::body::{Orientation, Radius, Spin, WorldPosition};
 use crate::camera::{BodyView, Camera, CameraRig, local_axes, look_rotation};
 use crate::clock::Clock;
 use crate::light::{CustomLight, LightSelection};
@@ -72,11 +73,21 @@ pub enum CameraSpec {
         /// in the evening.
         #[serde(default)]
         sun_elevation_deg: Option<f64>,
+        /// On the ground, turn the body so that the local solar time is
+        /// this many hours (12 is noon); ignored when `sun_elevation_deg`
+        /// is given. A captured view keeps a time of day set by hand this
+        /// way.
+        #[serde(default)]
+        solar_hour: Option<f64>,
     },
     /// A fixed world position (metres) looking at another.
     Absolute {
         position_m: [f64; 3],
         look_at_m: [f64; 3],
+        /// The direction the top of the picture leans toward, world axes;
+        /// the world's y (or z when looking along y) if absent.
+        #[serde(default)]
+        up: Option<[f64; 3]>,
     },
 }
 
@@ -89,6 +100,9 @@ pub enum LightSpec {
     #[default]
     FirstStar,
     AllStars,
+    /// The custom light alone, from this direction (world axes, any
+    /// length), with the colour and irradiance it already has.
+    Custom { to_light: [f64; 3] },
 }
 
 /// Why a view cannot be applied to a simulation.
@@ -115,6 +129,10 @@ pub enum ViewError {
     /// The time of day is set by turning the body, and this one does not
     /// spin.
     NoSpin,
+    /// There is no camera to capture.
+    NoCamera,
+    /// The body the view needs to name has no name.
+    Unnamed,
 }
 
 impl fmt::Display for ViewError {
@@ -135,6 +153,8 @@ impl fmt::Display for ViewError {
             ViewError::NoStarPosition => write!(f, "the star has no position"),
             ViewError::NoOrientation => write!(f, "the body has no orientation"),
             ViewError::NoSpin => write!(f, "the body does not spin"),
+            ViewError::NoCamera => write!(f, "there is no camera"),
+            ViewError::Unnamed => write!(f, "the body has no name"),
         }
     }
 }
@@ -147,7 +167,85 @@ impl From<UnknownBody> for ViewError {
     }
 }
 
+/// How far ahead of a free camera a captured view puts the point it looks
+/// at, metres: near enough that the direction keeps its digits 10^12 m from
+/// the origin.
+const LOOK_AHEAD_M: f64 = 1.0e6;
+
 impl ViewSpec {
+    /// The view that puts a simulation where `world`'s camera, light, clock
+    /// and exposure are now: what a screenshot or a bookmark saves. A
+    /// camera in flight or in free flight is kept as a fixed position, the
+    /// body it last focused (or the nearest) named as its focus.
+    pub fn capture(world: &World) -> Result<ViewSpec, ViewError> {
+        let camera = *world.get_resource::<Camera>().ok_or(ViewError::NoCamera)?;
+        let name = |body: Entity| {
+            world
+                .get::<Name>(body)
+                .map(|name| name.as_str().to_owned())
+                .ok_or(ViewError::Unnamed)
+        };
+        let light = match world
+            .get_resource::<LightSelection>()
+            .copied()
+            .unwrap_or_default()
+        {
+            LightSelection::Star(star) => LightSpec::Star(name(star)?),
+            LightSelection::AllStars => LightSpec::AllStars,
+            LightSelection::Custom => LightSpec::Custom {
+                to_light: world
+                    .get_resource::<CustomLight>()
+                    .copied()
+                    .unwrap_or_default()
+                    .to_light
+                    .to_array(),
+            },
+        };
+        let (focus, camera_spec) = match world.get_resource::<CameraRig>().copied() {
+            Some(CameraRig::Body(view)) => {
+                let solar_hour = (view.rotates_with_body && world.get::<Spin>(view.body).is_some())
+                    .then(|| solar_hour(world, &view))
+                    .transpose()?;
+                let spec = CameraSpec::Body {
+                    altitude_m: view.altitude_m,
+                    latitude_deg: view.latitude_rad.to_degrees(),
+                    longitude_deg: view.longitude_rad.to_degrees(),
+                    heading_deg: view.heading_rad.to_degrees(),
+                    pitch_deg: view.pitch_rad.to_degrees(),
+                    on_ground: view.rotates_with_body,
+                    sun_elevation_deg: None,
+                    solar_hour,
+                };
+                (view.body, spec)
+            }
+            _ => {
+                let focus = camera
+                    .focus
+                    .or_else(|| nearest_body(world, camera.position))
+                    .ok_or(ViewError::NoPosition)?;
+                let spec = CameraSpec::Absolute {
+                    position_m: camera.position.to_array(),
+                    look_at_m: (camera.position + camera.forward() * LOOK_AHEAD_M).to_array(),
+                    up: Some((camera.orientation * DVec3::Y).to_array()),
+                };
+                (focus, spec)
+            }
+        };
+        Ok(ViewSpec {
+            focus: name(focus)?,
+            camera: camera_spec,
+            fov_deg: camera.fov_y_rad.to_degrees(),
+            light,
+            time_s: world.get_resource::<Clock>().map_or(0.0, |clock| clock.time_s),
+            exposure: camera.exposure,
+        })
+    }
+
+    /// The view as the text of a view file.
+    pub fn to_ron(&self) -> Result<String, ron::Error> {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+    }
+
     /// Reads a view file; errors carry the file, line and column.
     pub fn load(path: &Path) -> Result<ViewSpec, SceneError> {
         let (file, source) = SceneError::read(path, "view")?;
@@ -175,6 +273,11 @@ impl ViewSpec {
             }
             LightSpec::FirstStar => LightSelection::Star(sim.system().stars[0]),
             LightSpec::AllStars => LightSelection::AllStars,
+            LightSpec::Custom { to_light } => {
+                let to_light = DVec3::from(*to_light).normalize_or(DVec3::Y);
+                sim.world.get_resource_or_insert_with(CustomLight::default).to_light = to_light;
+                LightSelection::Custom
+            }
         };
         sim.world.insert_resource(selection);
         {
@@ -193,14 +296,21 @@ impl ViewSpec {
             CameraSpec::Absolute {
                 position_m,
                 look_at_m,
+                up,
             } => {
                 let position = DVec3::from(position_m);
                 let forward = (DVec3::from(look_at_m) - position).normalize_or(DVec3::NEG_Z);
-                let up = if forward.y.abs() > 0.99 {
+                let fallback = if forward.y.abs() > 0.99 {
                     DVec3::Z
                 } else {
                     DVec3::Y
                 };
+                // An up along the view, or none at all, leaves the roll
+                // undefined: the fallback picks one.
+                let up = up
+                    .map(DVec3::from)
+                    .filter(|up| up.cross(forward).length() > 1e-6 * up.length())
+                    .unwrap_or(fallback);
                 CameraRig::Absolute {
                     position_m: position,
                     orientation: look_rotation(forward, up),
@@ -214,6 +324,7 @@ impl ViewSpec {
                 pitch_deg,
                 on_ground,
                 sun_elevation_deg,
+                solar_hour,
             } => {
                 let mut view = BodyView {
                     body: focus,
@@ -226,6 +337,8 @@ impl ViewSpec {
                 };
                 if let Some(elevation) = sun_elevation_deg {
                     place_under_light(sim, &mut view, elevation.to_radians())?;
+                } else if let Some(hour) = solar_hour.filter(|_| on_ground) {
+                    set_solar_hour(&mut sim.world, &view, hour)?;
                 }
                 CameraRig::Body(view)
             }
@@ -234,6 +347,22 @@ impl ViewSpec {
         sim.update(0.0);
         Ok(())
     }
+}
+
+/// The body whose surface is nearest `point_m`, of the scene's bodies.
+fn nearest_body(world: &World, point_m: DVec3) -> Option<Entity> {
+    let system = world.get_resource::<SolarSystem>()?;
+    let gap = |body: Entity| {
+        let centre = world.get::<WorldPosition>(body)?.0;
+        let radius = world.get::<Radius>(body).map_or(0.0, |r| r.0);
+        Some((point_m - centre).length() - radius)
+    };
+    system
+        .bodies
+        .iter()
+        .filter_map(|&body| Some((body, gap(body)?)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(body, _)| body)
 }
 
 /// Moves `view` round its body's axis (in orbit) or turns the body (on the

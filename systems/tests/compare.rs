@@ -831,6 +831,7 @@ fn a_view_from_a_fixed_world_position_is_refused() {
         camera: CameraSpec::Absolute {
             position_m: [0.0, 0.0, 1e12],
             look_at_m: [0.0; 3],
+            up: None,
         },
         ..eclipse_view()
     };

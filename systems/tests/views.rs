@@ -4,11 +4,13 @@
 use std::path::PathBuf;
 
 use orrery_systems::body::{Radius, WorldPosition};
-use orrery_systems::camera::Camera;
-use orrery_systems::light::LightSelection;
+use bevy_ecs::name::Name;
+use orrery_systems::camera::{Camera, CameraRig};
+use orrery_systems::clock::Clock;
+use orrery_systems::light::{CustomLight, LightSelection};
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
-use orrery_systems::view::{CameraSpec, ViewError, ViewSpec};
+use orrery_systems::view::{CameraSpec, ViewError, ViewSpec, set_solar_hour};
 
 fn assets() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets")
@@ -208,4 +210,102 @@ fn the_eclipse_views_are_at_their_eclipses() {
     let (at_noon, none) = seen("earth_noon.ron");
     assert_eq!(at_noon, 1.0);
     assert!(none.is_empty(), "{none:?}");
+}
+
+/// The camera's place and the light's direction at it, what a picture is
+/// made of.
+fn picture_of(sim: &Simulation) -> (glam::DVec3, glam::DQuat, f64, f32, LightSelection) {
+    let camera = *sim.world.resource::<Camera>();
+    let time_s = sim.world.resource::<Clock>().time_s;
+    (
+        camera.position,
+        camera.orientation,
+        time_s,
+        camera.exposure,
+        *sim.world.resource::<LightSelection>(),
+    )
+}
+
+/// Captures `sim`'s view, writes it as text, reads it back and applies it
+/// to a fresh simulation of `scene`, and checks that the camera, clock,
+/// exposure and light are where they were.
+fn assert_capture_reproduces(name: &str, scene: &Scene, sim: &Simulation) {
+    let captured = ViewSpec::capture(&sim.world).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let text = captured.to_ron().unwrap();
+    let read = ViewSpec::parse(&text, "captured.ron").unwrap_or_else(|e| panic!("{name}: {e}"));
+    assert_eq!(read, captured, "{name}: the text does not read back");
+    let mut again = Simulation::new(scene, 2);
+    read.apply(&mut again)
+        .unwrap_or_else(|e| panic!("{name}: {e}\n{text}"));
+    let (position, orientation, time_s, exposure, light) = picture_of(sim);
+    let (position_2, orientation_2, time_2, exposure_2, light_2) = picture_of(&again);
+    // Millimetres at up to 10^12 m from the origin; the angle in radians.
+    let moved = (position - position_2).length();
+    assert!(
+        moved < 1e-3 + 1e-12 * position.length(),
+        "{name}: camera moved {moved} m\n{text}"
+    );
+    let turned = orientation.angle_between(orientation_2);
+    assert!(turned < 1e-7, "{name}: camera turned {turned} rad\n{text}");
+    assert_eq!(time_s, time_2, "{name}");
+    assert_eq!(exposure, exposure_2, "{name}");
+    let star_name = |sim: &Simulation, light: LightSelection| match light {
+        LightSelection::Star(star) => sim.world.get::<Name>(star).map(|n| n.to_string()),
+        other => Some(format!("{other:?}")),
+    };
+    assert_eq!(star_name(sim, light), star_name(&again, light_2), "{name}");
+}
+
+#[test]
+fn a_captured_view_puts_a_fresh_simulation_where_the_camera_was() {
+    let scene = Scene::load(&assets().join("solar_system.ron")).unwrap();
+    for (name, view) in views() {
+        let mut sim = Simulation::new(&scene, 2);
+        view.apply(&mut sim).unwrap();
+        assert_capture_reproduces(&name, &scene, &sim);
+    }
+    // A time of day turned by hand on the ground, which the body's spin
+    // alone would not give back.
+    let mut sim = Simulation::new(&scene, 2);
+    let ground = views()
+        .into_iter()
+        .find(|(name, _)| name == "mars_sunset.ron")
+        .unwrap()
+        .1;
+    ground.apply(&mut sim).unwrap();
+    let CameraRig::Body(view) = *sim.world.resource::<CameraRig>() else {
+        panic!("mars_sunset.ron is a body view")
+    };
+    set_solar_hour(&mut sim.world, &view, 15.5).unwrap();
+    sim.update(0.0);
+    assert_capture_reproduces("Mars at 15:30", &scene, &sim);
+    // Free flight with a rolled camera, lit by a custom light.
+    let mut sim = Simulation::new(&scene, 2);
+    sim.update(0.0);
+    let position = glam::DVec3::new(3.0e11, -2.0e10, 7.0e11);
+    let orientation = glam::DQuat::from_euler(glam::EulerRot::YXZ, 0.3, -0.2, 0.7);
+    sim.world.insert_resource(CameraRig::Absolute {
+        position_m: position,
+        orientation,
+    });
+    sim.world.resource_mut::<CustomLight>().to_light = glam::DVec3::new(0.6, 0.0, 0.8);
+    sim.world.insert_resource(LightSelection::Custom);
+    sim.world.resource_mut::<Camera>().exposure = 7.5;
+    sim.update(0.0);
+    assert_capture_reproduces("free flight", &scene, &sim);
+    assert_eq!(
+        again_custom_light(&scene, &sim),
+        glam::DVec3::new(0.6, 0.0, 0.8)
+    );
+}
+
+/// The custom light's direction after `sim`'s captured view is applied to
+/// a fresh simulation.
+fn again_custom_light(scene: &Scene, sim: &Simulation) -> glam::DVec3 {
+    let mut again = Simulation::new(scene, 2);
+    ViewSpec::capture(&sim.world)
+        .unwrap()
+        .apply(&mut again)
+        .unwrap();
+    again.world.resource::<CustomLight>().to_light
 }
