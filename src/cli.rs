@@ -57,6 +57,11 @@ pub struct WindowOptions {
     pub orders: Option<Orders>,
     /// Tone-map exposure instead of the view's or compare mode's, > 0.
     pub exposure: Option<f32>,
+    /// The window's inner size, pixels, instead of 1280x720.
+    pub size: Option<(usize, usize)>,
+    /// Where to write, after the last of `frames`, the rectangles of the
+    /// panels and labels drawn: a test's measure of the layout.
+    pub layout_report: Option<PathBuf>,
 }
 
 /// One `--compare` viewport, its names as written on the command line;
@@ -159,7 +164,7 @@ pub fn usage() -> String {
 Orrery: a small solar system whose bodies have physically based atmospheres.
 
 Usage:
-  orrery [--scene FILE.ron] [--view FILE.ron] [--compare VIEWPORT,VIEWPORT,...] [--orders single|all] [--exposure K] [--frames N [--screenshot FILE.png]]
+  orrery [--scene FILE.ron] [--view FILE.ron] [--compare VIEWPORT,VIEWPORT,...] [--orders single|all] [--exposure K] [--size WxH] [--frames N [--screenshot FILE.png] [--layout-report FILE.ron]]
       Open the window, on the scene (default: the built-in solar system) seen
       from the view (default: the Earth from orbit, as in
       assets/views/earth_orbit.ron). With --compare, open in compare mode:
@@ -171,8 +176,16 @@ Usage:
       exposure (and compare mode's), the k of the tone map 1 - exp(-k L).
       --orders draws light scattered once (single) or every order of it and
       the sky's light on the ground (all, the default), in the view and
-      every compare viewport. With --frames, close after N frames; with
-      --screenshot as well, save the last frame, UI included, as a PNG.
+      every compare viewport. --size sets the window's size in pixels
+      (default 1280x720). With --frames, close after N frames; with
+      --screenshot as well, save the last frame, UI included, as a PNG;
+      with --layout-report, write the rectangles of the panels and labels
+      of the last frame (for tests). The window keeps its panels, labels,
+      bookmarks and last view in settings.ron in the platform's config
+      folder (or in $ORRERY_CONFIG_DIR); a run with --frames leaves them
+      alone unless ORRERY_CONFIG_DIR is set. F12 saves the view as a PNG,
+      and the view file that `orrery render --view` redraws it from, in the
+      platform's pictures folder (or in $ORRERY_SCREENSHOT_DIR).
       Press F1 in the window for the controls.
 
   orrery table --preset earth|oneil-2004|mars-like|venus-like|titan-like [--layout horizon|uniform] [--size WxH] --out FILE.png
@@ -266,15 +279,25 @@ fn parse_window(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
                 orders_named(&args.value(&flag)?)?,
             )?,
             "--exposure" => set(&mut options.exposure, &flag, exposure(&args.value(&flag)?)?)?,
+            "--size" => set(&mut options.size, &flag, parse_size(&args.value(&flag)?)?)?,
+            "--layout-report" => set(
+                &mut options.layout_report,
+                &flag,
+                args.value_os(&flag)?.into(),
+            )?,
             "--help" | "-h" => return Ok(Command::Help),
             other => return Err(invalid(format!("unknown option `{other}`"))),
         }
     }
-    if options.screenshot.is_some() && options.frames.is_none() {
-        return Err(invalid(
-            "`--screenshot` saves the last of `--frames N` frames, so it needs `--frames`"
-                .to_owned(),
-        ));
+    for (given, flag) in [
+        (options.screenshot.is_some(), "--screenshot"),
+        (options.layout_report.is_some(), "--layout-report"),
+    ] {
+        if given && options.frames.is_none() {
+            return Err(invalid(format!(
+                "`{flag}` writes after the last of `--frames N` frames, so it needs `--frames`"
+            )));
+        }
     }
     Ok(Command::Window(options))
 }

@@ -8,5 +8,6 @@ pub mod compare;
 pub mod gpu;
 pub mod offscreen;
 pub mod render;
+pub mod settings;
 pub mod ui;
 pub mod window;

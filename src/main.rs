@@ -12,9 +12,10 @@ use orrery::compare::{CompareState, LoadedScene};
 use orrery::gpu::{self, Gpu};
 use orrery::offscreen::Headless;
 use orrery::offscreen::screenshot;
+use orrery::settings::{self, Settings, SettingsFile};
 use orrery::ui::overlay;
 use orrery::ui::table_image;
-use orrery::ui::{self, AppInfo};
+use orrery::ui::{self, AppInfo, UiState};
 use orrery::window::{self, AppError};
 use orrery_systems::atmosphere::OpticalDepthTable;
 use orrery_systems::compare::ViewportChoice;
@@ -203,22 +204,68 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         None => Scene::parse(DEFAULT_SCENE.0, DEFAULT_SCENE.1),
     }
     .map_err(file_error)?;
-    let mut view = match &options.view {
-        Some(path) => ViewSpec::load(path),
-        None => ViewSpec::parse(DEFAULT_VIEW.0, DEFAULT_VIEW.1),
-    }
-    .map_err(file_error)?;
+    // A scripted run (--frames) leaves the user's settings alone unless
+    // told where to keep its own.
+    let settings_path =
+        if options.frames.is_none() || std::env::var_os(settings::CONFIG_DIR_VARIABLE).is_some() {
+            settings::default_path()
+        } else {
+            None
+        };
+    let (kept, settings_news) = match settings_path.as_deref().map(Settings::load) {
+        Some(Ok(kept)) => (kept, None),
+        Some(Err(error)) => {
+            // Said once, here and on the status line; the damaged file has
+            // been set aside, so the next save loses nothing.
+            let _ = writeln!(io::stderr(), "orrery: {error}");
+            (None, Some(error.to_string()))
+        }
+        None => (None, None),
+    };
+    let mut view = match (
+        &options.view,
+        kept.as_ref().and_then(|k| k.last_view.clone()),
+    ) {
+        (Some(path), _) => ViewSpec::load(path).map_err(file_error)?,
+        (None, Some(last)) => last,
+        (None, None) => ViewSpec::parse(DEFAULT_VIEW.0, DEFAULT_VIEW.1).map_err(file_error)?,
+    };
     if let Some(exposure) = options.exposure {
         view.exposure = exposure;
     }
     let orders = options.orders.unwrap_or_default();
     let mut sim = Simulation::with_default_meshes(&scene);
     sim.world.resource_mut::<ScatterSettings>().orders = orders;
-    view.apply(&mut sim)
-        .map_err(|e| Failure::Run(format!("cannot apply the view: {e}")))?;
+    let mut news = settings_news;
+    if let Err(error) = view.apply(&mut sim) {
+        // The last view may be of another scene; the default one is not.
+        if options.view.is_some() || kept.is_none() {
+            return Err(Failure::Run(format!("cannot apply the view: {error}")));
+        }
+        news = Some(format!("cannot go back to the last view ({error})"));
+        ViewSpec::parse(DEFAULT_VIEW.0, DEFAULT_VIEW.1)
+            .map_err(file_error)?
+            .apply(&mut sim)
+            .map_err(|e| Failure::Run(format!("cannot apply the view: {e}")))?;
+    }
+    let mut ui_state = UiState::default();
+    if let Some(kept) = &kept {
+        ui_state.apply_settings(kept);
+    }
+    sim.world.insert_resource(ui_state);
+    if let Some(path) = &settings_path {
+        sim.world.insert_resource(SettingsFile(path.clone()));
+    }
+    let size = match options.size {
+        Some((width, height)) => Some(window_size(width, height)?),
+        None => None,
+    };
     let app_options = window::Options {
         frames: options.frames,
         screenshot: options.screenshot.clone(),
+        size,
+        layout_report: options.layout_report.clone(),
+        settings: settings_path,
     };
     if let Some(entries) = &options.compare {
         // Only a view asked for places compare mode; the default one is the
@@ -235,6 +282,7 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
     sim.world.insert_resource(LoadedScene(scene));
     sim.world.insert_resource(AppInfo {
         scene_path: options.scene.clone(),
+        status: news,
         ..AppInfo::default()
     });
     let panels = |ctx: &egui::Context, world: &mut World| {
@@ -245,6 +293,18 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         AppError::DeviceLost(_) => Failure::DeviceLost(error.to_string()),
         _ => Failure::Run(error.to_string()),
     })
+}
+
+/// The window's size from `--size`, within what a window can be.
+fn window_size(width: usize, height: usize) -> Result<(u32, u32), Failure> {
+    const MAX_SIDE: usize = 16_384;
+    if (1..=MAX_SIDE).contains(&width) && (1..=MAX_SIDE).contains(&height) {
+        Ok((width as u32, height as u32))
+    } else {
+        Err(Failure::Usage(format!(
+            "`--size {width}x{height}`: each side must be 1 to {MAX_SIDE} pixels"
+        )))
+    }
 }
 
 /// Compare mode open on `entries`, each drawing `orders`, placed by `view`

@@ -12,6 +12,7 @@ use super::method::{self, MethodComparison};
 use super::split;
 use super::{CompareState, LoadedScene};
 use crate::offscreen::Image;
+use crate::ui::dock::{self, Side};
 use crate::ui::orders;
 use crate::ui::sliders::atmosphere_sliders;
 
@@ -40,11 +41,9 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         split::show_labels(ctx, comparison);
     }
     let mut open = true;
-    egui::Window::new("Compare atmospheres")
+    dock::window(ctx, "Compare atmospheres", Side::Right)
         .open(&mut open)
         .default_width(320.0)
-        // Over the last viewport's ground, clear of the skies.
-        .default_pos(ctx.content_rect().right_bottom() - egui::vec2(340.0, 330.0))
         .show(ctx, |ui| {
             controls(ui, state, &scene);
             if let Some(error) = &state.error {

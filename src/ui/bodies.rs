@@ -8,6 +8,7 @@ use orrery_systems::camera::{BodyView, Camera, CameraRig, MIN_ALTITUDE_M, fly_to
 use orrery_systems::orbit::Orbit;
 use orrery_systems::system::SolarSystem;
 
+use super::dock::{self, Side};
 use super::{UiState, focus, name_of};
 
 /// How far from a body its orbit view sits, in radii above the surface:
@@ -16,9 +17,8 @@ const ORBIT_ALTITUDE_RADII: f64 = 2.0;
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.bodies_open;
-    egui::Window::new("Bodies")
+    dock::window(ctx, "Bodies", Side::Left)
         .open(&mut open)
-        .default_pos(egui::pos2(8.0, 40.0))
         .show(ctx, |ui| {
             let Some(system) = world.get_resource::<SolarSystem>().cloned() else {
                 ui.label("No scene is loaded.");

@@ -15,6 +15,7 @@ use orrery_systems::atmosphere::{Atmosphere, MultipleScatteringTable, OpticalDep
 use orrery_systems::scene::save_atmosphere;
 use orrery_systems::tables::TableError;
 
+use super::dock::{self, Side};
 use super::sliders::atmosphere_sliders;
 use super::{AppInfo, UiState, focus, name_of};
 use crate::ui::table_image::{channel_strip, multiple_scattering_strip};
@@ -46,9 +47,8 @@ struct TableTexture {
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.editor_open;
-    egui::Window::new("Atmosphere")
+    dock::window(ctx, "Atmosphere", Side::Left)
         .open(&mut open)
-        .default_pos(egui::pos2(560.0, 40.0))
         .default_height(700.0)
         .vscroll(true)
         .show(ctx, |ui| {

@@ -58,9 +58,12 @@ pub(super) fn handle_keys(ctx: &egui::Context, state: &mut UiState) {
 }
 
 pub(super) fn window(ctx: &egui::Context, open: &mut bool) {
+    // Narrow enough to fit between the panels docked down both sides.
+    let width = (ctx.content_rect().width() - 2.0 * 340.0).max(280.0);
     egui::Window::new("Help")
         .open(open)
         .collapsible(false)
+        .max_width(width)
         .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
         .show(ctx, |ui| {
             egui::Grid::new("controls").striped(true).show(ui, |ui| {

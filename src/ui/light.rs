@@ -11,15 +11,15 @@ use orrery_systems::system::SolarSystem;
 use orrery_systems::tables::ScatterSettings;
 use orrery_systems::view::selected_light_direction;
 
+use super::dock::{self, Side};
 use super::{focus, name_of};
 
 /// Side of the custom light's direction pad, points.
 const PAD_SIZE: egui::Vec2 = egui::vec2(180.0, 90.0);
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, open: &mut bool) {
-    egui::Window::new("Light")
+    dock::window(ctx, "Light", Side::Right)
         .open(open)
-        .default_pos(egui::pos2(260.0, 40.0))
         .show(ctx, |ui| {
             let Some(before) = world.get_resource::<LightSelection>().copied() else {
                 ui.label("No light selection.");

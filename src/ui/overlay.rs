@@ -4,6 +4,7 @@
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use orrery_systems::camera::CameraRig;
+use orrery_systems::view::solar_hour;
 
 use super::AppInfo;
 use crate::compare::CompareState;
@@ -19,7 +20,7 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
     let Some(status) = world.get_resource::<AppInfo>() else {
         return;
     };
-    egui::Area::new(egui::Id::unique("status"))
+    egui::Area::new(egui::Id::unique(super::dock::FIXED_AREAS[1]))
         .anchor(egui::Align2::LEFT_BOTTOM, [8.0, -8.0])
         .interactable(false)
         .show(ctx, |ui| {
@@ -27,6 +28,9 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
                 ui.label(format!("{:.0} frames/s", status.fps));
                 ui.label(&status.adapter);
                 ui.label(place);
+                if let Some(news) = &status.status {
+                    ui.label(news);
+                }
                 ui.weak(if comparing {
                     COMPARE_HINT
                 } else {
@@ -34,6 +38,48 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
                 });
             });
         });
+}
+
+/// The window's title: what is in view, e.g. "Orrery: Mars, landed, 16:00
+/// local".
+pub fn title(world: &World) -> String {
+    let name = |body: Entity| {
+        world
+            .get::<Name>(body)
+            .map_or_else(|| "an unnamed body".to_owned(), |name| name.to_string())
+    };
+    if let Some(comparison) = world
+        .get_resource::<CompareState>()
+        .and_then(CompareState::shown)
+    {
+        let bodies: Vec<&str> = comparison
+            .viewports
+            .iter()
+            .map(|v| v.choice.body.as_str())
+            .collect();
+        return format!("Orrery: comparing {}", bodies.join(", "));
+    }
+    let what = match world.get_resource::<CameraRig>() {
+        Some(CameraRig::Body(view)) if view.rotates_with_body => {
+            match solar_hour(world, view) {
+                Ok(hour) => {
+                    // Whole minutes, rounded down, so 23:59.9 is not "24:00".
+                    let minutes = (hour * 60.0).floor() as u32 % (24 * 60);
+                    format!(
+                        "{}, landed, {:02}:{:02} local",
+                        name(view.body),
+                        minutes / 60,
+                        minutes % 60
+                    )
+                }
+                Err(_) => format!("{}, landed", name(view.body)),
+            }
+        }
+        Some(CameraRig::Body(view)) => format!("{}, in orbit", name(view.body)),
+        Some(CameraRig::Flight(flight)) => format!("flying to {}", name(flight.to.body)),
+        Some(CameraRig::Absolute { .. }) | None => "free flight".to_owned(),
+    };
+    format!("Orrery: {what}")
 }
 
 /// Where the camera is, in words: at a body, flying to one, or free; in

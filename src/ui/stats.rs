@@ -5,11 +5,11 @@ use bevy_ecs::prelude::*;
 use orrery_systems::timings::Timings;
 
 use super::AppInfo;
+use super::dock::{self, Side};
 
 pub(super) fn window(ctx: &egui::Context, world: &World, open: &mut bool) {
-    egui::Window::new("Stats")
+    dock::window(ctx, "Stats", Side::Right)
         .open(open)
-        .default_pos(egui::pos2(1000.0, 40.0))
         .show(ctx, |ui| {
             let info = world.get_resource::<AppInfo>();
             let fps = info.map(|i| i.fps).filter(|f| f.is_finite() && *f > 0.0);

@@ -10,6 +10,7 @@ use orrery_systems::eclipse::{EclipseEvent, EclipseKind, Ephemeris, SEARCH_SPAN_
 use orrery_systems::view::{set_solar_hour, solar_hour};
 
 use super::bodies::orbit_view;
+use super::dock::{self, Side};
 use super::{UiState, focus, name_of};
 
 /// Single steps offered, as (label, simulated seconds).
@@ -17,9 +18,8 @@ const STEPS: &[(&str, f64)] = &[("+1 min", 60.0), ("+1 h", 3_600.0), ("+1 day", 
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.time_open;
-    egui::Window::new("Time")
+    dock::window(ctx, "Time", Side::Left)
         .open(&mut open)
-        .default_pos(egui::pos2(8.0, 420.0))
         .show(ctx, |ui| {
             let Some(mut clock) = world.get_resource::<Clock>().copied() else {
                 ui.label("No clock.");

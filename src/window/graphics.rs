@@ -45,12 +45,16 @@ pub(super) struct Graphics {
 }
 
 impl Graphics {
-    /// Opens the window; `screenshot` says whether a frame will be read
-    /// back from it.
-    pub(super) fn new(event_loop: &ActiveEventLoop, screenshot: bool) -> Result<Self, AppError> {
+    /// Opens the window, `size` pixels inside; `screenshot` says whether a
+    /// frame will be read back from it.
+    pub(super) fn new(
+        event_loop: &ActiveEventLoop,
+        size: (u32, u32),
+        screenshot: bool,
+    ) -> Result<Self, AppError> {
         let attributes = Window::default_attributes()
             .with_title("Orrery")
-            .with_inner_size(PhysicalSize::new(1280, 720));
+            .with_inner_size(PhysicalSize::new(size.0, size.1));
         let window = Arc::new(
             event_loop
                 .create_window(attributes)
@@ -226,12 +230,12 @@ impl Graphics {
     }
 
     /// Draws `picture` and the UI over it into the window and presents
-    /// them, reading the frame back when `capture` is set.
+    /// them, reading the frame back as `capture` says.
     pub(super) fn draw(
         &mut self,
         picture: Picture<'_>,
         ui: &UiFrame,
-        capture: bool,
+        capture: Capture,
     ) -> Result<Drawn, AppError> {
         let (primitives, screen) = (ui.primitives.as_slice(), &ui.screen);
         let texture = match self.surface.get_current_texture() {
@@ -271,16 +275,18 @@ impl Graphics {
             self.egui_renderer
                 .update_buffers(device, queue, &mut encoder, primitives, screen);
         self.encode(&mut encoder, picture, &view, primitives, screen)?;
-        let readback = if capture {
-            Some(self.record_readback(
+        let readback = match capture {
+            Capture::None => None,
+            Capture::WithUi => Some(self.record_readback(
                 &mut encoder,
                 &texture.texture,
                 picture,
-                primitives,
+                Some(primitives),
                 screen,
-            )?)
-        } else {
-            None
+            )?),
+            Capture::SceneOnly => {
+                Some(self.record_readback(&mut encoder, &texture.texture, picture, None, screen)?)
+            }
         };
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         queue.submit(callbacks.into_iter().chain([encoder.finish()]));
@@ -346,11 +352,11 @@ impl Graphics {
         encoder: &mut wgpu::CommandEncoder,
         surface: &wgpu::Texture,
         picture: Picture<'_>,
-        primitives: &[egui::ClippedPrimitive],
+        primitives: Option<&[egui::ClippedPrimitive]>,
         screen: &egui_wgpu::ScreenDescriptor,
     ) -> Result<Readback, AppError> {
         let device = &self.gpu.device;
-        if self.surface_copies {
+        if self.surface_copies && primitives.is_some() {
             return Readback::record(device, encoder, surface).map_err(AppError::Screenshot);
         }
         let copy = texture_2d(
@@ -361,7 +367,13 @@ impl Graphics {
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
         );
         let view = copy.create_view(&Default::default());
-        self.encode(encoder, picture, &view, primitives, screen)?;
+        self.encode(
+            encoder,
+            picture,
+            &view,
+            primitives.unwrap_or_default(),
+            screen,
+        )?;
         Readback::record(&self.gpu.device, encoder, &copy).map_err(AppError::Screenshot)
     }
 
@@ -369,6 +381,16 @@ impl Graphics {
     pub(super) fn take_alarm(&self) -> Option<AppError> {
         self.alarm.lock().ok()?.take()
     }
+}
+
+/// Which of a frame, if any, is read back.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Capture {
+    None,
+    /// The frame as the window shows it, panels and all.
+    WithUi,
+    /// The scene alone, as `orrery render` draws it.
+    SceneOnly,
 }
 
 /// What the UI drew this frame, ready to draw over the picture.

@@ -10,6 +10,7 @@
 mod error;
 mod graphics;
 pub mod input;
+pub mod screenshot;
 
 use std::io::{self, Write};
 use std::path::PathBuf;
@@ -27,13 +28,14 @@ use winit::window::WindowId;
 
 use error::no_display;
 pub use error::{AppError, HEADLESS_COMMAND};
-use graphics::{Drawn, Graphics, Picture};
+use graphics::{Capture, Drawn, Graphics, Picture};
 use input::{InputState, KeyAction};
 
 use crate::compare::CompareState;
 use crate::compare::split;
 use crate::offscreen::Image;
-use crate::ui::AppInfo;
+use crate::ui::{AppInfo, UiState};
+use orrery_systems::view::ViewSpec;
 
 /// How the window runs.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -43,7 +45,16 @@ pub struct Options {
     /// Where to save the last of those frames as a PNG, as the window
     /// showed it, UI and all.
     pub screenshot: Option<PathBuf>,
+    /// The window's inner size, pixels; 1280x720 if `None`.
+    pub size: Option<(u32, u32)>,
+    /// Where to write the last frame's panel and label rectangles.
+    pub layout_report: Option<PathBuf>,
+    /// Where to keep the UI's settings when the window closes.
+    pub settings: Option<PathBuf>,
 }
+
+/// The window's size unless told otherwise, pixels.
+pub const DEFAULT_SIZE: (u32, u32) = (1280, 720);
 
 /// Opens the window on `sim` and runs until it is closed, Esc is pressed or
 /// `options.frames` frames are drawn. `ui` builds the egui UI every frame
@@ -66,9 +77,13 @@ pub fn run(
         last_frame: None,
         first_frame: None,
         frames_drawn: 0,
+        title: String::new(),
         result: Ok(()),
     };
     event_loop.run_app(&mut app).map_err(AppError::EventLoop)?;
+    if let Some(path) = &app.options.settings {
+        keep_settings(&mut app.sim.world, path);
+    }
     app.result?;
     if let (Some(frames), Some(start)) = (app.options.frames, app.first_frame) {
         let seconds = start.elapsed().as_secs_f64();
@@ -94,6 +109,8 @@ struct App<U> {
     last_frame: Option<Instant>,
     first_frame: Option<Instant>,
     frames_drawn: u64,
+    /// The window's title as last set.
+    title: String,
     result: Result<(), AppError>,
 }
 
@@ -145,6 +162,29 @@ fn save_screenshot(mut image: Image, path: &std::path::Path) -> Result<(), AppEr
         pixel[3] = u8::MAX;
     }
     image.write_png(path).map_err(AppError::Screenshot)
+}
+
+/// Writes the UI's settings, if it has any, to `path`; a failure is told on
+/// standard error, since the window is gone.
+fn keep_settings(world: &mut World, path: &std::path::Path) {
+    let Some(mut state) = world.remove_resource::<UiState>() else {
+        return;
+    };
+    if let Err(error) = state.settings(world).save(path) {
+        let _ = writeln!(io::stderr(), "orrery: {error}");
+    }
+}
+
+/// Saves the scene of a frame, as F12 asked, and beside it the view that
+/// redraws it, in the screenshot folder; says where on the status line.
+fn save_view_screenshot(image: Image, view: Option<&ViewSpec>, world: &mut World) {
+    let news = match screenshot::save(image, view) {
+        Ok(saved) => saved.to_string(),
+        Err(error) => format!("cannot save the screenshot: {error}"),
+    };
+    if let Some(mut info) = world.get_resource_mut::<AppInfo>() {
+        info.status = Some(news);
+    }
 }
 
 /// Takes the camera off its body, where it is, so that the flight keys
@@ -206,17 +246,59 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
         // pictures.
         graphics.draw_method_comparison(&mut self.sim.world);
         let ui = graphics.run_ui(&mut self.ui, &mut self.sim.world);
-        let picture = match shown_comparison(&self.sim.world) {
-            Some(comparison) => Picture::Split(comparison),
-            None => Picture::Main(self.sim.frame()),
-        };
+        let title = crate::ui::overlay::title(&self.sim.world);
+        if title != self.title {
+            graphics.window.set_title(&title);
+            self.title = title;
+        }
         let last = self
             .options
             .frames
             .is_some_and(|n| self.frames_drawn + 1 >= n);
-        let capture = last && self.options.screenshot.is_some();
+        if last && let Some(path) = &self.options.layout_report {
+            let report = crate::ui::layout_report(graphics.egui.egui_ctx(), &self.sim.world);
+            if let Err(error) = report.write(path) {
+                return self.fail(event_loop, AppError::LayoutReport(path.clone(), error));
+            }
+        }
+        // What F12 asked for is the view as it is now, before the frame
+        // moves anything.
+        let requested = self
+            .sim
+            .world
+            .get_resource_mut::<AppInfo>()
+            .is_some_and(|mut info| std::mem::take(&mut info.screenshot_requested));
+        let view = requested
+            .then(|| ViewSpec::capture(&self.sim.world).ok())
+            .flatten();
+        let capture = if requested {
+            Capture::SceneOnly
+        } else if last && self.options.screenshot.is_some() {
+            Capture::WithUi
+        } else {
+            Capture::None
+        };
+        let picture = match shown_comparison(&self.sim.world) {
+            Some(comparison) => Picture::Split(comparison),
+            None => Picture::Main(self.sim.frame()),
+        };
         let drawn = graphics.draw(picture, &ui, capture);
         graphics.free_textures(ui);
+        if requested {
+            match drawn {
+                Ok(Drawn::Presented(Some(image))) => {
+                    save_view_screenshot(image, view.as_ref(), &mut self.sim.world);
+                    return self.finish_frame(event_loop, Ok(Drawn::Presented(None)));
+                }
+                // Not shown, so not read back: the next frame tries again.
+                Ok(Drawn::Skipped) => {
+                    if let Some(mut info) = self.sim.world.get_resource_mut::<AppInfo>() {
+                        info.screenshot_requested = true;
+                    }
+                }
+                _ => {}
+            }
+        }
         self.finish_frame(event_loop, drawn);
     }
 
@@ -300,7 +382,8 @@ impl<U: FnMut(&egui::Context, &mut World)> ApplicationHandler for App<U> {
         if self.graphics.is_some() {
             return;
         }
-        match Graphics::new(event_loop, self.options.screenshot.is_some()) {
+        let size = self.options.size.unwrap_or(DEFAULT_SIZE);
+        match Graphics::new(event_loop, size, self.options.screenshot.is_some()) {
             Ok(graphics) => {
                 let adapter = graphics.gpu.describe();
                 // A status line for the terminal; a closed standard output

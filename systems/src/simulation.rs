@@ -120,21 +120,27 @@ impl Simulation {
 
     /// The body called `name`, or an error listing the names there are.
     pub fn body_named(&mut self, name: &str) -> Result<Entity, UnknownBody> {
-        let mut names = self.world.query::<(Entity, &Name)>();
-        let found = names.iter(&self.world).find(|(_, n)| n.as_str() == name);
-        found.map(|(e, _)| e).ok_or_else(|| UnknownBody {
-            name: name.to_string(),
-            known: names
-                .iter(&self.world)
-                .map(|(_, n)| n.as_str().to_string())
-                .collect(),
-        })
+        body_named(&mut self.world, name)
     }
 
     /// The loaded bodies.
     pub fn system(&self) -> &SolarSystem {
         self.world.resource::<SolarSystem>()
     }
+}
+
+/// The body of `world` called `name`, or an error listing the names there
+/// are.
+pub fn body_named(world: &mut World, name: &str) -> Result<Entity, UnknownBody> {
+    let mut names = world.query::<(Entity, &Name)>();
+    let found = names.iter(world).find(|(_, n)| n.as_str() == name);
+    found.map(|(e, _)| e).ok_or_else(|| UnknownBody {
+        name: name.to_string(),
+        known: names
+            .iter(world)
+            .map(|(_, n)| n.as_str().to_string())
+            .collect(),
+    })
 }
 
 /// The per-frame schedule: input, time, orbits, tables, camera, vertex

@@ -6,15 +6,17 @@ use std::path::Path;
 
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
+use bevy_ecs::system::RunSystemOnce;
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::body::{Orientation, Radius, Spin, WorldPosition};
-use crate::camera::{BodyView, Camera, CameraRig, local_axes, look_rotation};
+use crate::camera::{BodyView, Camera, CameraRig, fly_to, local_axes, look_rotation};
 use crate::clock::Clock;
 use crate::light::{CustomLight, LightSelection};
+use crate::orbit::update_orbits;
 use crate::scene::SceneError;
-use crate::simulation::{Simulation, UnknownBody};
+use crate::simulation::{Simulation, UnknownBody, body_named};
 use crate::system::SolarSystem;
 
 /// A view file as written.
@@ -102,7 +104,9 @@ pub enum LightSpec {
     AllStars,
     /// The custom light alone, from this direction (world axes, any
     /// length), with the colour and irradiance it already has.
-    Custom { to_light: [f64; 3] },
+    Custom {
+        to_light: [f64; 3],
+    },
 }
 
 /// Why a view cannot be applied to a simulation.
@@ -236,9 +240,124 @@ impl ViewSpec {
             camera: camera_spec,
             fov_deg: camera.fov_y_rad.to_degrees(),
             light,
-            time_s: world.get_resource::<Clock>().map_or(0.0, |clock| clock.time_s),
+            time_s: world
+                .get_resource::<Clock>()
+                .map_or(0.0, |clock| clock.time_s),
             exposure: camera.exposure,
         })
+    }
+
+    /// The light this view asks for, with the custom light turned its way
+    /// if it asks for that one.
+    fn light_selection(&self, world: &mut World) -> Result<LightSelection, ViewError> {
+        Ok(match &self.light {
+            LightSpec::Star(name) => {
+                let star = body_named(world, name)?;
+                let stars = world.get_resource::<SolarSystem>().map(|s| &s.stars);
+                if !stars.is_some_and(|stars| stars.contains(&star)) {
+                    return Err(ViewError::NotAStar(name.clone()));
+                }
+                LightSelection::Star(star)
+            }
+            LightSpec::FirstStar => LightSelection::Star(
+                world
+                    .get_resource::<SolarSystem>()
+                    .and_then(|s| s.stars.first().copied())
+                    .ok_or(ViewError::NoStar)?,
+            ),
+            LightSpec::AllStars => LightSelection::AllStars,
+            LightSpec::Custom { to_light } => {
+                let to_light = DVec3::from(*to_light).normalize_or(DVec3::Y);
+                world
+                    .get_resource_or_insert_with(CustomLight::default)
+                    .to_light = to_light;
+                LightSelection::Custom
+            }
+        })
+    }
+
+    /// Flies the camera from wherever it is to this view, in the view's
+    /// light and at its time, with its field of view and exposure: going
+    /// back to a bookmark. A view from a fixed position is jumped to, since
+    /// there is no body to fly along; one that places the camera by the
+    /// light's elevation is flown to where it stands now.
+    pub fn fly(&self, world: &mut World) -> Result<(), ViewError> {
+        let focus = body_named(world, &self.focus)?;
+        let selection = self.light_selection(world)?;
+        world.insert_resource(selection);
+        if let Some(mut clock) = world.get_resource_mut::<Clock>() {
+            clock.time_s = self.time_s;
+        }
+        // The bodies where they are at the view's time, for the time of day
+        // below and for the flight to start from.
+        world
+            .run_system_once(update_orbits)
+            .map_err(|_| ViewError::NoPosition)?;
+        if let Some(mut camera) = world.get_resource_mut::<Camera>() {
+            camera.fov_y_rad = self.fov_deg.clamp(1.0, 170.0).to_radians();
+            camera.exposure = self.exposure;
+        }
+        match self.camera {
+            CameraSpec::Absolute { .. } => {
+                let (position_m, orientation) =
+                    self.absolute_camera().ok_or(ViewError::NoCamera)?;
+                world.insert_resource(CameraRig::Absolute {
+                    position_m,
+                    orientation,
+                });
+            }
+            CameraSpec::Body {
+                altitude_m,
+                latitude_deg,
+                longitude_deg,
+                heading_deg,
+                pitch_deg,
+                on_ground,
+                solar_hour,
+                ..
+            } => {
+                let view = BodyView {
+                    body: focus,
+                    altitude_m,
+                    latitude_rad: latitude_deg.to_radians(),
+                    longitude_rad: longitude_deg.to_radians(),
+                    heading_rad: heading_deg.to_radians(),
+                    pitch_rad: pitch_deg.clamp(-90.0, 90.0).to_radians(),
+                    rotates_with_body: on_ground,
+                };
+                if let Some(hour) = solar_hour.filter(|_| on_ground) {
+                    set_solar_hour(world, &view, hour)?;
+                }
+                fly_to(world, view);
+            }
+        }
+        Ok(())
+    }
+
+    /// An absolute camera's position, metres, and orientation.
+    fn absolute_camera(&self) -> Option<(DVec3, DQuat)> {
+        let CameraSpec::Absolute {
+            position_m,
+            look_at_m,
+            up,
+        } = self.camera
+        else {
+            return None;
+        };
+        let position = DVec3::from(position_m);
+        let forward = (DVec3::from(look_at_m) - position).normalize_or(DVec3::NEG_Z);
+        let fallback = if forward.y.abs() > 0.99 {
+            DVec3::Z
+        } else {
+            DVec3::Y
+        };
+        // An up along the view, or none at all, leaves the roll undefined:
+        // the fallback picks one.
+        let up = up
+            .map(DVec3::from)
+            .filter(|up| up.cross(forward).length() > 1e-6 * up.length())
+            .unwrap_or(fallback);
+        Some((position, look_rotation(forward, up)))
     }
 
     /// The view as the text of a view file.
@@ -263,22 +382,7 @@ impl ViewSpec {
     /// scene lacks are refused with the list of names it has.
     pub fn apply(&self, sim: &mut Simulation) -> Result<(), ViewError> {
         let focus = sim.body_named(&self.focus)?;
-        let selection = match &self.light {
-            LightSpec::Star(name) => {
-                let star = sim.body_named(name)?;
-                if !sim.system().stars.contains(&star) {
-                    return Err(ViewError::NotAStar(name.clone()));
-                }
-                LightSelection::Star(star)
-            }
-            LightSpec::FirstStar => LightSelection::Star(sim.system().stars[0]),
-            LightSpec::AllStars => LightSelection::AllStars,
-            LightSpec::Custom { to_light } => {
-                let to_light = DVec3::from(*to_light).normalize_or(DVec3::Y);
-                sim.world.get_resource_or_insert_with(CustomLight::default).to_light = to_light;
-                LightSelection::Custom
-            }
-        };
+        let selection = self.light_selection(&mut sim.world)?;
         sim.world.insert_resource(selection);
         {
             let mut clock = sim.world.resource_mut::<Clock>();
@@ -293,27 +397,12 @@ impl ViewSpec {
         // Solve the orbits at the view's time before placing the camera.
         sim.update(0.0);
         let rig = match self.camera {
-            CameraSpec::Absolute {
-                position_m,
-                look_at_m,
-                up,
-            } => {
-                let position = DVec3::from(position_m);
-                let forward = (DVec3::from(look_at_m) - position).normalize_or(DVec3::NEG_Z);
-                let fallback = if forward.y.abs() > 0.99 {
-                    DVec3::Z
-                } else {
-                    DVec3::Y
-                };
-                // An up along the view, or none at all, leaves the roll
-                // undefined: the fallback picks one.
-                let up = up
-                    .map(DVec3::from)
-                    .filter(|up| up.cross(forward).length() > 1e-6 * up.length())
-                    .unwrap_or(fallback);
+            CameraSpec::Absolute { .. } => {
+                let (position_m, orientation) =
+                    self.absolute_camera().ok_or(ViewError::NoCamera)?;
                 CameraRig::Absolute {
-                    position_m: position,
-                    orientation: look_rotation(forward, up),
+                    position_m,
+                    orientation,
                 }
             }
             CameraSpec::Body {

@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use orrery_systems::body::{Radius, WorldPosition};
 use bevy_ecs::name::Name;
+use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::{Camera, CameraRig};
 use orrery_systems::clock::Clock;
 use orrery_systems::light::{CustomLight, LightSelection};
@@ -308,4 +308,50 @@ fn again_custom_light(scene: &Scene, sim: &Simulation) -> glam::DVec3 {
         .apply(&mut again)
         .unwrap();
     again.world.resource::<CustomLight>().to_light
+}
+
+#[test]
+fn flying_to_a_captured_view_ends_where_applying_it_puts_the_camera() {
+    let scene = Scene::load(&assets().join("solar_system.ron")).unwrap();
+    let mut sim = Simulation::new(&scene, 2);
+    let (_, ground) = views()
+        .into_iter()
+        .find(|(name, _)| name == "mars_sunset.ron")
+        .unwrap();
+    ground.apply(&mut sim).unwrap();
+    let CameraRig::Body(view) = *sim.world.resource::<CameraRig>() else {
+        panic!("mars_sunset.ron is a body view")
+    };
+    set_solar_hour(&mut sim.world, &view, 9.0).unwrap();
+    sim.update(0.0);
+    let bookmark = ViewSpec::capture(&sim.world).unwrap();
+    let relative = |sim: &Simulation| {
+        let focus = sim.world.resource::<Camera>().focus.unwrap();
+        sim.world.resource::<Camera>().position - sim.world.get::<WorldPosition>(focus).unwrap().0
+    };
+    let wanted = relative(&sim);
+
+    // From the Earth's orbit, a day earlier, the flight goes back there.
+    let mut sim = Simulation::new(&scene, 2);
+    let (_, orbit) = views()
+        .into_iter()
+        .find(|(name, _)| name == "earth_orbit.ron")
+        .unwrap();
+    ViewSpec {
+        time_s: bookmark.time_s - 86_400.0,
+        ..orbit
+    }
+    .apply(&mut sim)
+    .unwrap();
+    bookmark.fly(&mut sim.world).unwrap();
+    assert_eq!(sim.world.resource::<Clock>().time_s, bookmark.time_s);
+    for _ in 0..600 {
+        sim.update(1.0 / 60.0);
+    }
+    assert!(matches!(
+        *sim.world.resource::<CameraRig>(),
+        CameraRig::Body(_)
+    ));
+    let missed = (relative(&sim) - wanted).length();
+    assert!(missed < 1.0, "the flight ends {missed} m from the bookmark");
 }
