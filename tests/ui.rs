@@ -31,12 +31,27 @@ struct Harness {
     ctx: egui::Context,
     sim: Simulation,
     time: f64,
+    /// The window's size, points.
+    screen: egui::Vec2,
     /// The AccessKit nodes of the latest frame.
     nodes: Vec<(NodeId, accesskit::Node)>,
 }
 
 impl Harness {
     fn new(scene_path: &Path) -> Self {
+        Self::sized(scene_path, egui::vec2(1600.0, 1200.0))
+    }
+
+    /// A harness whose window is `screen` points, with the shipped fonts,
+    /// so that panels are as wide as in the window.
+    fn with_screen(scene_path: &Path, screen: egui::Vec2) -> Self {
+        let mut harness = Self::sized(scene_path, screen);
+        harness.ctx.set_fonts(ui::fonts());
+        harness.frames(2);
+        harness
+    }
+
+    fn sized(scene_path: &Path, screen: egui::Vec2) -> Self {
         let scene = Scene::load(scene_path).unwrap();
         let mut sim = Simulation::new(&scene, 1);
         sim.update(DT);
@@ -46,6 +61,7 @@ impl Harness {
             ctx,
             sim,
             time: 0.0,
+            screen,
             nodes: Vec::new(),
         };
         // Windows measure themselves on their first frame and show on the
@@ -58,10 +74,7 @@ impl Harness {
     /// that follows it.
     fn frame(&mut self, events: Vec<egui::Event>) {
         let input = egui::RawInput {
-            screen_rect: Some(egui::Rect::from_min_size(
-                egui::Pos2::ZERO,
-                egui::vec2(1600.0, 1200.0),
-            )),
+            screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, self.screen)),
             time: Some(self.time),
             events,
             ..Default::default()
@@ -119,10 +132,11 @@ impl Harness {
     }
 
     /// Opens a panel from the toolbar; a window measures itself on its
-    /// first frame and shows its contents from the next.
+    /// first frame and shows its contents from the next, where the dock
+    /// places it by the size it measured.
     fn open(&mut self, panel: &str) {
         self.click(panel);
-        self.frames(2);
+        self.frames(3);
     }
 
     /// Clicks the widget labelled `label`.
@@ -613,7 +627,8 @@ fn compare_controls_apply_live_and_hide_the_main_panels() {
     assert!(h.nodes.iter().any(|(_, n)| name(n) == Some("Mars")));
     h.open("Compare");
     h.click("Same view");
-    h.frames(2);
+    // The panel widens, and the dock moves it to fit.
+    h.frames(3);
     assert_eq!(h.sim.world.resource::<CompareState>().error, None);
     // The main view's panels act on a view compare mode hides.
     assert!(
@@ -655,7 +670,8 @@ fn a_compare_variant_is_edited_live_and_reset() {
         .insert_resource(LoadedScene(Scene::load(Path::new(SCENE)).unwrap()));
     h.open("Compare");
     h.click("Same view");
-    h.frames(2);
+    // The panel widens, and the dock moves it to fit.
+    h.frames(3);
     let shown = |h: &Harness, i: usize| {
         let state = h.sim.world.resource::<CompareState>();
         let viewport = &state.comparison.as_ref().unwrap().viewports[i];
@@ -669,14 +685,16 @@ fn a_compare_variant_is_edited_live_and_reset() {
         (*world.get::<Atmosphere>(body).unwrap(), table)
     };
     let before: Vec<_> = (0..3).map(|i| shown(&h, i)).collect();
-    // The second viewport's Edit button: Mars.
-    let edit = h
+    // The second viewport's Edit button, from the top: Mars. AccessKit
+    // lists nodes in no particular order.
+    let mut edits: Vec<egui::Pos2> = h
         .nodes
         .iter()
         .filter(|(_, n)| name(n) == Some("Edit"))
         .map(|(_, n)| centre(n))
-        .nth(1)
-        .expect("an Edit button per viewport");
+        .collect();
+    edits.sort_by(|a, b| a.y.total_cmp(&b.y));
+    let edit = *edits.get(1).expect("an Edit button per viewport");
     h.click_at(edit);
     h.frames(2);
     h.set_value("Mie scale height (m)", 3_000.0);
@@ -780,25 +798,24 @@ fn the_custom_lights_pad_points_it_where_it_is_dragged() {
         *h.sim.world.resource::<LightSelection>(),
         LightSelection::Custom
     );
-    h.frames(1);
-    // The pad lies between its caption and the angles written under it.
-    let bounds = |h: &Harness, starts: &str| {
-        h.nodes
-            .iter()
-            .find(|(_, n)| name(n).is_some_and(|t| t.starts_with(starts)))
-            .and_then(|(_, n)| n.bounds())
-            .unwrap_or_else(|| panic!("no text starting {starts:?}"))
-    };
-    let (caption, angles) = (
-        bounds(&h, "Direction toward the light"),
-        bounds(&h, "azimuth "),
-    );
-    let (top, bottom) = (caption.y1 as f32, angles.y0 as f32);
-    let left = caption.x0 as f32;
+    // The pad makes the panel wider, and the dock moves it to fit.
+    h.frames(2);
+    // The pad is the one widget of its size, 180 by 90 points.
+    let pad = h
+        .nodes
+        .iter()
+        .filter_map(|(_, n)| n.bounds())
+        .map(|b| {
+            egui::Rect::from_min_max(
+                egui::pos2(b.x0 as f32, b.y0 as f32),
+                egui::pos2(b.x1 as f32, b.y1 as f32),
+            )
+        })
+        .find(|r| (r.width() - 180.0).abs() < 0.5 && (r.height() - 90.0).abs() < 0.5)
+        .expect("the pad");
     // A quarter of the pad's width right of centre is 90 degrees of
     // azimuth (toward +x), and a quarter of its height above the middle
     // 45 degrees of elevation.
-    let pad = egui::Rect::from_min_max(egui::pos2(left, top), egui::pos2(left + 180.0, bottom));
     let target = egui::pos2(
         pad.left() + 0.75 * pad.width(),
         pad.center().y - 0.25 * 90.0,
@@ -982,4 +999,189 @@ fn next_eclipse_moves_the_clock_to_an_eclipse_of_the_focused_body() {
         .filter_map(|(_, node)| name(node))
         .find(|text| text.contains("eclipse of Sun by Moon, magnitude"));
     assert!(said.is_some(), "the status does not name the eclipse");
+}
+
+/// The panels and fixed areas of the latest frame, by name.
+fn panel_rects(h: &Harness) -> Vec<(String, egui::Rect)> {
+    ui::layout_report(&h.ctx, &h.sim.world)
+        .panels
+        .into_iter()
+        .map(|(name, [l, t, r, b])| {
+            (
+                name,
+                egui::Rect::from_min_max(egui::pos2(l, t), egui::pos2(r, b)),
+            )
+        })
+        .collect()
+}
+
+/// Fails if any two of `rects` overlap or one leaves the screen.
+fn assert_apart(rects: &[(String, egui::Rect)], screen: egui::Vec2, what: &str) {
+    let whole = egui::Rect::from_min_size(egui::Pos2::ZERO, screen);
+    for (i, (a, ra)) in rects.iter().enumerate() {
+        assert!(
+            whole.contains_rect(*ra),
+            "{what}: {a} {ra:?} leaves the {screen:?} screen"
+        );
+        for (b, rb) in &rects[i + 1..] {
+            assert!(
+                !ra.intersects(*rb),
+                "{what}: {a} {ra:?} overlaps {b} {rb:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn panels_open_docked_at_the_sides_without_overlap() {
+    for screen in [egui::vec2(1280.0, 720.0), egui::vec2(1920.0, 1080.0)] {
+        // The middle quarter of the view, which the panels leave clear
+        // while they fit at the sides.
+        let centre = egui::Rect::from_center_size((screen / 2.0).to_pos2(), screen / 4.0);
+        for extra in ["Light", "Atmosphere", "Stats", "Bookmarks"] {
+            let mut h = Harness::with_screen(Path::new(SCENE), screen);
+            h.open(extra);
+            let rects = panel_rects(&h);
+            let names: Vec<&str> = rects.iter().map(|(n, _)| n.as_str()).collect();
+            for wanted in ["Bodies", "Time", extra, "orrery toolbar"] {
+                assert!(names.contains(&wanted), "{wanted} not shown: {names:?}");
+            }
+            assert_apart(&rects, screen, extra);
+            for (name, rect) in rects.iter().filter(|(n, _)| n != "orrery toolbar") {
+                assert!(
+                    !rect.intersects(centre),
+                    "{name} {rect:?} covers the centre {centre:?}"
+                );
+            }
+        }
+        // Everything at once still overlaps nothing.
+        let mut h = Harness::with_screen(Path::new(SCENE), screen);
+        for panel in ["Light", "Atmosphere", "Stats", "Bookmarks"] {
+            h.open(panel);
+        }
+        h.frames(2);
+        assert_apart(&panel_rects(&h), screen, "every panel");
+    }
+}
+
+#[test]
+fn closing_a_docked_panel_moves_the_ones_below_it_up() {
+    let mut h = Harness::with_screen(Path::new(SCENE), egui::vec2(1280.0, 720.0));
+    let top_of = |h: &Harness, name: &str| {
+        panel_rects(h)
+            .into_iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, r)| r.top())
+    };
+    let time_top = top_of(&h, "Time").unwrap();
+    let bodies_top = top_of(&h, "Bodies").unwrap();
+    assert!(time_top > bodies_top);
+    h.open("Bodies");
+    // A closing window fades out first.
+    h.frames(30);
+    assert_eq!(top_of(&h, "Bodies"), None);
+    assert_eq!(top_of(&h, "Time"), Some(bodies_top));
+}
+
+#[test]
+fn a_bookmark_is_saved_kept_in_the_settings_and_flown_back_to() {
+    let folder = std::env::temp_dir().join(format!("orrery-bookmarks-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    let path = folder.join(orrery::settings::FILE_NAME);
+    let mut h = Harness::new(Path::new(SCENE));
+    h.sim
+        .world
+        .insert_resource(orrery::settings::SettingsFile(path.clone()));
+    h.open("Bookmarks");
+    // Fly to Mars and keep the view there.
+    h.click("Mars");
+    arrive(&mut h);
+    h.frames(2);
+    let mars = h.body("Mars");
+    assert_eq!(h.focus(), Some(mars));
+    let at_mars = h.sim.world.resource::<Camera>().position
+        - h.sim
+            .world
+            .get::<orrery_systems::body::WorldPosition>(mars)
+            .unwrap()
+            .0;
+    let at = centre(h.node_where("", |n| n.role() == Role::TextInput).1);
+    h.click_at(at);
+    h.frame(vec![egui::Event::Text("Red planet".into())]);
+    h.click("Save view");
+    let kept = orrery::settings::Settings::load(&path)
+        .unwrap()
+        .expect("written at once");
+    assert_eq!(kept.bookmarks.len(), 1);
+    assert_eq!(kept.bookmarks[0].name, "Red planet");
+    assert_eq!(kept.bookmarks[0].view.focus, "Mars");
+    // Away to the Earth, then back by the bookmark.
+    h.click("Earth");
+    arrive(&mut h);
+    h.frames(2);
+    assert_eq!(h.focus(), Some(h.body("Earth")));
+    h.click("Red planet");
+    arrive(&mut h);
+    h.frames(2);
+    assert_eq!(h.focus(), Some(mars));
+    let back = h.sim.world.resource::<Camera>().position
+        - h.sim
+            .world
+            .get::<orrery_systems::body::WorldPosition>(mars)
+            .unwrap()
+            .0;
+    assert!((back - at_mars).length() < 1.0, "{back} against {at_mars}");
+    h.click("Delete");
+    let kept = orrery::settings::Settings::load(&path).unwrap().unwrap();
+    assert!(kept.bookmarks.is_empty());
+    let _ = std::fs::remove_dir_all(&folder);
+}
+
+#[test]
+fn the_window_title_says_what_is_in_view() {
+    let mut h = Harness::new(Path::new(SCENE));
+    h.click("Earth");
+    arrive(&mut h);
+    h.frames(2);
+    assert_eq!(ui::overlay::title(&h.sim.world), "Orrery: Earth, in orbit");
+    h.click("Mars");
+    h.frame(Vec::new());
+    assert_eq!(ui::overlay::title(&h.sim.world), "Orrery: flying to Mars");
+    arrive(&mut h);
+    h.frames(2);
+    h.click("Land");
+    arrive(&mut h);
+    h.frames(2);
+    let CameraRig::Body(view) = *h.sim.world.resource::<CameraRig>() else {
+        panic!("landed on Mars")
+    };
+    let hour = orrery_systems::view::solar_hour(&h.sim.world, &view).unwrap();
+    let minutes = (hour * 60.0).floor() as u32;
+    assert_eq!(
+        ui::overlay::title(&h.sim.world),
+        format!(
+            "Orrery: Mars, landed, {:02}:{:02} local",
+            minutes / 60,
+            minutes % 60
+        )
+    );
+}
+
+#[test]
+fn f12_and_the_toolbar_ask_the_window_for_a_screenshot() {
+    let mut h = Harness::new(Path::new(SCENE));
+    h.sim.world.insert_resource(AppInfo::default());
+    let asked = |h: &Harness| h.sim.world.resource::<AppInfo>().screenshot_requested;
+    assert!(!asked(&h));
+    h.frame(vec![egui::Event::Key {
+        key: egui::Key::F12,
+        physical_key: None,
+        pressed: true,
+        repeat: false,
+        modifiers: egui::Modifiers::NONE,
+    }]);
+    assert!(asked(&h));
+    h.sim.world.resource_mut::<AppInfo>().screenshot_requested = false;
+    h.click("Screenshot (F12)");
+    assert!(asked(&h));
 }

@@ -41,8 +41,7 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         split::show_labels(ctx, comparison);
     }
     let mut open = true;
-    dock::window(ctx, "Compare atmospheres", Side::Right)
-        .open(&mut open)
+    dock::window(ctx, "Compare atmospheres", Side::Right, &mut open)
         .default_width(320.0)
         .show(ctx, |ui| {
             controls(ui, state, &scene);

@@ -17,30 +17,28 @@ const ORBIT_ALTITUDE_RADII: f64 = 2.0;
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.bodies_open;
-    dock::window(ctx, "Bodies", Side::Left)
-        .open(&mut open)
-        .show(ctx, |ui| {
-            let Some(system) = world.get_resource::<SolarSystem>().cloned() else {
-                ui.label("No scene is loaded.");
-                return;
-            };
-            let focused = focus(world);
-            let mut clicked = None;
-            let roots = system
-                .bodies
-                .iter()
-                .copied()
-                .filter(|&b| world.get::<Orbit>(b).is_none());
-            for root in roots {
-                tree(ui, world, &system, root, focused, &mut clicked);
-            }
-            if let Some(body) = clicked {
-                let view = orbit_view(world, body);
-                fly_to(world, view);
-            }
-            ui.separator();
-            controls(ui, world, state, focused);
-        });
+    dock::window(ctx, "Bodies", Side::Left, &mut open).show(ctx, |ui| {
+        let Some(system) = world.get_resource::<SolarSystem>().cloned() else {
+            ui.label("No scene is loaded.");
+            return;
+        };
+        let focused = focus(world);
+        let mut clicked = None;
+        let roots = system
+            .bodies
+            .iter()
+            .copied()
+            .filter(|&b| world.get::<Orbit>(b).is_none());
+        for root in roots {
+            tree(ui, world, &system, root, focused, &mut clicked);
+        }
+        if let Some(body) = clicked {
+            let view = orbit_view(world, body);
+            fly_to(world, view);
+        }
+        ui.separator();
+        controls(ui, world, state, focused);
+    });
     state.bodies_open = open;
 }
 

@@ -19,46 +19,44 @@ enum Action {
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.bookmarks_open;
     let mut action = None;
-    dock::window(ctx, "Bookmarks", Side::Right)
-        .open(&mut open)
-        .show(ctx, |ui| {
-            ui.horizontal(|ui| {
-                ui.add(
-                    egui::TextEdit::singleline(&mut state.bookmark_name)
-                        .hint_text("name")
-                        .desired_width(140.0),
-                );
-                let name = state.bookmark_name.trim();
-                if ui
-                    .add_enabled(!name.is_empty(), egui::Button::new("Save view"))
-                    .on_hover_text("keep the camera, light and time under this name")
-                    .clicked()
-                {
-                    action = Some(Action::Save(name.to_owned()));
-                }
-            });
-            if state.bookmarks.is_empty() {
-                ui.weak("No bookmarks yet.");
-            }
-            for (index, bookmark) in state.bookmarks.iter().enumerate() {
-                ui.horizontal(|ui| {
-                    if ui
-                        .button(&bookmark.name)
-                        .on_hover_text(format!("fly to this view of {}", bookmark.view.focus))
-                        .clicked()
-                    {
-                        action = Some(Action::Go(index));
-                    }
-                    if ui
-                        .small_button("Delete")
-                        .on_hover_text(format!("forget {}", bookmark.name))
-                        .clicked()
-                    {
-                        action = Some(Action::Delete(index));
-                    }
-                });
+    dock::window(ctx, "Bookmarks", Side::Right, &mut open).show(ctx, |ui| {
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::TextEdit::singleline(&mut state.bookmark_name)
+                    .hint_text("name")
+                    .desired_width(140.0),
+            );
+            let name = state.bookmark_name.trim();
+            if ui
+                .add_enabled(!name.is_empty(), egui::Button::new("Save view"))
+                .on_hover_text("keep the camera, light and time under this name")
+                .clicked()
+            {
+                action = Some(Action::Save(name.to_owned()));
             }
         });
+        if state.bookmarks.is_empty() {
+            ui.weak("No bookmarks yet.");
+        }
+        for (index, bookmark) in state.bookmarks.iter().enumerate() {
+            ui.horizontal(|ui| {
+                if ui
+                    .button(&bookmark.name)
+                    .on_hover_text(format!("fly to this view of {}", bookmark.view.focus))
+                    .clicked()
+                {
+                    action = Some(Action::Go(index));
+                }
+                if ui
+                    .small_button("Delete")
+                    .on_hover_text(format!("forget {}", bookmark.name))
+                    .clicked()
+                {
+                    action = Some(Action::Delete(index));
+                }
+            });
+        }
+    });
     state.bookmarks_open = open;
     let Some(action) = action else {
         return;

@@ -57,11 +57,21 @@ pub fn panel_id(title: &str) -> egui::Id {
 /// The window titled `title`, docked on `side` below the docked panels
 /// drawn before it this frame, or on the other side where its own has no
 /// room, and clear of the floating ones. Panels below move up when one
-/// above closes. Dragging a panel takes it out of the dock.
-pub fn window<'a>(ctx: &egui::Context, title: &'a str, side: Side) -> egui::Window<'a> {
+/// above closes. Dragging a panel takes it out of the dock. `open` is the
+/// window's own flag, which its close button clears.
+pub fn window<'a>(
+    ctx: &egui::Context,
+    title: &'a str,
+    side: Side,
+    open: &'a mut bool,
+) -> egui::Window<'a> {
     let id = panel_id(title);
     let screen = ctx.content_rect();
-    let window = egui::Window::new(title).id(id).constrain(true);
+    let shown = *open;
+    let window = egui::Window::new(title).id(id).constrain(true).open(open);
+    if !shown {
+        return window;
+    }
     let mut memory: DockMemory = ctx.data_mut(|d| d.get_temp(memory_id()).unwrap_or_default());
     let pass = ctx.cumulative_pass_nr();
     if memory.pass != pass {

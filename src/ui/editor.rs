@@ -47,8 +47,7 @@ struct TableTexture {
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.editor_open;
-    dock::window(ctx, "Atmosphere", Side::Left)
-        .open(&mut open)
+    dock::window(ctx, "Atmosphere", Side::Left, &mut open)
         .default_height(700.0)
         .vscroll(true)
         .show(ctx, |ui| {

@@ -18,58 +18,55 @@ use super::{focus, name_of};
 const PAD_SIZE: egui::Vec2 = egui::vec2(180.0, 90.0);
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, open: &mut bool) {
-    dock::window(ctx, "Light", Side::Right)
-        .open(open)
-        .show(ctx, |ui| {
-            let Some(before) = world.get_resource::<LightSelection>().copied() else {
-                ui.label("No light selection.");
-                return;
-            };
-            exposure(ui, world);
-            orders(ui, world);
-            let mut selection = before;
-            let stars = world
-                .get_resource::<SolarSystem>()
-                .map(|s| s.stars.clone())
-                .unwrap_or_default();
-            let target = focus(world);
-            for star in stars {
-                ui.horizontal(|ui| {
-                    ui.radio_value(
-                        &mut selection,
-                        LightSelection::Star(star),
-                        name_of(world, star),
-                    );
-                    if let Some(light) = world.get::<Light>(star) {
-                        swatch(ui, light.colour);
-                        if let Some(irradiance) = target.and_then(|b| irradiance_at(world, star, b))
-                        {
-                            ui.label(format!(
-                                "{irradiance:.3} at {}",
-                                name_of(world, target.unwrap_or(star))
-                            ));
-                        }
+    dock::window(ctx, "Light", Side::Right, open).show(ctx, |ui| {
+        let Some(before) = world.get_resource::<LightSelection>().copied() else {
+            ui.label("No light selection.");
+            return;
+        };
+        exposure(ui, world);
+        orders(ui, world);
+        let mut selection = before;
+        let stars = world
+            .get_resource::<SolarSystem>()
+            .map(|s| s.stars.clone())
+            .unwrap_or_default();
+        let target = focus(world);
+        for star in stars {
+            ui.horizontal(|ui| {
+                ui.radio_value(
+                    &mut selection,
+                    LightSelection::Star(star),
+                    name_of(world, star),
+                );
+                if let Some(light) = world.get::<Light>(star) {
+                    swatch(ui, light.colour);
+                    if let Some(irradiance) = target.and_then(|b| irradiance_at(world, star, b)) {
+                        ui.label(format!(
+                            "{irradiance:.3} at {}",
+                            name_of(world, target.unwrap_or(star))
+                        ));
                     }
-                });
-            }
-            ui.radio_value(
-                &mut selection,
-                LightSelection::AllStars,
-                "All stars, summed",
-            );
-            ui.radio_value(&mut selection, LightSelection::Custom, "Custom light");
-            ui.small(format!(
-                "Irradiance in renderer units: the Sun at 1 AU is {SUN_AT_1_AU_UNITS}."
-            ));
-            if selection != before {
-                world.insert_resource(selection);
-            }
-            elevation(ui, world);
-            if selection == LightSelection::Custom {
-                ui.separator();
-                custom(ui, world);
-            }
-        });
+                }
+            });
+        }
+        ui.radio_value(
+            &mut selection,
+            LightSelection::AllStars,
+            "All stars, summed",
+        );
+        ui.radio_value(&mut selection, LightSelection::Custom, "Custom light");
+        ui.small(format!(
+            "Irradiance in renderer units: the Sun at 1 AU is {SUN_AT_1_AU_UNITS}."
+        ));
+        if selection != before {
+            world.insert_resource(selection);
+        }
+        elevation(ui, world);
+        if selection == LightSelection::Custom {
+            ui.separator();
+            custom(ui, world);
+        }
+    });
 }
 
 /// A small square of a linear-RGB colour.

@@ -18,36 +18,34 @@ const STEPS: &[(&str, f64)] = &[("+1 min", 60.0), ("+1 h", 3_600.0), ("+1 day", 
 
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.time_open;
-    dock::window(ctx, "Time", Side::Left)
-        .open(&mut open)
-        .show(ctx, |ui| {
-            let Some(mut clock) = world.get_resource::<Clock>().copied() else {
-                ui.label("No clock.");
-                return;
-            };
-            ui.label(format!("Simulated: {}", date(clock.time_s)));
-            ui.horizontal(|ui| {
-                ui.checkbox(&mut clock.paused, "Paused");
-                for &(label, seconds) in STEPS {
-                    if ui.button(label).clicked() {
-                        clock.pending_step_s += seconds;
-                    }
+    dock::window(ctx, "Time", Side::Left, &mut open).show(ctx, |ui| {
+        let Some(mut clock) = world.get_resource::<Clock>().copied() else {
+            ui.label("No clock.");
+            return;
+        };
+        ui.label(format!("Simulated: {}", date(clock.time_s)));
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut clock.paused, "Paused");
+            for &(label, seconds) in STEPS {
+                if ui.button(label).clicked() {
+                    clock.pending_step_s += seconds;
                 }
-            });
-            ui.add(
-                egui::Slider::new(&mut clock.rate, 1.0..=1e6)
-                    .logarithmic(true)
-                    .clamping(egui::SliderClamping::Always)
-                    .suffix(" x")
-                    .text("rate (simulated s per real s)"),
-            );
-            let before = *world.resource::<Clock>();
-            if clock != before {
-                *world.resource_mut::<Clock>() = clock;
             }
-            next_eclipse(ui, world, &mut state.eclipse_status);
-            time_of_day(ui, world);
         });
+        ui.add(
+            egui::Slider::new(&mut clock.rate, 1.0..=1e6)
+                .logarithmic(true)
+                .clamping(egui::SliderClamping::Always)
+                .suffix(" x")
+                .text("rate (simulated s per real s)"),
+        );
+        let before = *world.resource::<Clock>();
+        if clock != before {
+            *world.resource_mut::<Clock>() = clock;
+        }
+        next_eclipse(ui, world, &mut state.eclipse_status);
+        time_of_day(ui, world);
+    });
     state.time_open = open;
 }
 
