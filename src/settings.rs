@@ -164,3 +164,69 @@ impl Settings {
         write_atomically(path, &text, &mut |_| Ok(())).map_err(io)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn folder(name: &str) -> PathBuf {
+        let folder = std::env::temp_dir().join(format!("orrery-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&folder);
+        folder
+    }
+
+    #[test]
+    fn settings_written_read_back_the_same() {
+        let folder = folder("settings-round-trip");
+        let path = folder.join("deeper").join(FILE_NAME);
+        assert!(Settings::load(&path).unwrap().is_none(), "none yet");
+        let view = ViewSpec::parse(crate::assets::DEFAULT_VIEW.0, "earth_orbit.ron").unwrap();
+        let settings = Settings {
+            open_panels: vec!["Light".into()],
+            panel_places: vec![("Light".into(), [400.0, 60.5])],
+            labels: false,
+            last_view: Some(view.clone()),
+            bookmarks: vec![Bookmark {
+                name: "home".into(),
+                view,
+            }],
+        };
+        settings.save(&path).unwrap();
+        assert_eq!(Settings::load(&path).unwrap(), Some(settings));
+        let _ = std::fs::remove_dir_all(&folder);
+    }
+
+    #[test]
+    fn a_file_of_an_earlier_version_takes_defaults_for_what_it_lacks() {
+        let settings = Settings::parse("(labels: false)", "old.ron").unwrap();
+        assert_eq!(
+            settings,
+            Settings {
+                labels: false,
+                ..Settings::default()
+            }
+        );
+    }
+
+    #[test]
+    fn a_damaged_file_is_reported_once_with_its_place_and_set_aside() {
+        let folder = folder("settings-damaged");
+        std::fs::create_dir_all(&folder).unwrap();
+        let path = folder.join(FILE_NAME);
+        let damaged = "(\n    labels: true,\n    open_panels: [\"Bodies\", 3],\n)";
+        std::fs::write(&path, damaged).unwrap();
+        let error = Settings::load(&path).unwrap_err();
+        let SettingsError::Damaged { error: at, kept_as } = &error else {
+            panic!("{error}")
+        };
+        // The 3 after four spaces, `open_panels: [` and `"Bodies", `.
+        assert_eq!((at.line, at.column), (3, 4 + 14 + 10 + 1), "{error}");
+        let kept_as = kept_as.as_ref().expect("set aside");
+        assert_eq!(std::fs::read_to_string(kept_as).unwrap(), damaged);
+        let message = error.to_string();
+        assert!(message.contains("damaged") && message.contains("defaults"), "{message}");
+        // Set aside, it is absent from now on: said once.
+        assert!(Settings::load(&path).unwrap().is_none());
+        let _ = std::fs::remove_dir_all(&folder);
+    }
+}

@@ -148,10 +148,17 @@ mod tests {
         world.insert_resource(AppInfo {
             adapter: "llvmpipe (Vulkan, Cpu)".into(),
             fps: 59.6,
-            scene_path: None,
+            status: Some("saved orrery-0001.png".into()),
+            ..AppInfo::default()
         });
         let text = draw(&mut world);
-        for expected in ["60 frames/s", "llvmpipe (Vulkan, Cpu)", "at Earth", "F1"] {
+        for expected in [
+            "60 frames/s",
+            "llvmpipe (Vulkan, Cpu)",
+            "at Earth",
+            "saved orrery-0001.png",
+            "F1",
+        ] {
             assert!(text.contains(expected), "{expected} missing from {text}");
         }
         world.insert_resource(CameraRig::default());
