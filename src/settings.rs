@@ -224,7 +224,10 @@ mod tests {
         let kept_as = kept_as.as_ref().expect("set aside");
         assert_eq!(std::fs::read_to_string(kept_as).unwrap(), damaged);
         let message = error.to_string();
-        assert!(message.contains("damaged") && message.contains("defaults"), "{message}");
+        assert!(
+            message.contains("damaged") && message.contains("defaults"),
+            "{message}"
+        );
         // Set aside, it is absent from now on: said once.
         assert!(Settings::load(&path).unwrap().is_none());
         let _ = std::fs::remove_dir_all(&folder);

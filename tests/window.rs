@@ -1,5 +1,6 @@
 //! The window as a user starts it: under a display, and without one.
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::thread;
 use std::time::{Duration, Instant};
@@ -72,6 +73,27 @@ fn draws_thirty_frames_under_x_and_exits() {
     assert!(!complained.contains("panicked"), "{complained}");
 }
 
+/// The size and RGBA pixels of the PNG at `path`.
+fn read_rgba(path: &Path) -> ((u32, u32), Vec<u8>) {
+    let file = std::io::BufReader::new(
+        std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    );
+    let mut reader = png::Decoder::new(file).read_info().expect("a PNG header");
+    let mut rgba = vec![0; reader.output_buffer_size().expect("a sane size")];
+    let info = reader.next_frame(&mut rgba).expect("PNG pixels");
+    assert_eq!(info.color_type, png::ColorType::Rgba);
+    rgba.truncate(info.buffer_size());
+    ((info.width, info.height), rgba)
+}
+
+/// A fresh folder for one test's files.
+fn scratch(name: &str) -> PathBuf {
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    folder
+}
+
 /// Mean sRGB colour of the pixels of an RGBA image `width` wide in the
 /// rectangle from `(x0, y0)` to `(x1, y1)`, exclusive.
 fn mean(rgba: &[u8], width: u32, (x0, y0): (u32, u32), (x1, y1): (u32, u32)) -> [f64; 3] {
@@ -107,13 +129,9 @@ fn compare_mode_splits_the_window_and_saves_its_screenshot() {
     let (said, complained) = (text(&output.stdout), text(&output.stderr));
     assert!(output.status.success(), "{said}\n{complained}");
     assert!(said.contains("drew 4 frames"), "{said}");
-    let file = std::io::BufReader::new(std::fs::File::open(&path).expect("the screenshot exists"));
-    let mut reader = png::Decoder::new(file).read_info().expect("a PNG header");
-    let mut rgba = vec![0; reader.output_buffer_size().expect("a sane size")];
-    let info = reader.next_frame(&mut rgba).expect("PNG pixels");
+    let (size, rgba) = read_rgba(&path);
     // The window opens at 1280 × 720, which the screen has room for.
-    assert_eq!((info.width, info.height), (1280, 720));
-    assert_eq!(info.color_type, png::ColorType::Rgba);
+    assert_eq!(size, (1280, 720));
     // Three columns of 425 or 426 pixels. With a 70° field of view pitched
     // 8° up, the horizon is tan(8°) / tan(35°) = 0.20 of the half height
     // below the middle, at y = 432, and the light, 3° up, is at the middle
@@ -154,4 +172,232 @@ fn compare_mode_splits_the_window_and_saves_its_screenshot() {
     // the red, so however reddened its sunset light, it stays clearly
     // bluer than Mars's.
     assert!(earth_blue > 1.25 * mars_blue, "{report}");
+}
+
+/// The rectangles a `--layout-report` wrote.
+fn layout(path: &Path) -> orrery::ui::dock::LayoutReport {
+    let text = std::fs::read_to_string(path).unwrap();
+    ron::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn rect([l, t, r, b]: [f32; 4]) -> egui::Rect {
+    egui::Rect::from_min_max(egui::pos2(l, t), egui::pos2(r, b))
+}
+
+#[test]
+#[ignore = "needs an X server: xvfb-run -a cargo test --test window -- --ignored"]
+fn panels_and_labels_open_apart_at_1280x720_and_1920x1080() {
+    let folder = scratch("layout");
+    // Bodies and Time, as on a first run, with Light and Bookmarks opened.
+    std::fs::write(
+        folder.join("settings.ron"),
+        r#"(open_panels: ["Bodies", "Time", "Light", "Bookmarks"])"#,
+    )
+    .unwrap();
+    for size in ["1280x720", "1920x1080"] {
+        let shot = folder.join(format!("ui-{size}.png"));
+        let report = folder.join(format!("ui-{size}.ron"));
+        let output = orrery(
+            &[
+                "--size",
+                size,
+                "--frames",
+                "6",
+                "--screenshot",
+                shot.to_str().unwrap(),
+                "--layout-report",
+                report.to_str().unwrap(),
+            ],
+            |command| {
+                command.env("ORRERY_CONFIG_DIR", &folder);
+            },
+            Duration::from_secs(300),
+        );
+        let (said, complained) = (text(&output.stdout), text(&output.stderr));
+        assert!(output.status.success(), "{said}\n{complained}");
+        let report = layout(&report);
+        let screen = rect(report.screen);
+        let (width, height) = size.split_once('x').unwrap();
+        assert_eq!(
+            (screen.width(), screen.height()),
+            (width.parse().unwrap(), height.parse().unwrap())
+        );
+        let names: Vec<&str> = report.panels.iter().map(|(n, _)| n.as_str()).collect();
+        for wanted in [
+            "Bodies",
+            "Time",
+            "Light",
+            "Bookmarks",
+            "orrery toolbar",
+            "status",
+        ] {
+            assert!(
+                names.contains(&wanted),
+                "{size}: {wanted} not shown: {names:?}"
+            );
+        }
+        let boxes: Vec<(&str, egui::Rect)> = report
+            .panels
+            .iter()
+            .chain(&report.labels)
+            .map(|(name, corners)| (name.as_str(), rect(*corners)))
+            .collect();
+        for (i, (a, ra)) in boxes.iter().enumerate() {
+            assert!(
+                screen.contains_rect(*ra),
+                "{size}: {a} {ra:?} leaves the screen"
+            );
+            for (b, rb) in &boxes[i + 1..] {
+                assert!(
+                    !ra.intersects(*rb),
+                    "{size}: {a} {ra:?} overlaps {b} {rb:?}"
+                );
+            }
+        }
+        // The middle quarter of the view is clear of every panel.
+        let centre = egui::Rect::from_center_size(screen.center(), screen.size() / 4.0);
+        for (name, panel) in &report.panels {
+            assert!(
+                !rect(*panel).intersects(centre),
+                "{size}: {name} covers the centre"
+            );
+        }
+        if std::env::var_os("ORRERY_UPDATE_SNAPSHOTS").is_some() {
+            let kept = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("assets/screenshots")
+                .join(format!("ui-{size}.png"));
+            std::fs::copy(&shot, kept).unwrap();
+        }
+    }
+}
+
+/// Waits for the window titled "Orrery…" and presses `key` in it, with
+/// xdotool, as a user would.
+fn press_in_window(key: &str) {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let window = loop {
+        let found = Command::new("xdotool")
+            .args(["search", "--onlyvisible", "--name", "^Orrery"])
+            .output()
+            .expect("xdotool runs: apt-get install xdotool");
+        let found = text(&found.stdout);
+        if let Some(id) = found.lines().next() {
+            break id.to_owned();
+        }
+        assert!(Instant::now() < deadline, "no window appeared");
+        thread::sleep(Duration::from_millis(200));
+    };
+    // A few frames in, so that the view has settled.
+    thread::sleep(Duration::from_secs(3));
+    let pressed = Command::new("xdotool")
+        .args(["windowfocus", "--sync", &window, "key", key])
+        .status()
+        .unwrap();
+    assert!(pressed.success());
+}
+
+#[test]
+#[ignore = "needs an X server and xdotool: xvfb-run -a cargo test --test window -- --ignored"]
+fn f12_saves_the_view_and_render_redraws_the_same_picture() {
+    let folder = scratch("f12");
+    let shots = folder.join("shots");
+    let child = {
+        let (shots, config) = (shots.clone(), folder.clone());
+        thread::spawn(move || {
+            orrery(
+                &["--view", "assets/views/mars_sunset.ron", "--frames", "40"],
+                |command| {
+                    command
+                        .env("ORRERY_SCREENSHOT_DIR", &shots)
+                        .env("ORRERY_CONFIG_DIR", &config)
+                        .current_dir(env!("CARGO_MANIFEST_DIR"));
+                },
+                Duration::from_secs(300),
+            )
+        })
+    };
+    press_in_window("F12");
+    let output = child.join().unwrap();
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let (png, view) = (shots.join("orrery-0001.png"), shots.join("orrery-0001.ron"));
+    let ((width, height), window) = read_rgba(&png);
+    let redrawn = folder.join("redrawn.png");
+    let output = orrery(
+        &[
+            "render",
+            "--view",
+            view.to_str().unwrap(),
+            "--size",
+            &format!("{width}x{height}"),
+            "--out",
+            redrawn.to_str().unwrap(),
+        ],
+        |_| {},
+        Duration::from_secs(300),
+    );
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let (size, offscreen) = read_rgba(&redrawn);
+    assert_eq!(size, (width, height));
+    // The same renderer on the same adapter: the picture agrees to a level
+    // or two of 255 on average, with no UI in either.
+    let differences: Vec<u32> = window
+        .iter()
+        .zip(&offscreen)
+        .map(|(a, b)| u32::from(a.abs_diff(*b)))
+        .collect();
+    let mean = f64::from(differences.iter().sum::<u32>()) / differences.len() as f64;
+    let large = differences.iter().filter(|&&d| d > 16).count();
+    assert!(mean < 1.0, "mean difference {mean}");
+    assert!(
+        large * 1000 < differences.len(),
+        "{large} channels differ by more than 16"
+    );
+}
+
+#[test]
+#[ignore = "needs an X server: xvfb-run -a cargo test --test window -- --ignored"]
+fn the_next_run_opens_with_the_panels_and_the_view_of_the_last() {
+    let folder = scratch("next-run");
+    std::fs::write(
+        folder.join("settings.ron"),
+        r#"(open_panels: ["Bodies", "Light"], labels: false)"#,
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        let report = folder.join("layout.ron");
+        let mut all = vec!["--frames", "3", "--layout-report", report.to_str().unwrap()];
+        all.extend_from_slice(args);
+        let output = orrery(
+            &all,
+            |command| {
+                command
+                    .env("ORRERY_CONFIG_DIR", &folder)
+                    .current_dir(env!("CARGO_MANIFEST_DIR"));
+            },
+            Duration::from_secs(300),
+        );
+        assert!(output.status.success(), "{}", text(&output.stderr));
+        layout(&report)
+    };
+    let first = run(&["--view", "assets/views/mars_noon.ron"]);
+    let names = |report: &orrery::ui::dock::LayoutReport| -> Vec<String> {
+        report.panels.iter().map(|(n, _)| n.clone()).collect()
+    };
+    assert!(names(&first).contains(&"Light".to_owned()));
+    assert!(!names(&first).contains(&"Time".to_owned()));
+    assert!(first.labels.is_empty(), "labels were turned off");
+    let kept = orrery::settings::Settings::load(&folder.join("settings.ron"))
+        .unwrap()
+        .expect("written on exit");
+    assert_eq!(
+        kept.last_view.as_ref().map(|v| v.focus.as_str()),
+        Some("Mars")
+    );
+    // No view asked for: the last one, and the same panels.
+    let second = run(&[]);
+    assert_eq!(names(&second), names(&first));
+    let kept = orrery::settings::Settings::load(&folder.join("settings.ron"))
+        .unwrap()
+        .unwrap();
+    assert_eq!(kept.last_view.map(|v| v.focus), Some("Mars".to_owned()));
 }

@@ -12,7 +12,6 @@ use super::method::{self, MethodComparison};
 use super::split;
 use super::{CompareState, LoadedScene};
 use crate::offscreen::Image;
-use crate::ui::dock::{self, Side};
 use crate::ui::orders;
 use crate::ui::sliders::atmosphere_sliders;
 
@@ -41,8 +40,12 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         split::show_labels(ctx, comparison);
     }
     let mut open = true;
-    dock::window(ctx, "Compare atmospheres", Side::Right, &mut open)
+    egui::Window::new("Compare atmospheres")
+        .open(&mut open)
         .default_width(320.0)
+        // Over the last viewport's ground, clear of the skies, which are
+        // what compare mode is for; the main view's panels are hidden.
+        .default_pos(ctx.content_rect().right_bottom() - egui::vec2(340.0, 330.0))
         .show(ctx, |ui| {
             controls(ui, state, &scene);
             if let Some(error) = &state.error {
