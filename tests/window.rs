@@ -401,3 +401,34 @@ fn the_next_run_opens_with_the_panels_and_the_view_of_the_last() {
         .unwrap();
     assert_eq!(kept.last_view.map(|v| v.focus), Some("Mars".to_owned()));
 }
+
+#[test]
+#[ignore = "needs an X server: xvfb-run -a cargo test --test window -- --ignored"]
+fn a_damaged_settings_file_is_told_once_set_aside_and_replaced() {
+    let folder = scratch("damaged-settings");
+    let damaged = "(open_panels: [\"Bodies\"";
+    std::fs::write(folder.join("settings.ron"), damaged).unwrap();
+    let output = orrery(
+        &["--frames", "3"],
+        |command| {
+            command.env("ORRERY_CONFIG_DIR", &folder);
+        },
+        Duration::from_secs(300),
+    );
+    let complained = text(&output.stderr);
+    assert!(output.status.success(), "{complained}");
+    let told: Vec<&str> = complained
+        .lines()
+        .filter(|line| line.contains("settings"))
+        .collect();
+    assert_eq!(told.len(), 1, "{complained}");
+    assert!(told[0].contains("settings.ron:1:"), "{}", told[0]);
+    assert_eq!(
+        std::fs::read_to_string(folder.join("settings.ron.damaged")).unwrap(),
+        damaged
+    );
+    // The window wrote good settings on exit, and they load.
+    orrery::settings::Settings::load(&folder.join("settings.ron"))
+        .unwrap()
+        .expect("written on exit");
+}

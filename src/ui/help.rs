@@ -22,6 +22,10 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ("C", "leave the focus body for free flight"),
     ("R or Space / F or Ctrl", "free flight: up / down"),
     ("F1", "show or hide this help"),
+    (
+        "F12 or Screenshot",
+        "save the view, without the panels, as a PNG and beside it the view file that `orrery render --view` redraws it from; the status line names the folder",
+    ),
     ("Esc", "quit"),
     (
         "Bodies panel",
@@ -43,7 +47,15 @@ pub const CONTROLS: &[(&str, &str)] = &[
         "Stats panel",
         "frames per second, CPU time per system, table rebuilds, adapter",
     ),
+    (
+        "Bookmarks panel",
+        "save the current view under a name; click a name to fly back to it, at its time and in its light; Delete forgets it",
+    ),
     ("Labels", "show or hide body names over the view"),
+    (
+        "Tidy panels",
+        "dock every panel down the sides again; a panel dragged away stays where it is put, also in the next run",
+    ),
     (
         "Compare window",
         "split the view into two to four atmospheres under the same view; drag in any to turn them all, wheel to move them all up or down; Edit varies one; single or all orders per viewport, or Single vs all orders of one body side by side",
