@@ -93,11 +93,17 @@ mod tests {
     use super::CONTROLS;
 
     #[test]
-    fn the_readme_lists_every_control() {
+    fn the_readme_lists_every_control_and_no_other() {
         let readme = include_str!("../../README.md");
-        for (key, action) in CONTROLS {
-            let row = format!("| {key} | {action} |");
-            assert!(readme.contains(&row), "README.md lacks the row `{row}`");
-        }
+        let table = readme
+            .split("| control | what it does |\n| --- | --- |\n")
+            .nth(1)
+            .expect("README.md has the controls table");
+        let rows: Vec<&str> = table.lines().take_while(|l| l.starts_with('|')).collect();
+        let wanted: Vec<String> = CONTROLS
+            .iter()
+            .map(|(key, action)| format!("| {key} | {action} |"))
+            .collect();
+        assert_eq!(rows, wanted, "README.md's controls table and CONTROLS differ");
     }
 }
