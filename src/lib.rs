@@ -5,6 +5,7 @@
 
 pub mod assets;
 pub mod compare;
+pub mod exposure;
 pub mod gpu;
 pub mod offscreen;
 pub mod render;

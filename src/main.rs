@@ -9,6 +9,7 @@ use bevy_ecs::name::Name;
 use bevy_ecs::world::World;
 use orrery::assets::{DEFAULT_SCENE, DEFAULT_VIEW};
 use orrery::compare::{CompareState, LoadedScene};
+use orrery::exposure::ExposureControl;
 use orrery::gpu::{self, Gpu};
 use orrery::offscreen::Headless;
 use orrery::offscreen::screenshot;
@@ -216,6 +217,11 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
     sim.world.resource_mut::<ScatterSettings>().orders = orders;
     view.apply(&mut sim)
         .map_err(|e| Failure::Run(format!("cannot apply the view: {e}")))?;
+    // A view file's exposure, and `--exposure`, are manual; otherwise the
+    // window exposes for what it shows.
+    if options.view.is_some() || options.exposure.is_some() {
+        sim.world.insert_resource(ExposureControl::manual());
+    }
     let app_options = window::Options {
         frames: options.frames,
         screenshot: options.screenshot.clone(),

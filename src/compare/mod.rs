@@ -46,6 +46,19 @@ pub struct CompareState {
     method_redrawn: bool,
     /// The method comparison's table, reference and heatmap pictures.
     pub(super) method_textures: Vec<(&'static str, egui::TextureHandle)>,
+    /// Under auto exposure, whether each viewport exposes for itself.
+    pub viewport_exposure: ViewportExposure,
+}
+
+/// How compare mode's viewports are exposed under auto exposure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ViewportExposure {
+    /// Each for its own picture, so that each shows its sky well.
+    #[default]
+    Own,
+    /// All at one exposure, metered over every viewport together, so that
+    /// their brightness compares honestly.
+    Shared,
 }
 
 impl Default for CompareState {
@@ -77,6 +90,7 @@ impl CompareState {
             method: None,
             method_redrawn: false,
             method_textures: Vec::new(),
+            viewport_exposure: ViewportExposure::default(),
         }
     }
 

@@ -10,7 +10,8 @@ use orrery_systems::tables::Orders;
 
 use super::method::{self, MethodComparison};
 use super::split;
-use super::{CompareState, LoadedScene};
+use super::{CompareState, LoadedScene, ViewportExposure};
+use crate::exposure::{ExposureControl, ExposureMode};
 use crate::offscreen::Image;
 use crate::ui::orders;
 use crate::ui::sliders::atmosphere_sliders;
@@ -31,6 +32,10 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
     let Some(scene) = world.get_resource::<LoadedScene>().map(|s| s.0.clone()) else {
         return;
     };
+    // The window's default when it has not said.
+    let auto = world
+        .get_resource::<ExposureControl>()
+        .is_none_or(|control| control.mode == ExposureMode::Auto);
     let mut state = world.get_resource_or_insert_with(CompareState::default);
     if !state.open {
         return;
@@ -46,7 +51,7 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         // Over the last viewport's ground, clear of the skies.
         .default_pos(ctx.content_rect().right_bottom() - egui::vec2(340.0, 330.0))
         .show(ctx, |ui| {
-            controls(ui, state, &scene);
+            controls(ui, state, &scene, auto);
             if let Some(error) = &state.error {
                 ui.colored_label(egui::Color32::LIGHT_RED, error);
             }
@@ -167,7 +172,7 @@ fn left_out_menu(ui: &mut egui::Ui, choice: &mut ViewportChoice, scene: &Scene) 
     .on_hover_text("bodies this viewport leaves out: not drawn, no shadow, no light; press Same view to rebuild");
 }
 
-fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
+fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene, auto: bool) {
     let names: Vec<&str> = scene
         .bodies
         .iter()
@@ -308,20 +313,43 @@ fn controls(ui: &mut egui::Ui, state: &mut CompareState, scene: &Scene) {
             "field of view (°)",
             egui::Slider::new(&mut same.fov_deg, 10.0..=120.0),
         );
-        row(
-            ui,
-            "exposure",
-            egui::Slider::new(&mut same.exposure, 0.1..=50.0).logarithmic(true),
-        );
+        ui.add_enabled_ui(!auto, |ui| {
+            row(
+                ui,
+                "exposure",
+                egui::Slider::new(&mut same.exposure, 0.1..=50.0).logarithmic(true),
+            );
+        });
     });
-    ui.checkbox(
-        &mut same.exposure_per_light,
-        "expose for each body's own light",
-    )
-    .on_hover_text(
-        "Divide the exposure by the light each body gets, so that the distance \
+    if auto {
+        ui.horizontal(|ui| {
+            ui.label("Auto exposure:");
+            ui.radio_value(
+                &mut state.viewport_exposure,
+                ViewportExposure::Own,
+                "each viewport its own",
+            )
+            .on_hover_text("each viewport exposes for its own sky");
+            ui.radio_value(
+                &mut state.viewport_exposure,
+                ViewportExposure::Shared,
+                "one for all",
+            )
+            .on_hover_text(
+                "one exposure, metered over every viewport together, so that \
+                 their brightness compares honestly",
+            );
+        });
+    } else {
+        ui.checkbox(
+            &mut same.exposure_per_light,
+            "expose for each body's own light",
+        )
+        .on_hover_text(
+            "Divide the exposure by the light each body gets, so that the distance \
              from the light does not tell the viewports apart, only their atmospheres",
-    );
+        );
+    }
     match &mut state.comparison {
         Some(comparison) if same != comparison.same_view => {
             state.error = comparison.set_same_view(same).err().map(|e| e.to_string());

@@ -11,7 +11,10 @@ use orrery_systems::atmosphere::{Atmosphere, PARAMETERS, Parameter, Unit};
 use orrery_systems::camera::{Camera, Viewport};
 use orrery_systems::compare::{CompareViewport, Comparison};
 
-use crate::render::{Pipelines, PixelRect, RenderError, View};
+use super::ViewportExposure;
+use crate::exposure::{self, exposure_value};
+use crate::offscreen::{self, HeadlessError};
+use crate::render::{Histogram, Pipelines, PixelRect, RenderError, View};
 use crate::ui::orders;
 
 /// Width of the lines between viewports, pixels.
@@ -139,22 +142,121 @@ impl SplitViews {
         }
         Ok(())
     }
+
+    /// Sets whether each viewport's frames are metered, as
+    /// [`View::set_metered`].
+    pub fn set_metered(&mut self, metered: bool) {
+        for view in &mut self.views {
+            view.set_metered(metered);
+        }
+    }
+
+    /// As [`View::submitted`], for every viewport.
+    pub fn submitted(&mut self) {
+        for view in &mut self.views {
+            view.submitted();
+        }
+    }
+
+    /// Each viewport's newest histogram, as [`View::take_histogram`].
+    pub fn take_histograms(
+        &mut self,
+        pipelines: &Pipelines,
+    ) -> Result<Vec<Option<Histogram>>, RenderError> {
+        self.views
+            .iter_mut()
+            .map(|view| view.take_histogram(pipelines))
+            .collect()
+    }
+
+    /// Settles every viewport's auto exposure on `pipelines`' device with
+    /// no window, as the window's would settle after a while: the
+    /// viewports are drawn at `size` pixels, metered, and given the
+    /// exposure that calls for.
+    pub fn expose_now(
+        &mut self,
+        pipelines: &Pipelines,
+        comparison: &mut Comparison,
+        size: (u32, u32),
+        how: ViewportExposure,
+        compensation_ev: f32,
+    ) -> Result<(), HeadlessError> {
+        offscreen::capture(pipelines, size, |encoder, target| {
+            self.encode(pipelines, encoder, comparison, target, size)?;
+            Ok(())
+        })?;
+        let histograms = self
+            .views
+            .iter_mut()
+            .map(|view| view.meter_now(pipelines))
+            .collect::<Result<Vec<_>, _>>()?;
+        expose_viewports(comparison, &histograms, how, compensation_ev, f64::INFINITY);
+        Ok(())
+    }
+}
+
+/// Moves each viewport's auto exposure `delta_s` on, as
+/// [`exposure::expose`], from `histograms` (one per viewport, this frame's
+/// if any came back): each for itself, or all at the exposure metered
+/// over their histograms together.
+pub fn expose_viewports(
+    comparison: &mut Comparison,
+    histograms: &[Option<Histogram>],
+    how: ViewportExposure,
+    compensation_ev: f32,
+    delta_s: f64,
+) {
+    let Some((first, rest)) = comparison.viewports.split_first_mut() else {
+        return;
+    };
+    match how {
+        ViewportExposure::Own => {
+            let viewports = std::iter::once(first).chain(rest);
+            for (i, viewport) in viewports.enumerate() {
+                let histogram = histograms.get(i).and_then(Option::as_ref);
+                exposure::expose(&mut viewport.sim.world, histogram, compensation_ev, delta_s);
+            }
+        }
+        ViewportExposure::Shared => {
+            // The first viewport's state adapts for all, so that they stay
+            // at one exposure from the first frame.
+            let combined = histograms.iter().flatten().fold(None, |sum, h| {
+                let mut sum: Histogram = sum.unwrap_or_default();
+                sum.add(h);
+                Some(sum)
+            });
+            exposure::expose(
+                &mut first.sim.world,
+                combined.as_ref(),
+                compensation_ev,
+                delta_s,
+            );
+            let k = first.sim.world.resource::<Camera>().exposure;
+            for viewport in rest {
+                exposure::stop_auto(&mut viewport.sim.world);
+                exposure::set_exposure(&mut viewport.sim.world, k);
+            }
+        }
+    }
 }
 
 /// A viewport's label: the body's name, the bodies it leaves out, the
-/// orders of scattering it draws, then a line per group of its atmosphere's parameters (the coefficients at the ground per red, green
-/// and blue channel, scale heights and the Mie asymmetry), then its light
-/// and exposure.
+/// orders of scattering it draws, then a line per group of its atmosphere's
+/// parameters (the coefficients at the ground per red, green and blue
+/// channel, scale heights and the Mie asymmetry), then its light and its
+/// exposure value.
 pub fn label(viewport: &CompareViewport) -> Vec<String> {
     let name = &viewport.choice.body;
-    let exposure = viewport.sim.world.resource::<Camera>().exposure;
+    let ev = format!(
+        "EV {:.1}",
+        exposure_value(viewport.sim.world.resource::<Camera>().exposure)
+    );
     let light = match viewport.light_fraction() {
         Some(fraction) => format!(
-            "light {} % of the Sun's at 1 AU · exposure {}",
+            "light {} % of the Sun's at 1 AU · {ev}",
             significant(fraction * 100.0),
-            significant(f64::from(exposure))
         ),
-        None => format!("exposure {}", significant(f64::from(exposure))),
+        None => ev,
     };
     let left_out = &viewport.choice.left_out;
     let without = (!left_out.is_empty()).then(|| format!("without {}", left_out.join(", ")));

@@ -11,6 +11,7 @@ use std::sync::mpsc;
 
 use orrery_systems::frame::FrameData;
 
+use crate::exposure;
 use crate::gpu::Gpu;
 use crate::render::{Pipelines, PixelRect, RenderError, View, texture_2d};
 
@@ -159,6 +160,28 @@ impl Headless {
         height: u32,
     ) -> Result<Image, HeadlessError> {
         render_frame(&self.pipelines, &mut self.view, frame, (width, height))
+    }
+
+    /// Draws `frame` with auto exposure settled, as the window's would be
+    /// after a while on it: the frame is drawn, metered and drawn again at
+    /// the exposure the metering calls for, brightened by
+    /// `compensation_ev` stops. Returns the picture and that exposure k;
+    /// with nothing above the meter's floor, the frame's own exposure.
+    pub fn render_auto(
+        &mut self,
+        frame: &FrameData,
+        (width, height): (u32, u32),
+        compensation_ev: f32,
+    ) -> Result<(Image, f32), HeadlessError> {
+        let size = (width, height);
+        render_frame(&self.pipelines, &mut self.view, frame, size)?;
+        let histogram = self.view.meter_now(&self.pipelines)?;
+        let mut settled = frame.clone();
+        if let Some(metered) = histogram.as_ref().and_then(exposure::metered_log2) {
+            settled.camera.exposure = exposure::target_exposure(metered, compensation_ev);
+        }
+        let image = render_frame(&self.pipelines, &mut self.view, &settled, size)?;
+        Ok((image, settled.camera.exposure))
     }
 }
 

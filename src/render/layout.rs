@@ -123,3 +123,60 @@ fn uniforms_match_their_wgsl_twins() {
         );
     }
 }
+
+/// The value of the scalar constant `name` in `shader`'s module.
+fn wgsl_constant(shader: Shader, name: &str) -> f64 {
+    let module = naga::front::wgsl::parse_str(shader.source)
+        .unwrap_or_else(|e| panic!("{}: {}", shader.file, e.emit_to_string(shader.source)));
+    let (_, constant) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("{} has no constant `{name}`", shader.file));
+    match module.global_expressions[constant.init] {
+        naga::Expression::Literal(naga::Literal::F32(value)) => f64::from(value),
+        naga::Expression::Literal(naga::Literal::U32(value)) => f64::from(value),
+        ref other => panic!("`{name}` in {} is {other:?}", shader.file),
+    }
+}
+
+#[test]
+fn constants_match_their_wgsl_twins() {
+    use super::exposure::{BINS, MAX_LOG2_LUMINANCE, MIN_LOG2_LUMINANCE};
+    let twins = [
+        (shader::EXPOSURE, "BINS", BINS as f64),
+        (
+            shader::EXPOSURE,
+            "MIN_LOG2_LUMINANCE",
+            f64::from(MIN_LOG2_LUMINANCE),
+        ),
+        (
+            shader::EXPOSURE,
+            "MAX_LOG2_LUMINANCE",
+            f64::from(MAX_LOG2_LUMINANCE),
+        ),
+        (
+            shader::TONEMAP,
+            "START_COMPRESSION",
+            f64::from(super::tonemap::START_COMPRESSION),
+        ),
+        (
+            shader::TONEMAP,
+            "DESATURATION",
+            f64::from(super::tonemap::DESATURATION),
+        ),
+        (
+            shader::TONEMAP,
+            "MAX_INPUT",
+            f64::from(super::tonemap::MAX_INPUT),
+        ),
+    ];
+    for (shader, name, rust) in twins {
+        assert_eq!(
+            wgsl_constant(shader, name),
+            rust,
+            "`{name}` in {}",
+            shader.file
+        );
+    }
+}

@@ -12,12 +12,15 @@
 //!    what is behind it by its transmittance, then adding each light's
 //!    in-scattering.
 //!
-//! The tone-map pass then writes `1 - exp(-exposure L)` to the output.
+//! A compute pass then meters the HDR target for auto exposure, when the
+//! view is asked to ([`exposure`]), and the tone-map pass writes Khronos
+//! PBR Neutral of `exposure L` to the output ([`tonemap`]).
 //!
 //! Depth is reversed-Z (1 at the near plane, 0 at infinity) with an infinite
 //! far plane, so f32 depth is relative precision at every distance.
 
 mod cache;
+pub mod exposure;
 mod ground;
 #[cfg(test)]
 mod layout;
@@ -25,7 +28,7 @@ pub mod shader;
 mod sky;
 mod star;
 mod starfield;
-mod tonemap;
+pub mod tonemap;
 
 use std::fmt;
 
@@ -36,6 +39,7 @@ use orrery_systems::frame::{CameraData, FrameData};
 use wgpu::util::DeviceExt;
 
 use cache::BodyCache;
+pub use exposure::Histogram;
 
 /// The scene pass's colour format: linear radiance.
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -119,6 +123,8 @@ pub enum RenderError {
     },
     /// wgpu reported an error (validation or out of memory).
     Gpu(wgpu::Error),
+    /// The exposure meter's histogram could not be read back.
+    Meter(String),
 }
 
 impl fmt::Display for RenderError {
@@ -131,6 +137,7 @@ impl fmt::Display for RenderError {
                 "no pipelines for the output format {format:?}; they were built for {built:?}"
             ),
             Self::Gpu(error) => write!(f, "GPU error: {error}"),
+            Self::Meter(message) => write!(f, "cannot read the exposure meter: {message}"),
         }
     }
 }
@@ -139,7 +146,7 @@ impl std::error::Error for RenderError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             Self::Gpu(error) => Some(error),
-            Self::Camera(_) | Self::Frame(_) | Self::Format { .. } => None,
+            Self::Camera(_) | Self::Frame(_) | Self::Format { .. } | Self::Meter(_) => None,
         }
     }
 }
@@ -448,6 +455,8 @@ pub struct Pipelines {
     stars: star::Stars,
     starfield: starfield::Starfield,
     tonemap: tonemap::Tonemap,
+    /// `None` where the device has no compute shaders.
+    meter: Option<exposure::Meter>,
 }
 
 impl Pipelines {
@@ -469,6 +478,7 @@ impl Pipelines {
                 stars: star::Stars::new(device, &layouts),
                 starfield: starfield::Starfield::new(device, &layouts),
                 tonemap: tonemap::Tonemap::new(device, output_formats),
+                meter: exposure::Meter::new(device),
                 layouts,
             }
         })
@@ -480,6 +490,12 @@ impl Pipelines {
 
     pub fn queue(&self) -> &wgpu::Queue {
         &self.queue
+    }
+
+    /// Whether views can meter their frames for auto exposure: the device
+    /// has compute shaders.
+    pub fn can_meter(&self) -> bool {
+        self.meter.is_some()
     }
 }
 
@@ -514,10 +530,17 @@ struct Targets {
     hdr: wgpu::TextureView,
     depth: wgpu::TextureView,
     tonemap: wgpu::BindGroup,
+    /// The meter's, over `hdr`; `None` without a meter.
+    meter: Option<wgpu::BindGroup>,
 }
 
 impl Targets {
-    fn new(pipelines: &Pipelines, constants: &tonemap::Constants, size: (u32, u32)) -> Self {
+    fn new(
+        pipelines: &Pipelines,
+        constants: &tonemap::Constants,
+        readings: &exposure::Readings,
+        size: (u32, u32),
+    ) -> Self {
         let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
         let texture = |label, format| {
             texture_2d(&pipelines.device, label, size, format, usage)
@@ -530,6 +553,10 @@ impl Targets {
                 .tonemap
                 .bind_group(&pipelines.device, constants, &hdr),
             depth: texture("depth", DEPTH_FORMAT),
+            meter: pipelines
+                .meter
+                .as_ref()
+                .map(|meter| meter.bind_group(&pipelines.device, &hdr, readings)),
             hdr,
         }
     }
@@ -546,6 +573,9 @@ pub struct View {
     targets: Option<Targets>,
     bodies: BodyCache,
     stars: star::Instances,
+    /// Whether each frame is metered for auto exposure.
+    metered: bool,
+    readings: exposure::Readings,
 }
 
 impl View {
@@ -569,6 +599,8 @@ impl View {
             targets: None,
             bodies: BodyCache::default(),
             stars: star::Instances::default(),
+            metered: false,
+            readings: exposure::Readings::new(device),
         })
     }
 
@@ -599,9 +631,12 @@ impl View {
             let size = (rect.width, rect.height);
             let targets = match self.targets.take() {
                 Some(targets) if targets.size == size => targets,
-                _ => Targets::new(pipelines, &self.tonemap, size),
+                _ => Targets::new(pipelines, &self.tonemap, &self.readings, size),
             };
             self.draw_scene(pipelines, encoder, frame, &targets);
+            if self.metered {
+                self.record_meter(pipelines, encoder, &targets);
+            }
             let drawn =
                 pipelines
                     .tonemap
@@ -609,6 +644,64 @@ impl View {
             self.targets = Some(targets);
             drawn
         })?
+    }
+
+    /// Sets whether [`View::encode`] meters each frame's HDR target for
+    /// auto exposure; read the histograms with [`View::take_histogram`].
+    pub fn set_metered(&mut self, metered: bool) {
+        self.metered = metered;
+    }
+
+    fn record_meter(
+        &mut self,
+        pipelines: &Pipelines,
+        encoder: &mut wgpu::CommandEncoder,
+        targets: &Targets,
+    ) {
+        if let (Some(meter), Some(bind_group)) = (&pipelines.meter, &targets.meter) {
+            self.readings
+                .record(meter, encoder, bind_group, targets.size);
+        }
+    }
+
+    /// To be called once what [`View::encode`] recorded has been submitted:
+    /// starts the metered histograms on their way back.
+    pub fn submitted(&mut self) {
+        self.readings.submitted();
+    }
+
+    /// The newest metered histogram that has come back since the last
+    /// call, without waiting: a frame or two late.
+    pub fn take_histogram(
+        &mut self,
+        pipelines: &Pipelines,
+    ) -> Result<Option<Histogram>, RenderError> {
+        self.readings.take(&pipelines.device)
+    }
+
+    /// Meters the frame this view last drew and waits for the histogram:
+    /// for offscreen pictures, which meter once and then draw. `None`
+    /// before the first frame or without a meter.
+    pub fn meter_now(&mut self, pipelines: &Pipelines) -> Result<Option<Histogram>, RenderError> {
+        let Some(targets) = self.targets.take() else {
+            return Ok(None);
+        };
+        let mut encoder =
+            pipelines
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("exposure meter"),
+                });
+        // Whatever is still on its way back is older than this.
+        let _ = self.readings.wait(&pipelines.device)?;
+        let recorded = scoped(&pipelines.device, || {
+            self.record_meter(pipelines, &mut encoder, &targets);
+            pipelines.queue.submit([encoder.finish()]);
+        });
+        self.targets = Some(targets);
+        recorded?;
+        self.readings.submitted();
+        self.readings.wait(&pipelines.device)
     }
 
     /// Uploads what changed since the last frame.

@@ -30,10 +30,11 @@ pub const SKY: Shader = shader!("sky.wgsl", "common.wgsl", "globals.wgsl", "body
 pub const STAR: Shader = shader!("star.wgsl", "common.wgsl", "globals.wgsl");
 pub const STARFIELD: Shader = shader!("starfield.wgsl", "common.wgsl", "globals.wgsl");
 pub const TONEMAP: Shader = shader!("tonemap.wgsl", "common.wgsl");
+pub const EXPOSURE: Shader = shader!("exposure.wgsl");
 
 /// Every module the renderer builds; `tests/shaders.rs` validates each and
 /// checks that every file in `shaders/` is used by one.
-pub const ALL: [Shader; 5] = [GROUND, SKY, STAR, STARFIELD, TONEMAP];
+pub const ALL: [Shader; 6] = [GROUND, SKY, STAR, STARFIELD, TONEMAP, EXPOSURE];
 
 /// The files prepended to primitives rather than built on their own.
 pub const SHARED: [&str; 3] = ["common.wgsl", "globals.wgsl", "body.wgsl"];

@@ -1,7 +1,15 @@
-//! The tone map, drawn by `shaders/tonemap.wgsl`: HDR radiance to the
-//! output as `1 - exp(-exposure L)`, sRGB encoded.
+//! The tone map, drawn by `shaders/tonemap.wgsl`: HDR radiance `L` times
+//! the exposure `k`, through [`pbr_neutral`], sRGB encoded.
+//!
+//! Khronos PBR Neutral is the curve because it leaves colours alone where
+//! they fit (linear up to 0.76, so an atmosphere's hue and saturation read
+//! true) and compresses only the highlights, keeping their hue as it
+//! desaturates them toward white, where `1 - exp(-k L)` per channel pinned
+//! a bright sky's strongest channel at white; AgX and ACES reshape every
+//! tone, and ACES also shifts hues.
 
 use bytemuck::{Pod, Zeroable};
+use glam::Vec3;
 
 use super::{PipelineSpec, PixelRect, RenderError, UniformBuffer, pipeline, shader};
 
@@ -10,7 +18,7 @@ use super::{PipelineSpec, PixelRect, RenderError, UniformBuffer, pipeline, shade
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub(super) struct TonemapUniform {
-    /// Exposure k of `1 - exp(-k L)`, dimensionless.
+    /// Exposure k, dimensionless: the tone curve's input is `k L`.
     pub exposure: f32,
     /// 1 when the output format is linear, so the shader encodes sRGB;
     /// 0 when the hardware does.
@@ -185,4 +193,33 @@ impl Constants {
         };
         self.uniform.set(queue, value);
     }
+}
+
+/// Where PBR Neutral's highlight compression starts. Mirrored in
+/// shaders/tonemap.wgsl.
+pub const START_COMPRESSION: f32 = 0.76;
+/// How fast PBR Neutral desaturates the compressed highlights. Mirrored in
+/// shaders/tonemap.wgsl.
+pub(super) const DESATURATION: f32 = 0.15;
+/// The largest tone-curve input, which is white to the last bit already.
+/// Mirrored in shaders/tonemap.wgsl.
+pub(super) const MAX_INPUT: f32 = 65504.0;
+
+/// Khronos PBR Neutral of `input`, linear RGB already times the exposure:
+/// the CPU twin of the shader's `pbr_neutral`, for tests and for the UI.
+/// Every output channel is below 1 for a finite input.
+pub fn pbr_neutral(input: Vec3) -> Vec3 {
+    let input = input.max(Vec3::ZERO).min(Vec3::splat(MAX_INPUT));
+    let x = input.min_element();
+    let offset = if x < 0.08 { x - 6.25 * x * x } else { 0.04 };
+    let colour = input - offset;
+    let peak = colour.max_element();
+    if peak < START_COMPRESSION {
+        return colour;
+    }
+    let d = 1.0 - START_COMPRESSION;
+    let new_peak = 1.0 - d * d / (peak + d - START_COMPRESSION);
+    let colour = colour * (new_peak / peak);
+    let g = 1.0 - 1.0 / (DESATURATION * (peak - new_peak) + 1.0);
+    colour.lerp(Vec3::splat(new_peak), g)
 }

@@ -1,4 +1,4 @@
-//! The light panel: the exposure, which orders of scattering the colours
+//! The light panel: the exposure (auto or manual), which orders of scattering the colours
 //! carry, which star lights the scene, how strongly each reaches the
 //! focused body, and the custom light's direction, colour and strength.
 
@@ -12,6 +12,7 @@ use orrery_systems::tables::ScatterSettings;
 use orrery_systems::view::selected_light_direction;
 
 use super::{focus, name_of};
+use crate::exposure::{COMPENSATION_RANGE_EV, ExposureControl, ExposureMode, exposure_value};
 
 /// Side of the custom light's direction pad, points.
 const PAD_SIZE: egui::Vec2 = egui::vec2(180.0, 90.0);
@@ -194,20 +195,59 @@ fn direction(azimuth: f64, elevation: f64) -> DVec3 {
     DVec3::new(cos_el * azimuth.sin(), sin_el, cos_el * azimuth.cos())
 }
 
-/// The tone map's exposure: a dim companion star or a far moon needs more
-/// than the Sun at noon on the Earth.
+/// The exposure: automatic, from the frame's own luminance with a
+/// compensation in stops, or manual, as a dim companion star or a far moon
+/// may want; either way the exposure value in use. Moving the exposure
+/// slider takes the exposure to manual, as turning a camera's dial does.
 fn exposure(ui: &mut egui::Ui, world: &mut World) {
-    let Some(mut camera) = world.get_resource_mut::<orrery_systems::camera::Camera>() else {
-        return;
-    };
-    let mut exposure = camera.exposure;
-    ui.add(
-        egui::Slider::new(&mut exposure, 0.05..=200.0)
-            .logarithmic(true)
-            .text("exposure"),
-    );
-    if exposure != camera.exposure && exposure.is_finite() {
-        camera.exposure = exposure;
+    let before = *world.get_resource_or_insert_with(ExposureControl::default);
+    let mut control = before;
+    ui.horizontal(|ui| {
+        ui.label("Exposure");
+        ui.selectable_value(&mut control.mode, ExposureMode::Auto, "Auto")
+            .on_hover_text("expose for the frame's own light, adapting over about a second");
+        ui.selectable_value(&mut control.mode, ExposureMode::Manual, "Manual")
+            .on_hover_text("keep the exposure where the slider puts it");
+    });
+    let mut compensation = control.compensation_ev;
+    ui.add_enabled(
+        control.mode == ExposureMode::Auto,
+        egui::Slider::new(&mut compensation, COMPENSATION_RANGE_EV)
+            .step_by(0.1)
+            .text("compensation (EV)"),
+    )
+    .on_hover_text("stops brighter (+) or darker (-) than auto exposure's choice");
+    if compensation.is_finite() {
+        control.compensation_ev = compensation;
+    }
+    if let Some(mut camera) = world.get_resource_mut::<Camera>() {
+        let mut exposure = camera.exposure;
+        // Auto exposure may go past the slider's range; only an edit is
+        // clamped to it.
+        let moved = ui
+            .add(
+                egui::Slider::new(&mut exposure, 0.05..=200.0)
+                    .logarithmic(true)
+                    .clamping(egui::SliderClamping::Edits)
+                    .text("exposure"),
+            )
+            .changed();
+        if moved && exposure != camera.exposure && exposure.is_finite() {
+            camera.exposure = exposure;
+            control.mode = ExposureMode::Manual;
+        }
+        ui.label(format!(
+            "EV {:.1} at ISO 100 (k = {:.3})",
+            exposure_value(camera.exposure),
+            camera.exposure
+        ))
+        .on_hover_text(
+            "the exposure value a camera's light meter would read for what this \
+             exposure shows as middle grey, taking the Sun at 1 AU as 128 000 lux",
+        );
+    }
+    if control != before {
+        world.insert_resource(control);
     }
     ui.separator();
 }

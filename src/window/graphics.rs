@@ -13,7 +13,8 @@ use winit::window::Window;
 use super::error::{AppError, no_display};
 use crate::compare::CompareState;
 use crate::compare::method::MethodViews;
-use crate::compare::split::SplitViews;
+use crate::compare::split::{self, SplitViews};
+use crate::exposure::{self, ExposureControl, ExposureMode};
 use crate::gpu::Gpu;
 use crate::offscreen::{self, Image, Readback};
 use crate::render::{Pipelines, PixelRect, View, texture_2d};
@@ -181,6 +182,48 @@ impl Graphics {
         }
     }
 
+    /// Moves auto exposure `delta_s` seconds on, in `world` or in compare
+    /// mode's viewports, whichever the window shows, from the histograms
+    /// that have come back; under manual exposure, or on a device that
+    /// cannot meter, the exposure is left as the camera has it.
+    pub(super) fn expose(&mut self, world: &mut World, delta_s: f64) -> Result<(), AppError> {
+        let control = *world.get_resource_or_insert_with(ExposureControl::default);
+        let auto = control.mode == ExposureMode::Auto && self.pipelines.can_meter();
+        let compensation = control.compensation_ev;
+        let state = world
+            .get_resource_mut::<CompareState>()
+            .map(|state| state.into_inner());
+        if let Some(state) = state.filter(|state| state.open)
+            && let Some(comparison) = &mut state.comparison
+        {
+            let histograms = self
+                .split
+                .take_histograms(&self.pipelines)
+                .map_err(AppError::Render)?;
+            self.split.set_metered(auto);
+            if auto {
+                let how = state.viewport_exposure;
+                split::expose_viewports(comparison, &histograms, how, compensation, delta_s);
+            } else {
+                for viewport in &mut comparison.viewports {
+                    exposure::stop_auto(&mut viewport.sim.world);
+                }
+            }
+            return Ok(());
+        }
+        let histogram = self
+            .main
+            .take_histogram(&self.pipelines)
+            .map_err(AppError::Render)?;
+        self.main.set_metered(auto);
+        if auto {
+            exposure::expose(world, histogram.as_ref(), compensation, delta_s);
+        } else {
+            exposure::stop_auto(world);
+        }
+        Ok(())
+    }
+
     /// Runs the UI's pass over `world` and uploads the textures it made.
     pub(super) fn run_ui(
         &mut self,
@@ -284,6 +327,8 @@ impl Graphics {
         };
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         queue.submit(callbacks.into_iter().chain([encoder.finish()]));
+        self.main.submitted();
+        self.split.submitted();
         self.window.pre_present_notify();
         queue.present(texture);
         let image = readback

@@ -199,6 +199,12 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
         }
         let delta_s = self.tick();
         self.step_world(delta_s, size);
+        let exposed = self.graphics.as_mut().map_or(Ok(()), |graphics| {
+            graphics.expose(&mut self.sim.world, delta_s)
+        });
+        if let Err(error) = exposed {
+            return self.fail(event_loop, error);
+        }
         let Some(graphics) = &mut self.graphics else {
             return;
         };
