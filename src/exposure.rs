@@ -38,6 +38,12 @@ pub const ADAPTATION_TIME_S: f64 = 1.0;
 /// from the darkest: the darkest fifth (a few stars, the shadowed limb) and
 /// the brightest twentieth (the Sun's disc and glow) are left out.
 pub const METERED_WINDOW: (f64, f64) = (0.2, 0.95);
+/// Where the highlights are, as a fraction of the metered pixels from the
+/// darkest: above, the Sun's disc and glow.
+const HIGHLIGHTS: f64 = 0.98;
+/// How far below the highlights a pixel still counts, stops: a camera's
+/// useful range, which leaves the night side and the stars out.
+pub const METERED_RANGE_EV: f64 = 8.0;
 /// The exposures auto exposure chooses from, k: EV 23 to EV -3.
 pub const AUTO_RANGE: RangeInclusive<f32> = 1e-3..=1e5;
 /// The compensation the Light panel offers, stops.
@@ -103,11 +109,15 @@ pub fn target_exposure(metered_log2: f64, compensation_ev: f32) -> f32 {
 }
 
 /// The mean log2 luminance auto exposure meters in `histogram`: over
-/// [`METERED_WINDOW`] of its pixels above the meter's floor, so that black
-/// space and the night side do not count and a small lit planet is exposed
-/// for itself. `None` when nothing is above the floor.
+/// [`METERED_WINDOW`] of its pixels no more than [`METERED_RANGE_EV`] below
+/// its highlights, so that black space, the night side and the faint stars
+/// do not count however bright the light, and a small lit planet is
+/// exposed for itself. `None` when nothing is above the meter's floor.
 pub fn metered_log2(histogram: &Histogram) -> Option<f64> {
-    histogram.mean_log2(METERED_WINDOW.0, METERED_WINDOW.1)
+    let highlights = histogram.percentile_log2(HIGHLIGHTS)?;
+    let floor = (highlights - METERED_RANGE_EV).exp2() as f32;
+    let first = Histogram::bin_of([floor; 3]);
+    histogram.mean_log2(first, METERED_WINDOW.0, METERED_WINDOW.1)
 }
 
 /// The exposure `delta_s` seconds on from `current` toward `target`,

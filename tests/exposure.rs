@@ -220,7 +220,10 @@ fn brighter(frame: &FrameData, factor: f32) -> FrameData {
 fn a_scene_ten_times_brighter_is_shown_as_bright_after_adaptation() {
     let size = (160, 90);
     let mut headless = Headless::new(gpu()).unwrap_or_else(|e| panic!("{e}"));
-    for name in ["mars_noon", "earth_sunset", "earth_orbit"] {
+    // Views filled by lit sky and ground: in space the starfield, which the
+    // factor leaves alone, would make the scene less than ten times as
+    // bright.
+    for name in ["mars_noon", "earth_sunset", "earth_noon"] {
         let frame = view_frame(name, size);
         let (base, k) = headless.render_auto(&frame, size, 0.0).unwrap();
         let (bright, k_bright) = headless

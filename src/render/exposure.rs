@@ -77,12 +77,28 @@ impl Histogram {
         }
     }
 
-    /// The mean log2 luminance of the metered pixels (those above bin 0)
-    /// between the fractions `low` and `high` (0 to 1) of them, darkest
-    /// first, each bin at its centre and a bin cut by the window counted in
-    /// part; `None` when nothing is metered or the window is empty.
-    pub fn mean_log2(&self, low: f64, high: f64) -> Option<f64> {
+    /// The centre of the bin holding the pixel a fraction `fraction` (0 to
+    /// 1) up the metered ones (those above bin 0), darkest first.
+    pub fn percentile_log2(&self, fraction: f64) -> Option<f64> {
         let metered: u64 = self.bins[1..].iter().map(|&c| u64::from(c)).sum();
+        let wanted = fraction.clamp(0.0, 1.0) * metered as f64;
+        let mut below = 0u64;
+        for (bin, &count) in self.bins.iter().enumerate().skip(1) {
+            below += u64::from(count);
+            if count > 0 && below as f64 >= wanted {
+                return Some(f64::from(Self::bin_centre_log2(bin)));
+            }
+        }
+        None
+    }
+
+    /// The mean log2 luminance of the pixels from bin `first` (1 or more)
+    /// up, between the fractions `low` and `high` (0 to 1) of them, darkest
+    /// first, each bin at its centre and a bin cut by the window counted in
+    /// part; `None` when there are none or the window is empty.
+    pub fn mean_log2(&self, first: usize, low: f64, high: f64) -> Option<f64> {
+        let first = first.clamp(1, BINS);
+        let metered: u64 = self.bins[first..].iter().map(|&c| u64::from(c)).sum();
         let (start, end) = (
             low.clamp(0.0, 1.0) * metered as f64,
             high.clamp(0.0, 1.0) * metered as f64,
@@ -91,7 +107,7 @@ impl Histogram {
             return None;
         }
         let (mut below, mut sum) = (0.0, 0.0);
-        for (bin, &count) in self.bins.iter().enumerate().skip(1) {
+        for (bin, &count) in self.bins.iter().enumerate().skip(first) {
             let above = below + f64::from(count);
             let inside = above.min(end) - below.max(start);
             if inside > 0.0 {
@@ -211,7 +227,9 @@ impl Readings {
         let histogram = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("exposure histogram"),
             size: HISTOGRAM_BYTES,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let slots = (0..RING)
@@ -372,19 +390,23 @@ mod tests {
             f64::from(Histogram::bin_centre_log2(quarter)),
             f64::from(Histogram::bin_centre_log2(four)),
         );
-        let whole = h.mean_log2(0.0, 1.0).unwrap();
+        let whole = h.mean_log2(1, 0.0, 1.0).unwrap();
         assert!((whole - (low + high) / 2.0).abs() < 1e-9, "{whole}");
         // The brighter half alone, and a window cutting a bin: 5 of the
         // dark pixels and all 10 bright ones.
-        assert!((h.mean_log2(0.5, 1.0).unwrap() - high).abs() < 1e-9);
-        let cut = h.mean_log2(0.25, 1.0).unwrap();
+        assert!((h.mean_log2(1, 0.5, 1.0).unwrap() - high).abs() < 1e-9);
+        let cut = h.mean_log2(1, 0.25, 1.0).unwrap();
         assert!(
             (cut - (5.0 * low + 10.0 * high) / 15.0).abs() < 1e-9,
             "{cut}"
         );
-        assert_eq!(h.mean_log2(0.6, 0.6), None);
+        assert_eq!(h.mean_log2(1, 0.6, 0.6), None);
+        // From the bright bin up, the dark ones are not counted.
+        assert!((h.mean_log2(four, 0.0, 1.0).unwrap() - high).abs() < 1e-9);
+        assert_eq!(h.percentile_log2(0.4), Some(low));
+        assert_eq!(h.percentile_log2(0.9), Some(high));
         h.bins[quarter] = 0;
         h.bins[four] = 0;
-        assert_eq!(h.mean_log2(0.0, 1.0), None);
+        assert_eq!(h.mean_log2(1, 0.0, 1.0), None);
     }
 }
