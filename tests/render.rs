@@ -266,7 +266,8 @@ fn empty_space_is_black_but_for_stars() {
         corner.len()
     );
     let brightest = corner.iter().copied().fold(0.0, f32::max);
-    // The starfield peaks at radiance 0.06: 67 after the tone map.
+    // The starfield peaks at radiance 0.06: about 41 after the tone map,
+    // in PBR Neutral's toe.
     assert!(brightest < 80.0, "a background star at {brightest}");
 }
 
