@@ -173,7 +173,9 @@ Usage:
       (e.g. \"Earth,Earth without Moon\"), all at sunset from 2 m up, or,
       with --view as well, each at that view's time and place on its own
       body, with the view's exposure. --exposure K replaces the view's
-      exposure (and compare mode's), the k of the tone map 1 - exp(-k L).
+      exposure (and compare mode's). A view file's exposure and K are
+      manual: the tone map shows radiance L as Khronos PBR Neutral of K L.
+      Otherwise the window exposes for what it shows, like a camera.
       --orders draws light scattered once (single) or every order of it and
       the sky's light on the ground (all, the default), in the view and
       every compare viewport. --size sets the window's size in pixels

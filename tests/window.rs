@@ -1,7 +1,7 @@
 //! The window as a user starts it: under a display, and without one.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -11,13 +11,24 @@ use orrery_systems::body::srgb_to_linear;
 /// command; kills it if it outlives `limit`, so that a hang fails the test
 /// instead of stalling the suite.
 fn orrery(args: &[&str], configure: impl FnOnce(&mut Command), limit: Duration) -> Output {
+    finish(start(args, configure), args, limit)
+}
+
+/// Starts the binary with `args`, after `configure` has adjusted the
+/// command.
+fn start(args: &[&str], configure: impl FnOnce(&mut Command)) -> Child {
     let mut command = Command::new(env!("CARGO_BIN_EXE_orrery"));
     command
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     configure(&mut command);
-    let mut child = command.spawn().expect("the orrery binary starts");
+    command.spawn().expect("the orrery binary starts")
+}
+
+/// Waits for `child`, started with `args`, killing it if it outlives
+/// `limit`.
+fn finish(mut child: Child, args: &[&str], limit: Duration) -> Output {
     let deadline = Instant::now() + limit;
     while child
         .try_wait()
@@ -156,9 +167,10 @@ fn compare_mode_splits_the_window_and_saves_its_screenshot() {
     let [r, g, b] = titan;
     assert!(r > 60.0 && r > g && g > b, "{report}");
     assert!(earth.iter().chain(&mars).all(|&c| c > 60.0), "{report}");
-    // Colour ratios of the radiance itself, with the tone map
-    // `1 - exp(-k L)` and the sRGB encoding undone; k cancels.
-    let radiance = |c: [f64; 3]| c.map(|v| -(1.0 - srgb_to_linear(v / 255.0)).ln());
+    // Colour ratios of the radiance itself, with the sRGB encoding undone:
+    // below its knee the tone curve is k L, and k cancels. Above it the
+    // curve desaturates toward white, which only narrows the ratios.
+    let radiance = |c: [f64; 3]| c.map(|v| srgb_to_linear(v / 255.0));
     let (earth, mars) = (radiance(earth), radiance(mars));
     let (earth_blue, mars_blue) = (earth[2] / earth[0], mars[2] / mars[0]);
     let report =
@@ -271,13 +283,14 @@ fn panels_and_labels_open_apart_at_1280x720_and_1920x1080() {
     }
 }
 
-/// Waits for the window titled "Orrery…" and presses `key` in it, with
-/// xdotool, as a user would.
-fn press_in_window(key: &str) {
+/// Waits for the window of the process `pid` and presses `key` in it,
+/// with xdotool, as a user would. Other tests' windows share the X server,
+/// so the window is found by its process.
+fn press_in_window(pid: u32, key: &str) {
     let deadline = Instant::now() + Duration::from_secs(120);
     let window = loop {
         let found = Command::new("xdotool")
-            .args(["search", "--onlyvisible", "--name", "^Orrery"])
+            .args(["search", "--onlyvisible", "--pid", &pid.to_string()])
             .output()
             .expect("xdotool runs: apt-get install xdotool");
         let found = text(&found.stdout);
@@ -301,23 +314,15 @@ fn press_in_window(key: &str) {
 fn f12_saves_the_view_and_render_redraws_the_same_picture() {
     let folder = scratch("f12");
     let shots = folder.join("shots");
-    let child = {
-        let (shots, config) = (shots.clone(), folder.clone());
-        thread::spawn(move || {
-            orrery(
-                &["--view", "assets/views/mars_sunset.ron", "--frames", "40"],
-                |command| {
-                    command
-                        .env("ORRERY_SCREENSHOT_DIR", &shots)
-                        .env("ORRERY_CONFIG_DIR", &config)
-                        .current_dir(env!("CARGO_MANIFEST_DIR"));
-                },
-                Duration::from_secs(300),
-            )
-        })
-    };
-    press_in_window("F12");
-    let output = child.join().unwrap();
+    let args = ["--view", "assets/views/mars_sunset.ron", "--frames", "40"];
+    let child = start(&args, |command| {
+        command
+            .env("ORRERY_SCREENSHOT_DIR", &shots)
+            .env("ORRERY_CONFIG_DIR", &folder)
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
+    });
+    press_in_window(child.id(), "F12");
+    let output = finish(child, &args, Duration::from_secs(300));
     assert!(output.status.success(), "{}", text(&output.stderr));
     let (png, view) = (shots.join("orrery-0001.png"), shots.join("orrery-0001.ron"));
     let ((width, height), window) = read_rgba(&png);

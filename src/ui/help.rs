@@ -37,7 +37,7 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ),
     (
         "Light panel",
-        "exposure; single scattering or every order; light by one star, all stars, or a custom light dragged to any direction",
+        "exposure: Auto or Manual, compensation in EV, the EV in use; single scattering or every order; light by one star, all stars, or a custom light dragged to any direction",
     ),
     (
         "Atmosphere panel",
@@ -104,6 +104,9 @@ mod tests {
             .iter()
             .map(|(key, action)| format!("| {key} | {action} |"))
             .collect();
-        assert_eq!(rows, wanted, "README.md's controls table and CONTROLS differ");
+        assert_eq!(
+            rows, wanted,
+            "README.md's controls table and CONTROLS differ"
+        );
     }
 }

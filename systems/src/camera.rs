@@ -22,7 +22,7 @@ pub struct Camera {
     pub fov_y_rad: f64,
     /// The body the camera is attached to, if any.
     pub focus: Option<Entity>,
-    /// Exposure `k` of the tone map `1 - exp(-k L)`.
+    /// Exposure `k`: the tone map shows radiance `L` as PBR Neutral of `k L`.
     pub exposure: f32,
 }
 

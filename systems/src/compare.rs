@@ -51,7 +51,7 @@ pub struct SameView {
     pub sun_elevation_deg: f64,
     /// Vertical field of view, degrees.
     pub fov_deg: f64,
-    /// Exposure k of the tone map `1 - exp(-k L)` for a light as bright as
+    /// Exposure k (the tone map shows PBR Neutral of `k L`) for a light as bright as
     /// the Sun at 1 AU; see `exposure_per_light`.
     pub exposure: f32,
     /// Whether each viewport divides `exposure` by the irradiance its light

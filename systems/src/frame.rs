@@ -44,7 +44,8 @@ pub struct CameraData {
     pub orientation: Quat,
     /// Vertical field of view, radians.
     pub fov_y_radians: f32,
-    /// Exposure `k` of the tone map `1 - exp(-k L)`, dimensionless.
+    /// Exposure `k`, dimensionless: the tone map shows radiance `L` as PBR
+    /// Neutral of `k L`.
     pub exposure: f32,
 }
 
