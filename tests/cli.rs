@@ -343,11 +343,18 @@ fn sunset_with(orders: &str) -> Vec<u8> {
 fn render_draws_the_orders_it_is_told() {
     let (single, all) = (sunset_with("single"), sunset_with("all"));
     // The higher orders and the sky's light on the ground only add light:
-    // no pixel darker (but for rounding), and the picture brighter.
-    for (i, (a, b)) in single.iter().zip(&all).enumerate() {
+    // no pixel darker (but for rounding), and the picture brighter. A
+    // pixel's brightest channel is what the tone curve keeps in order: PBR
+    // Neutral scales the others down as the brightest one compresses.
+    let peak = |rgba: &[u8]| -> Vec<u8> {
+        rgba.chunks_exact(4)
+            .map(|p| p[0].max(p[1]).max(p[2]))
+            .collect()
+    };
+    for (i, (a, b)) in peak(&single).iter().zip(&peak(&all)).enumerate() {
         assert!(
             u16::from(*b) + 1 >= u16::from(*a),
-            "byte {i}: {a} with one order, {b} with all"
+            "pixel {i}: brightest channel {a} with one order, {b} with all"
         );
     }
     let sum = |p: &[u8]| p.iter().map(|&c| u64::from(c)).sum::<u64>();
