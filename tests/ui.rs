@@ -429,21 +429,14 @@ fn an_interrupted_save_leaves_the_scene_file_as_it_was() {
 #[test]
 fn f1_toggles_the_help() {
     let mut h = Harness::new(Path::new(SCENE));
-    let key = |key| egui::Event::Key {
-        key,
-        physical_key: None,
-        pressed: true,
-        repeat: false,
-        modifiers: egui::Modifiers::NONE,
-    };
     let open = |h: &Harness| h.sim.world.resource::<UiState>().help_open;
     assert!(!open(&h));
-    h.frame(vec![key(egui::Key::F1)]);
+    h.frame(tap(egui::Key::F1));
     assert!(open(&h));
     h.frames(2);
     let (_, first) = ui::help::CONTROLS[0];
     h.node(first);
-    h.frame(vec![key(egui::Key::F1)]);
+    h.frame(tap(egui::Key::F1));
     assert!(!open(&h));
 }
 
@@ -982,4 +975,287 @@ fn next_eclipse_moves_the_clock_to_an_eclipse_of_the_focused_body() {
         .filter_map(|(_, node)| name(node))
         .find(|text| text.contains("eclipse of Sun by Moon, magnitude"));
     assert!(said.is_some(), "the status does not name the eclipse");
+}
+
+/// A key pressed and released, as egui-winit reports it: egui takes a
+/// press of a key it holds down for a repeat.
+fn tap(key: egui::Key) -> Vec<egui::Event> {
+    [true, false]
+        .map(|pressed| egui::Event::Key {
+            key,
+            physical_key: None,
+            pressed,
+            repeat: false,
+            modifiers: egui::Modifiers::NONE,
+        })
+        .to_vec()
+}
+
+/// Puts the camera in free flight just outside `from`, looking at `at`.
+fn look_from(h: &mut Harness, from: &str, at: &str) {
+    use orrery_systems::body::{Radius, WorldPosition};
+    let (from, at) = (h.body(from), h.body(at));
+    let world = &h.sim.world;
+    let (centre, target) = (
+        world.get::<WorldPosition>(from).unwrap().0,
+        world.get::<WorldPosition>(at).unwrap().0,
+    );
+    let radius = world.get::<Radius>(from).unwrap().0;
+    let forward = (target - centre).normalize();
+    let position = centre + forward * 3.0 * radius;
+    h.sim.world.insert_resource(CameraRig::Absolute {
+        position_m: position,
+        orientation: orrery_systems::camera::look_rotation(forward, glam::DVec3::Y),
+    });
+    // The same shape as the harness's screen, so that the labels sit where
+    // the renderer draws the bodies.
+    h.sim
+        .world
+        .insert_resource(orrery_systems::camera::Viewport {
+            width_px: 1600,
+            height_px: 1200,
+        });
+    h.frames(2);
+}
+
+#[test]
+fn labels_seen_from_mars_give_way_rather_than_overlap() {
+    use orrery::ui::labels::{LabelLayout, Placement};
+    let mut h = Harness::new(Path::new(SCENE));
+    for (near, far) in [("Earth", "Moon"), ("Saturn", "Titan")] {
+        look_from(&mut h, "Mars", near);
+        let layout = h.sim.world.resource::<LabelLayout>().clone();
+        let find = |name: &str| {
+            layout
+                .labels
+                .iter()
+                .find(|l| l.name == name)
+                .unwrap_or_else(|| panic!("{name} is not in view: {layout:?}"))
+        };
+        let (big, small) = (find(near), find(far));
+        // So close on screen that two labels 14 points tall and wider than
+        // "Moon" would collide if both were drawn above their bodies.
+        let apart = big.centre.distance(small.centre);
+        assert!(apart < 10.0, "{near} and {far} are {apart} points apart");
+        assert!(
+            matches!(big.placement, Placement::Label { .. }),
+            "{near}: {:?}",
+            big.placement
+        );
+        assert_eq!(small.placement, Placement::Marker, "{far}");
+
+        // No two labels touch, and none lies under a window.
+        let rects: Vec<egui::Rect> = layout
+            .labels
+            .iter()
+            .filter_map(|l| match l.placement {
+                Placement::Label { rect, .. } => Some(rect),
+                _ => None,
+            })
+            .collect();
+        for (i, a) in rects.iter().enumerate() {
+            for b in &rects[i + 1..] {
+                assert!(!a.intersects(*b), "labels at {a:?} and {b:?} overlap");
+            }
+        }
+        let windows: Vec<egui::Rect> = h
+            .nodes
+            .iter()
+            .filter(|(_, n)| n.role() == Role::Window && name(n).is_some_and(|t| !t.is_empty()))
+            .filter_map(|(_, n)| n.bounds())
+            .map(|b| {
+                egui::Rect::from_min_max(
+                    egui::pos2(b.x0 as f32, b.y0 as f32),
+                    egui::pos2(b.x1 as f32, b.y1 as f32),
+                )
+            })
+            .collect();
+        assert!(
+            windows.len() >= 2,
+            "the Bodies and Time windows: {windows:?}"
+        );
+        for rect in &rects {
+            for window in &windows {
+                assert!(
+                    !rect.intersects(*window),
+                    "a label at {rect:?} under {window:?}"
+                );
+            }
+        }
+    }
+    // Switched off, nothing is drawn.
+    h.click("Labels");
+    h.frames(1);
+    assert!(h.sim.world.resource::<LabelLayout>().labels.is_empty());
+}
+
+/// Local solar time (hours) and the light's elevation (degrees) where the
+/// camera stands on `body`, from the camera's position alone: the hour
+/// angle between the camera's and the star's directions round the body's
+/// axis, and the star's height over the camera's horizontal.
+fn day_at_camera(h: &mut Harness, body: Entity) -> (f64, f64) {
+    use orrery_systems::body::{Orientation, WorldPosition};
+    let sun = h.body("Sun");
+    let world = &h.sim.world;
+    let at = |b: Entity| world.get::<WorldPosition>(b).unwrap().0;
+    let camera = world.resource::<Camera>().position;
+    let up = (camera - at(body)).normalize();
+    let to_sun = (at(sun) - camera).normalize();
+    let elevation = up.dot(to_sun).asin().to_degrees();
+    let frame = world.get::<Orientation>(body).unwrap().0.inverse();
+    let (up_b, sun_b) = (frame * up, frame * (at(sun) - at(body)).normalize());
+    let hour_angle = up_b.x.atan2(up_b.z) - sun_b.x.atan2(sun_b.z);
+    let hour = (12.0 + hour_angle.to_degrees() / 15.0).rem_euclid(24.0);
+    (hour, elevation)
+}
+
+#[test]
+fn land_sets_down_in_the_morning_facing_the_star() {
+    let mut h = Harness::new(Path::new(SCENE));
+    for name in ["Mars", "Earth", "Venus", "Titan", "Moon"] {
+        let body = h.body(name);
+        h.click(name);
+        h.click("Land");
+        arrive(&mut h);
+        let CameraRig::Body(view) = *h.sim.world.resource::<CameraRig>() else {
+            panic!("Land did not put the camera on {name}");
+        };
+        assert!(view.rotates_with_body && view.body == body, "{name}");
+        let (hour, elevation) = day_at_camera(&mut h, body);
+        assert!((hour - 10.0).abs() < 1.0, "{name}: landed at {hour} h");
+        assert!(elevation > 0.0, "{name}: the Sun is {elevation} degrees up");
+        // Facing it: the Sun is inside the 50 degree view.
+        let camera = *h.sim.world.resource::<Camera>();
+        let sun = h.body("Sun");
+        let to_sun = h
+            .sim
+            .world
+            .get::<orrery_systems::body::WorldPosition>(sun)
+            .unwrap()
+            .0
+            - camera.position;
+        let off_axis = camera.forward().angle_between(to_sun).to_degrees();
+        assert!(
+            off_axis < 25.0,
+            "{name}: the Sun is {off_axis} degrees off the view's axis"
+        );
+        // No word of night.
+        assert_eq!(overlay_night(&mut h), None, "{name}");
+    }
+}
+
+/// The status line's night message, from the overlay drawn on its own
+/// context.
+fn overlay_night(h: &mut Harness) -> Option<String> {
+    h.sim.world.get_resource_or_insert_with(AppInfo::default);
+    let ctx = egui::Context::default();
+    let mut texts = Vec::new();
+    for _ in 0..2 {
+        let world = &mut h.sim.world;
+        let mut output = ctx.run_pass(egui::RawInput::default(), |ctx| {
+            ui::overlay::show(ctx, world)
+        });
+        output.textures_delta.clear();
+        texts = output
+            .shapes
+            .iter()
+            .filter_map(|clipped| match &clipped.shape {
+                egui::Shape::Text(text) => Some(text.galley.text().to_owned()),
+                _ => None,
+            })
+            .collect();
+    }
+    texts.into_iter().find(|t| t.starts_with("night"))
+}
+
+#[test]
+fn landing_at_night_on_purpose_says_so_and_t_brings_the_morning() {
+    let mut h = Harness::new(Path::new(SCENE));
+    let mars = h.body("Mars");
+    h.click("Mars");
+    let exact = centre(
+        h.node_as("at this latitude and longitude", Role::CheckBox)
+            .1,
+    );
+    h.click_at(exact);
+    assert!(h.sim.world.resource::<UiState>().land_exact);
+    h.click("Land");
+    arrive(&mut h);
+    let (hour, elevation) = day_at_camera(&mut h, mars);
+    assert!(elevation < 0.0, "the Sun is up at {hour} h");
+    assert_eq!(
+        overlay_night(&mut h).as_deref(),
+        Some(
+            format!("night: {hour:.1} h local time; drag the time of day or press T for morning")
+                .as_str()
+        )
+    );
+    h.frame(tap(egui::Key::T));
+    let (hour, elevation) = day_at_camera(&mut h, mars);
+    assert!((hour - 10.0).abs() < 0.01, "T set {hour} h");
+    assert!(elevation > 0.0);
+    assert_eq!(overlay_night(&mut h), None);
+}
+
+#[test]
+fn time_keys_drive_the_clock_unless_a_field_has_the_keyboard() {
+    use orrery_systems::clock::Clock;
+    let mut h = Harness::new(Path::new(SCENE));
+    let clock = |h: &Harness| *h.sim.world.resource::<Clock>();
+    assert_eq!((clock(&h).rate, clock(&h).paused), (1.0, false));
+    h.frame(tap(egui::Key::Period));
+    assert_eq!(clock(&h).rate, 2.0);
+    h.frame([tap(egui::Key::Period), tap(egui::Key::Period)].concat());
+    assert_eq!(clock(&h).rate, 10.0);
+    h.frame(tap(egui::Key::Comma));
+    assert_eq!(clock(&h).rate, 5.0);
+    h.frame(tap(egui::Key::Slash));
+    assert_eq!(clock(&h).rate, -5.0);
+    // Reversed, the clock runs back by 5 s each real second.
+    let before = clock(&h).time_s;
+    h.frames(6);
+    let ran = clock(&h).time_s - before;
+    assert!((ran + 5.0 * 6.0 * DT).abs() < 1e-6, "ran {ran} s");
+    h.frame(tap(egui::Key::Space));
+    assert!(clock(&h).paused);
+    let paused_at = clock(&h).time_s;
+    h.frames(3);
+    assert_eq!(clock(&h).time_s, paused_at);
+    h.frame(tap(egui::Key::Space));
+    assert!(!clock(&h).paused);
+
+    // Typing into the latitude leaves the clock alone.
+    let latitude = h
+        .nodes
+        .iter()
+        .find(|(_, n)| n.role() == Role::SpinButton && !n.is_disabled())
+        .map(|(_, n)| centre(n))
+        .expect("the latitude field");
+    h.click_at(latitude);
+    h.frame([tap(egui::Key::Space), tap(egui::Key::Period)].concat());
+    assert_eq!((clock(&h).rate, clock(&h).paused), (-5.0, false));
+}
+
+#[test]
+fn the_rate_reaches_ten_million_both_ways() {
+    use orrery_systems::clock::Clock;
+    let mut h = Harness::new(Path::new(SCENE));
+    h.open("Time");
+    let rate = |h: &Harness| h.sim.world.resource::<Clock>().rate;
+    h.set_value("rate (simulated s per real s)", 1e7);
+    assert_eq!(rate(&h), 1e7);
+    h.set_value("rate (simulated s per real s)", 1e9);
+    assert_eq!(rate(&h), 1e7);
+    let reverse = centre(h.node_as("Reverse", Role::CheckBox).1);
+    h.click_at(reverse);
+    assert_eq!(rate(&h), -1e7);
+    // The calendar date is shown.
+    h.frames(1);
+    assert!(
+        h.nodes
+            .iter()
+            .filter_map(|(_, n)| name(n))
+            .any(|t| t.contains(" TT, J2000 ")),
+        "no date shown"
+    );
 }

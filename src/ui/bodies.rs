@@ -7,6 +7,7 @@ use orrery_systems::body::{Radius, Spin, WorldPosition};
 use orrery_systems::camera::{BodyView, Camera, CameraRig, MIN_ALTITUDE_M, fly_to, local_axes};
 use orrery_systems::orbit::Orbit;
 use orrery_systems::system::SolarSystem;
+use orrery_systems::view::{light_elevation, plan_morning_landing, solar_hour};
 
 use super::{UiState, focus, name_of};
 
@@ -95,30 +96,27 @@ fn controls(ui: &mut egui::Ui, world: &mut World, state: &mut UiState, focused: 
                 .range(-90.0..=90.0)
                 .suffix(" deg N"),
         );
-        ui.add(
+        ui.add_enabled(
+            state.land_exact,
             egui::DragValue::new(&mut state.land_longitude_deg)
                 .range(-180.0..=180.0)
                 .suffix(" deg E"),
         );
-        if ui
-            .button("Land")
-            .on_hover_text("2 m above the ground at this latitude and longitude, facing north")
-            .clicked()
-        {
-            fly_to(
-                world,
-                BodyView {
-                    body,
-                    altitude_m: MIN_ALTITUDE_M,
-                    latitude_rad: state.land_latitude_deg.to_radians(),
-                    longitude_rad: state.land_longitude_deg.to_radians(),
-                    heading_rad: 0.0,
-                    pitch_rad: 0.0,
-                    rotates_with_body: true,
-                },
-            );
+        let hover = if state.land_exact {
+            "2 m above the ground at this latitude and longitude, facing north"
+        } else {
+            "2 m above the ground at this latitude, where it will be mid-morning on arrival, \
+             facing the star"
+        };
+        if ui.button("Land").on_hover_text(hover).clicked() {
+            state.landing_note = land(world, state, body);
         }
     });
+    ui.checkbox(&mut state.land_exact, "at this latitude and longitude")
+        .on_hover_text("land exactly there, by day or by night");
+    if let Some(note) = &state.landing_note {
+        ui.label(note.as_str());
+    }
     ui.horizontal(|ui| {
         if ui
             .add_enabled(landed, egui::Button::new("Take off"))
@@ -149,6 +147,63 @@ fn controls(ui: &mut egui::Ui, world: &mut World, state: &mut UiState, focused: 
             release(world);
         }
     });
+}
+
+/// Flies the camera down onto `body`: at the panel's latitude and
+/// longitude when it asks for them exactly, else at its latitude in the
+/// morning, writing the chosen longitude back. Says what it had to change.
+fn land(world: &mut World, state: &mut UiState, body: Entity) -> Option<String> {
+    let exact = BodyView {
+        body,
+        altitude_m: MIN_ALTITUDE_M,
+        latitude_rad: state.land_latitude_deg.to_radians(),
+        longitude_rad: state.land_longitude_deg.to_radians(),
+        heading_rad: 0.0,
+        pitch_rad: 0.0,
+        rotates_with_body: true,
+    };
+    if state.land_exact {
+        fly_to(world, exact);
+        return None;
+    }
+    match plan_morning_landing(world, body, exact.latitude_rad) {
+        Ok(landing) => {
+            fly_to(world, landing.view);
+            state.land_longitude_deg = landing.view.longitude_rad.to_degrees();
+            landing.moved_from_latitude_rad.map(|asked| {
+                format!(
+                    "The star never rises 5 deg at {:.1} deg N now: landing at {:.1} deg N, \
+                     the nearest latitude where it does.",
+                    asked.to_degrees(),
+                    landing.view.latitude_rad.to_degrees()
+                )
+            })
+        }
+        Err(e) => {
+            fly_to(world, exact);
+            Some(format!("Landed at this longitude: no morning found ({e})."))
+        }
+    }
+}
+
+/// The status line's word on a landing in the dark: when standing on a body
+/// with its light below the horizon, the local time and what brings the
+/// morning.
+pub(super) fn night_status(world: &World) -> Option<String> {
+    let Some(CameraRig::Body(view)) = world.get_resource::<CameraRig>() else {
+        return None;
+    };
+    if !view.rotates_with_body || light_elevation(world, view).ok()? >= 0.0 {
+        return None;
+    }
+    // Rounded here, so that 23.96 h reads 0.0 rather than 24.0.
+    let hour = (solar_hour(world, view).ok()? * 10.0)
+        .round()
+        .rem_euclid(240.0)
+        / 10.0;
+    Some(format!(
+        "night: {hour:.1} h local time; drag the time of day or press T for morning"
+    ))
 }
 
 /// Detaches the camera where it is, for free flight.

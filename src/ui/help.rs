@@ -20,16 +20,26 @@ pub const CONTROLS: &[(&str, &str)] = &[
         "free flight: forward, left, back, right, at a speed scaled to the altitude",
     ),
     ("C", "leave the focus body for free flight"),
-    ("R or Space / F or Ctrl", "free flight: up / down"),
+    ("R / F or Ctrl", "free flight: up / down"),
+    ("Space", "pause or resume the clock"),
+    (
+        ", / .",
+        "slower / faster: the clock's rate down or up 1x, 2x, 5x, 10x, ... to 10^7x",
+    ),
+    ("/", "reverse the clock"),
+    (
+        "T",
+        "when landed, turn the body to 10 h local time, mid-morning",
+    ),
     ("F1", "show or hide this help"),
     ("Esc", "quit"),
     (
         "Bodies panel",
-        "click a body to fly to it; Land, Take off, Follow, Free flight",
+        "click a body to fly to it; Land (at 10 h local time facing the star, or at this latitude and longitude), Take off, Follow, Free flight",
     ),
     (
         "Time panel",
-        "pause, rate 1x to 10^6x, step, time of day when landed; Next eclipse for the focused body",
+        "date (TT) and days from J2000; pause, rate 1x to 10^7x, reverse, step, time of day when landed; Next eclipse for the focused body",
     ),
     (
         "Light panel",
@@ -43,7 +53,10 @@ pub const CONTROLS: &[(&str, &str)] = &[
         "Stats panel",
         "frames per second, CPU time per system, table rebuilds, adapter",
     ),
-    ("Labels", "show or hide body names over the view"),
+    (
+        "Labels",
+        "show or hide body names over the view; a name with no room is a dot, named under the pointer",
+    ),
     (
         "Compare window",
         "split the view into two to four atmospheres under the same view; drag in any to turn them all, wheel to move them all up or down; Edit varies one; single or all orders per viewport, or Single vs all orders of one body side by side",

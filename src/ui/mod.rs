@@ -6,7 +6,7 @@
 mod bodies;
 mod editor;
 pub mod help;
-mod labels;
+pub mod labels;
 mod light;
 pub mod orders;
 pub mod overlay;
@@ -52,9 +52,13 @@ pub struct UiState {
     pub help_open: bool,
     /// Whether body names are drawn over the view.
     pub labels: bool,
-    /// Where Land puts the camera, degrees.
+    /// Where Land puts the camera, degrees; the longitude only when
+    /// `land_exact`, else Land chooses it for a morning.
     pub land_latitude_deg: f64,
     pub land_longitude_deg: f64,
+    pub land_exact: bool,
+    /// What the last Land had to change, such as a latitude in polar night.
+    pub landing_note: Option<String>,
     /// What the Time panel's last eclipse search found.
     pub eclipse_status: Option<String>,
     pub editor: EditorState,
@@ -72,6 +76,8 @@ impl Default for UiState {
             labels: true,
             land_latitude_deg: 0.0,
             land_longitude_deg: 0.0,
+            land_exact: false,
+            landing_note: None,
             eclipse_status: None,
             editor: EditorState::default(),
         }
@@ -91,9 +97,8 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         // The main view's panels act on the main view, which compare mode
         // hides; they come back with it.
         if !comparing {
-            if state.labels {
-                labels::draw(ctx, world);
-            }
+            labels::draw(ctx, world, state.labels);
+            time::handle_keys(ctx, world);
             bodies::window(ctx, world, state);
             time::window(ctx, world, state);
             light::window(ctx, world, &mut state.light_open);

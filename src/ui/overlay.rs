@@ -1,5 +1,5 @@
 //! The basic UI over the 3D view: frame rate, adapter, where the camera is,
-//! and a line of controls; F1 opens the full list (`crate::ui::help`).
+//! whether it stands in the night, and a line of controls; F1 opens the full list (`crate::ui::help`).
 
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
@@ -12,6 +12,7 @@ use crate::window::input::{COMPARE_HINT, CONTROLS_HINT};
 /// Builds the overlay from the world; a UI hook for [`crate::window::run`].
 pub fn show(ctx: &egui::Context, world: &mut World) {
     let place = camera_place(world);
+    let night = super::bodies::night_status(world);
     let comparing = world
         .get_resource::<CompareState>()
         .and_then(CompareState::shown)
@@ -27,6 +28,9 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
                 ui.label(format!("{:.0} frames/s", status.fps));
                 ui.label(&status.adapter);
                 ui.label(place);
+                if let Some(night) = night {
+                    ui.label(night);
+                }
                 ui.weak(if comparing {
                     COMPARE_HINT
                 } else {

@@ -1,13 +1,14 @@
-//! The time panel: pause, rate, single steps, the simulated date, the next
-//! eclipse and, when landed, the time of day.
+//! The time panel: pause, rate and its direction, single steps, the
+//! simulated date, the next eclipse and, when landed, the time of day; and
+//! the keys that drive the clock.
 
 use bevy_ecs::prelude::*;
 use glam::DQuat;
 use orrery_systems::body::Spin;
 use orrery_systems::camera::{BodyView, CameraRig, MIN_ALTITUDE_M, fly_to};
-use orrery_systems::clock::Clock;
+use orrery_systems::clock::{CalendarTime, Clock, DAY_S, MAX_RATE};
 use orrery_systems::eclipse::{EclipseEvent, EclipseKind, Ephemeris, SEARCH_SPAN_S, find_eclipses};
-use orrery_systems::view::{set_solar_hour, solar_hour};
+use orrery_systems::view::{MORNING_HOUR, set_solar_hour, solar_hour};
 
 use super::bodies::orbit_view;
 use super::{UiState, focus, name_of};
@@ -25,7 +26,8 @@ pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState
                 ui.label("No clock.");
                 return;
             };
-            ui.label(format!("Simulated: {}", date(clock.time_s)));
+            ui.label(date(clock.time_s))
+                .on_hover_text("Terrestrial Time; UTC is about a minute behind it");
             ui.horizontal(|ui| {
                 ui.checkbox(&mut clock.paused, "Paused");
                 for &(label, seconds) in STEPS {
@@ -34,13 +36,20 @@ pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState
                     }
                 }
             });
-            ui.add(
-                egui::Slider::new(&mut clock.rate, 1.0..=1e6)
-                    .logarithmic(true)
-                    .clamping(egui::SliderClamping::Always)
-                    .suffix(" x")
-                    .text("rate (simulated s per real s)"),
-            );
+            ui.horizontal(|ui| {
+                let mut magnitude = clock.rate.abs();
+                ui.add(
+                    egui::Slider::new(&mut magnitude, 1.0..=MAX_RATE)
+                        .logarithmic(true)
+                        .clamping(egui::SliderClamping::Always)
+                        .suffix(" x")
+                        .text("rate (simulated s per real s)"),
+                );
+                let mut reverse = clock.rate < 0.0;
+                ui.checkbox(&mut reverse, "Reverse")
+                    .on_hover_text("run time backwards");
+                clock.rate = if reverse { -magnitude } else { magnitude };
+            });
             let before = *world.resource::<Clock>();
             if clock != before {
                 *world.resource_mut::<Clock>() = clock;
@@ -173,20 +182,55 @@ fn time_of_day(ui: &mut egui::Ui, world: &mut World) {
     }
 }
 
-/// Simulated seconds since the scene's epoch as days and a clock time.
-fn date(time_s: f64) -> String {
-    if !time_s.is_finite() {
-        return "unknown".into();
+/// The time keys, acting on the clock whether or not the panel is open,
+/// unless a widget has the keyboard: `,` and `.` step the rate down and up
+/// its 1-2-5 ladder, `/` reverses it, Space pauses and resumes, and T, when
+/// landed, turns the body to morning.
+pub(super) fn handle_keys(ctx: &egui::Context, world: &mut World) {
+    if ctx.egui_wants_keyboard_input() {
+        return;
     }
-    let when = if time_s < 0.0 { "before" } else { "after" };
-    let total = time_s.abs().floor() as u64;
-    let (days, rest) = (total / 86_400, total % 86_400);
-    format!(
-        "day {days}, {:02}:{:02}:{:02} {when} the epoch",
-        rest / 3_600,
-        rest / 60 % 60,
-        rest % 60
-    )
+    let presses = |wanted: egui::Key| {
+        ctx.input(|i| {
+            i.events
+                .iter()
+                .filter(|event| {
+                    matches!(event, egui::Event::Key { key, pressed: true, repeat: false, modifiers, .. }
+                        if *key == wanted && !(modifiers.ctrl || modifiers.alt || modifiers.command))
+                })
+                .count()
+        })
+    };
+    if let Some(mut clock) = world.get_resource_mut::<Clock>() {
+        for _ in 0..presses(egui::Key::Comma) {
+            clock.rate = clock.slower();
+        }
+        for _ in 0..presses(egui::Key::Period) {
+            clock.rate = clock.faster();
+        }
+        if presses(egui::Key::Slash) % 2 == 1 {
+            clock.rate = -clock.rate;
+        }
+        if presses(egui::Key::Space) % 2 == 1 {
+            clock.paused = !clock.paused;
+        }
+    }
+    if presses(egui::Key::T) > 0
+        && let Some(CameraRig::Body(view)) = world.get_resource::<CameraRig>().copied()
+        && view.rotates_with_body
+    {
+        // A body that does not spin has no time of day to set; the Time
+        // panel's slider says so.
+        let _ = set_solar_hour(world, &view, MORNING_HOUR);
+    }
+}
+
+/// A simulated time as its calendar date and as days from J2000.0.
+fn date(time_s: f64) -> String {
+    match CalendarTime::from_j2000_s(time_s) {
+        Some(calendar) => format!("{calendar}, J2000 {:+.3} d", time_s / DAY_S),
+        None => "unknown".into(),
+    }
 }
 
 #[cfg(test)]
@@ -194,13 +238,13 @@ mod tests {
     use super::date;
 
     #[test]
-    fn dates_count_days_and_hours() {
-        assert_eq!(date(0.0), "day 0, 00:00:00 after the epoch");
+    fn dates_read_as_calendar_and_days_from_j2000() {
+        assert_eq!(date(0.0), "2000-01-01 12:00:00 TT, J2000 +0.000 d");
         assert_eq!(
             date(86_400.0 * 3.0 + 3_723.9),
-            "day 3, 01:02:03 after the epoch"
+            "2000-01-04 13:02:03 TT, J2000 +3.043 d"
         );
-        assert_eq!(date(-60.0), "day 0, 00:01:00 before the epoch");
+        assert_eq!(date(-60.0), "2000-01-01 11:59:00 TT, J2000 -0.001 d");
         assert_eq!(date(f64::NAN), "unknown");
     }
 }

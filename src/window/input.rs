@@ -13,7 +13,7 @@ use winit::keyboard::KeyCode;
 /// The short form of [`crate::ui::help::CONTROLS`] for the always-visible
 /// overlay.
 pub const CONTROLS_HINT: &str =
-    "drag: orbit · wheel: zoom · 1-9, 0: bodies · C, WASD: fly · F1: help";
+    "drag: orbit · wheel: zoom · 1-9, 0: bodies · C, WASD: fly · Space, ',' '.': time · F1: help";
 /// The same line in compare mode.
 pub const COMPARE_HINT: &str = "drag: turn every viewport · wheel: their altitude · F1: help";
 
@@ -50,7 +50,7 @@ impl FlyKey {
             KeyCode::KeyS => Self::Back,
             KeyCode::KeyA => Self::Left,
             KeyCode::KeyD => Self::Right,
-            KeyCode::KeyR | KeyCode::Space => Self::Up,
+            KeyCode::KeyR => Self::Up,
             KeyCode::KeyF | KeyCode::ControlLeft | KeyCode::ControlRight => Self::Down,
             _ => return None,
         })
@@ -197,7 +197,7 @@ mod tests {
     #[test]
     fn flight_keys_hold_until_released() {
         let mut input = InputState::default();
-        for code in [KeyCode::KeyW, KeyCode::KeyD, KeyCode::Space] {
+        for code in [KeyCode::KeyW, KeyCode::KeyD, KeyCode::KeyR] {
             assert_eq!(input.key(code, Pressed, false), None);
         }
         assert_eq!(input.take().fly, DVec3::new(1.0, 1.0, 1.0));
@@ -209,7 +209,7 @@ mod tests {
         // Up and down together cancel.
         assert_eq!(input.take().fly, DVec3::new(1.0, 0.0, -1.0));
         input.key(KeyCode::KeyA, Pressed, false);
-        input.key(KeyCode::Space, Released, false);
+        input.key(KeyCode::KeyR, Released, false);
         assert_eq!(input.take().fly, DVec3::new(0.0, -1.0, -1.0));
         input.release_all();
         assert_eq!(input.take().fly, DVec3::ZERO);
@@ -241,6 +241,17 @@ mod tests {
             input.key(KeyCode::KeyC, Pressed, false),
             Some(KeyAction::FreeFlight)
         );
+        // Space and the time keys belong to the UI's clock, which egui
+        // sees; Space no longer flies up.
+        for code in [
+            KeyCode::Space,
+            KeyCode::Comma,
+            KeyCode::Period,
+            KeyCode::Slash,
+            KeyCode::KeyT,
+        ] {
+            assert_eq!(input.key(code, Pressed, false), None);
+        }
         // F1 is not F, the down key.
         assert_eq!(input.take(), CameraInput::default());
     }

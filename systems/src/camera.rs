@@ -598,9 +598,15 @@ fn obstacles(world: &mut World) -> Vec<Obstacle> {
 
 /// Starts a flight of the camera to `to`; does nothing if its body is gone.
 pub fn fly_to(world: &mut World, to: BodyView) {
-    let Some(centre) = world.get::<WorldPosition>(to.body).map(|p| p.0) else {
-        return;
-    };
+    if let Some(flight) = plan_flight(world, to) {
+        world.insert_resource(CameraRig::Flight(flight));
+    }
+}
+
+/// The flight [`fly_to`] would start now, without starting it, so that a
+/// caller can learn how long it takes; `None` if `to`'s body is gone.
+pub fn plan_flight(world: &mut World, to: BodyView) -> Option<Flight> {
+    let centre = world.get::<WorldPosition>(to.body)?.0;
     let radius = world.get::<Radius>(to.body).map_or(1.0, |r| r.0);
     let orientation = world
         .get::<Orientation>(to.body)
@@ -610,9 +616,7 @@ pub fn fly_to(world: &mut World, to: BodyView) {
     let (end, _) = to.place(centre, radius, view_frame(&to, &orientation, spin.as_ref()));
     let camera = *world.resource::<Camera>();
     let bodies = obstacles(world);
-    if let Some(flight) = Flight::new(&camera, to, end, &bodies) {
-        world.insert_resource(CameraRig::Flight(flight));
-    }
+    Flight::new(&camera, to, end, &bodies)
 }
 
 /// Whether a sphere of `radius_m` at `centre` (world metres) can be seen:

@@ -154,9 +154,8 @@ pub fn days_from_civil(year: i64, month: u32, day: u32) -> i64 {
     let era = year.div_euclid(400);
     let year_of_era = year.rem_euclid(400);
     let month = i64::from(month);
-    let day_of_year = (153 * (if month > 2 { month - 3 } else { month + 9 }) + 2) / 5
-        + i64::from(day)
-        - 1;
+    let day_of_year =
+        (153 * (if month > 2 { month - 3 } else { month + 9 }) + 2) / 5 + i64::from(day) - 1;
     let day_of_era = year_of_era * 365 + year_of_era / 4 - year_of_era / 100 + day_of_year;
     era * 146_097 + day_of_era - 719_468
 }
@@ -198,7 +197,10 @@ mod tests {
 
     #[test]
     fn j2000_and_days_after_it() {
-        assert_eq!(CalendarTime::from_j2000_s(0.0), Some(at(2000, 1, 1, 12, 0, 0)));
+        assert_eq!(
+            CalendarTime::from_j2000_s(0.0),
+            Some(at(2000, 1, 1, 12, 0, 0))
+        );
         // 2000 is a leap year: 366 days after J2000 is 2001-01-01 noon.
         assert_eq!(
             CalendarTime::from_j2000_s(366.0 * DAY_S),
@@ -254,7 +256,10 @@ mod tests {
         for (year, february) in [(1900, 28), (2000, 29), (2024, 29), (2100, 28)] {
             let days = days_from_civil(year, 3, 1) - days_from_civil(year, 2, 1);
             assert_eq!(days, february, "{year}");
-            assert_eq!(civil_from_days(days_from_civil(year, 3, 1) - 1), (year, 2, february as u32));
+            assert_eq!(
+                civil_from_days(days_from_civil(year, 3, 1) - 1),
+                (year, 2, february as u32)
+            );
         }
         assert_eq!(days_from_civil(1970, 1, 1), 0);
         assert_eq!(days_from_civil(2000, 1, 1), J2000_DAYS_FROM_1970);

@@ -1,6 +1,7 @@
 //! View files: a camera place, light and time that a screenshot or a
 //! comparison can reproduce exactly.
 
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::fmt;
 use std::path::Path;
 
@@ -9,8 +10,11 @@ use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::body::{Orientation, Spin, WorldPosition};
-use crate::camera::{BodyView, Camera, CameraRig, local_axes, look_rotation};
+use crate::camera::{
+    BodyView, Camera, CameraRig, MIN_ALTITUDE_M, local_axes, look_rotation, plan_flight,
+};
 use crate::clock::Clock;
+use crate::eclipse::Ephemeris;
 use crate::light::{CustomLight, LightSelection};
 use crate::scene::SceneError;
 use crate::simulation::{Simulation, UnknownBody};
@@ -302,23 +306,55 @@ pub fn selected_light_direction(world: &World, body: Entity) -> Result<DVec3, Vi
         .get::<WorldPosition>(body)
         .ok_or(ViewError::NoPosition)?
         .0;
-    let star_direction = |star: Entity| {
-        let position = world.get::<WorldPosition>(star).map(|p| p.0);
-        position
+    match selected_star(world)? {
+        Some(star) => {
+            let position = world.get::<WorldPosition>(star).map(|p| p.0);
+            position
+                .map(|p| (p - centre).normalize_or(DVec3::Y))
+                .ok_or(ViewError::NoStarPosition)
+        }
+        None => Ok(custom_light_direction(world)),
+    }
+}
+
+/// As [`selected_light_direction`], at simulated time `time_s` rather than
+/// now, with the bodies where `ephemeris` puts them.
+pub fn selected_light_direction_at(
+    world: &World,
+    ephemeris: &Ephemeris,
+    body: Entity,
+    time_s: f64,
+) -> Result<DVec3, ViewError> {
+    let centre = ephemeris
+        .position_at(body, time_s)
+        .ok_or(ViewError::NoPosition)?;
+    match selected_star(world)? {
+        Some(star) => ephemeris
+            .position_at(star, time_s)
             .map(|p| (p - centre).normalize_or(DVec3::Y))
-            .ok_or(ViewError::NoStarPosition)
-    };
+            .ok_or(ViewError::NoStarPosition),
+        None => Ok(custom_light_direction(world)),
+    }
+}
+
+/// The star the selected light comes from (the first when all are
+/// selected), or `None` for the custom light.
+fn selected_star(world: &World) -> Result<Option<Entity>, ViewError> {
     match *world.resource::<LightSelection>() {
-        LightSelection::Star(star) => star_direction(star),
+        LightSelection::Star(star) => Ok(Some(star)),
         LightSelection::AllStars => {
             let first = world.resource::<SolarSystem>().stars.first().copied();
-            star_direction(first.ok_or(ViewError::NoStar)?)
+            first.map(Some).ok_or(ViewError::NoStar)
         }
-        LightSelection::Custom => Ok(world
-            .resource::<CustomLight>()
-            .to_light
-            .normalize_or(DVec3::Y)),
+        LightSelection::Custom => Ok(None),
     }
+}
+
+fn custom_light_direction(world: &World) -> DVec3 {
+    world
+        .resource::<CustomLight>()
+        .to_light
+        .normalize_or(DVec3::Y)
 }
 
 /// Local solar time at a body-fixed view, hours in [0, 24): 12 when the
@@ -346,4 +382,149 @@ pub fn set_solar_hour(world: &mut World, view: &BodyView, hour: f64) -> Result<(
     let orientation = spin.orientation_at(time_s);
     world.entity_mut(view.body).insert(Orientation(orientation));
     Ok(())
+}
+
+/// Local solar time, hours, at which Land sets down and to which T turns
+/// the day: mid-morning, with the light well up in the east.
+pub const MORNING_HOUR: f64 = 10.0;
+
+/// The least elevation of the light, radians, that Land counts as daylight.
+pub const MIN_DAYLIGHT_ELEVATION_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
+
+/// How far below the top of the view Land puts the light when it stands
+/// higher than the view reaches from the horizon, radians.
+const LIGHT_BELOW_TOP_RAD: f64 = 5.0 * std::f64::consts::PI / 180.0;
+
+/// Where Land sets down in daylight, as planned when the flight starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Landing {
+    /// On the ground, facing the light.
+    pub view: BodyView,
+    /// Local solar time on arrival, hours: [`MORNING_HOUR`], or later where
+    /// the light rises to [`MIN_DAYLIGHT_ELEVATION_RAD`] only after it.
+    pub hour: f64,
+    /// The light's elevation on arrival, radians.
+    pub elevation_rad: f64,
+    /// The latitude asked for, radians, when the light never stood
+    /// [`MIN_DAYLIGHT_ELEVATION_RAD`] up there (polar night) and the landing
+    /// moved to the nearest latitude where it does.
+    pub moved_from_latitude_rad: Option<f64>,
+}
+
+/// Plans a landing on `body` at `latitude_rad`, choosing the longitude where
+/// it will be [`MORNING_HOUR`] when the flight there arrives, facing the
+/// selected light with it in view. The body turns, and with a running clock
+/// moves, during the flight, so the light is taken where it will be then.
+pub fn plan_morning_landing(
+    world: &mut World,
+    body: Entity,
+    latitude_rad: f64,
+) -> Result<Landing, ViewError> {
+    let ephemeris = Ephemeris::from_world(world);
+    let mut flight_s = 0.0;
+    let mut landing = morning_landing(world, &ephemeris, body, latitude_rad, flight_s)?;
+    // The flight's length depends a little on where it ends: a few rounds
+    // settle it.
+    for _ in 0..4 {
+        let Some(flight) = plan_flight(world, landing.view) else {
+            break;
+        };
+        if (flight.duration_s - flight_s).abs() < 1e-3 {
+            break;
+        }
+        flight_s = flight.duration_s;
+        landing = morning_landing(world, &ephemeris, body, latitude_rad, flight_s)?;
+    }
+    Ok(landing)
+}
+
+/// The morning landing for a flight of `flight_s` real seconds from now.
+fn morning_landing(
+    world: &World,
+    ephemeris: &Ephemeris,
+    body: Entity,
+    latitude_rad: f64,
+    flight_s: f64,
+) -> Result<Landing, ViewError> {
+    let clock = world.resource::<Clock>();
+    let arrival_s = clock.time_s
+        + if clock.paused {
+            0.0
+        } else {
+            clock.rate * flight_s
+        };
+    let frame = match world.get::<Spin>(body) {
+        Some(spin) => spin.orientation_at(arrival_s),
+        None => {
+            world
+                .get::<Orientation>(body)
+                .ok_or(ViewError::NoOrientation)?
+                .0
+        }
+    };
+    let light = frame.inverse() * selected_light_direction_at(world, ephemeris, body, arrival_s)?;
+    let declination = light.y.clamp(-1.0, 1.0).asin();
+    let asked = latitude_rad.clamp(-FRAC_PI_2, FRAC_PI_2);
+    // Highest at noon, 90 degrees less the latitude's distance from the
+    // declination; nearer than that to the pole, the light stays low.
+    let farthest = FRAC_PI_2 - MIN_DAYLIGHT_ELEVATION_RAD;
+    let latitude = if (asked - declination).abs() > farthest {
+        declination + farthest.copysign(asked - declination)
+    } else {
+        asked
+    };
+    let hour = morning_hour(latitude, declination);
+    // From `solar_hour`: the hour is 12 plus the longitude's angle past the
+    // light's, 15 degrees an hour.
+    let longitude = light.x.atan2(light.z) + ((hour - 12.0) * 15.0).to_radians();
+    let longitude = (longitude + PI).rem_euclid(TAU) - PI;
+    let (up, east) = local_axes(latitude, longitude);
+    let north = up.cross(east);
+    let elevation = light.dot(up).clamp(-1.0, 1.0).asin();
+    let half_fov = 0.5 * world.get_resource::<Camera>().map_or(0.87, |c| c.fov_y_rad);
+    Ok(Landing {
+        view: BodyView {
+            body,
+            altitude_m: MIN_ALTITUDE_M,
+            latitude_rad: latitude,
+            longitude_rad: longitude,
+            heading_rad: light.dot(east).atan2(light.dot(north)),
+            pitch_rad: (elevation - (half_fov - LIGHT_BELOW_TOP_RAD)).max(0.0),
+            rotates_with_body: true,
+        },
+        hour,
+        elevation_rad: elevation,
+        moved_from_latitude_rad: (latitude != asked).then_some(asked),
+    })
+}
+
+/// [`MORNING_HOUR`] if the light stands at least
+/// [`MIN_DAYLIGHT_ELEVATION_RAD`] up then at `latitude_rad` for a light at
+/// `declination_rad`, else the morning hour at which it gets there, at
+/// latest noon.
+fn morning_hour(latitude_rad: f64, declination_rad: f64) -> f64 {
+    // sin(elevation) = sin(lat) sin(dec) + cos(lat) cos(dec) cos(hour angle)
+    let (sin_lat, cos_lat) = latitude_rad.sin_cos();
+    let (sin_dec, cos_dec) = declination_rad.sin_cos();
+    let sin_elevation = |hour: f64| {
+        sin_lat * sin_dec + cos_lat * cos_dec * ((hour - 12.0) * 15.0).to_radians().cos()
+    };
+    if sin_elevation(MORNING_HOUR) >= MIN_DAYLIGHT_ELEVATION_RAD.sin() {
+        return MORNING_HOUR;
+    }
+    let cos_hour_angle =
+        (MIN_DAYLIGHT_ELEVATION_RAD.sin() - sin_lat * sin_dec) / (cos_lat * cos_dec).max(1e-12);
+    12.0 - cos_hour_angle.clamp(-1.0, 1.0).acos().to_degrees() / 15.0
+}
+
+/// The light's elevation above the horizon of the body-fixed `view`,
+/// radians, now.
+pub fn light_elevation(world: &World, view: &BodyView) -> Result<f64, ViewError> {
+    let orientation = world
+        .get::<Orientation>(view.body)
+        .ok_or(ViewError::NoOrientation)?
+        .0;
+    let (up, _) = local_axes(view.latitude_rad, view.longitude_rad);
+    let to_light = selected_light_direction(world, view.body)?;
+    Ok((orientation * up).dot(to_light).clamp(-1.0, 1.0).asin())
 }
