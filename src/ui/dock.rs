@@ -84,9 +84,15 @@ pub fn window<'a>(
         ctx.data_mut(|d| d.insert_temp(memory_id(), memory));
         return window.default_pos(restored);
     }
+    // Moved while a drag that began on it goes on: egui's own nudges, to
+    // keep a window on the screen, are not the user's.
     let dragged = match (memory.forced.get(&id), rect) {
         (Some(forced), Some(rect)) => {
-            (rect.min - *forced).length() > 0.5 && ctx.input(|i| i.pointer.any_down())
+            (rect.min - *forced).length() > 0.5
+                && ctx.input(|i| {
+                    i.pointer.is_decidedly_dragging()
+                        && i.pointer.press_origin().is_some_and(|p| rect.contains(p))
+                })
         }
         _ => false,
     };

@@ -8,7 +8,7 @@ mod bookmarks;
 pub mod dock;
 mod editor;
 pub mod help;
-mod labels;
+pub mod labels;
 mod light;
 pub mod orders;
 pub mod overlay;
@@ -62,9 +62,13 @@ pub struct UiState {
     pub help_open: bool,
     /// Whether body names are drawn over the view.
     pub labels: bool,
-    /// Where Land puts the camera, degrees.
+    /// Where Land puts the camera, degrees; the longitude only when
+    /// `land_exact`, else Land chooses it for a morning.
     pub land_latitude_deg: f64,
     pub land_longitude_deg: f64,
+    pub land_exact: bool,
+    /// What the last Land had to change, such as a latitude in polar night.
+    pub landing_note: Option<String>,
     /// What the Time panel's last eclipse search found.
     pub eclipse_status: Option<String>,
     pub editor: EditorState,
@@ -93,6 +97,8 @@ impl Default for UiState {
             labels: true,
             land_latitude_deg: 0.0,
             land_longitude_deg: 0.0,
+            land_exact: false,
+            landing_note: None,
             eclipse_status: None,
             editor: EditorState::default(),
             bookmarks: Vec::new(),
@@ -193,9 +199,8 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
         // The main view's panels act on the main view, which compare mode
         // hides; they come back with it.
         if !comparing {
-            if state.labels {
-                labels::draw(ctx, world);
-            }
+            labels::draw(ctx, world, state.labels);
+            time::handle_keys(ctx, world);
             bodies::window(ctx, world, state);
             time::window(ctx, world, state);
             light::window(ctx, world, &mut state.light_open);
@@ -210,9 +215,28 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
 }
 
 /// The rectangles of the panels and labels of `ctx`'s latest pass.
-pub fn layout_report(ctx: &egui::Context, _world: &World) -> dock::LayoutReport {
+pub fn layout_report(ctx: &egui::Context, world: &World) -> dock::LayoutReport {
     let titles: Vec<&str> = PANELS.iter().copied().chain(["Help"]).collect();
-    dock::LayoutReport::panels(ctx, &titles)
+    let mut report = dock::LayoutReport::panels(ctx, &titles);
+    // A layout of an earlier pass is no longer on the screen.
+    let latest = ctx.cumulative_pass_nr().saturating_sub(1);
+    if let Some(layout) = world
+        .get_resource::<labels::LabelLayout>()
+        .filter(|layout| layout.pass >= latest)
+    {
+        report.labels = layout
+            .labels
+            .iter()
+            .filter_map(|label| match label.placement {
+                labels::Placement::Label { rect, .. } => Some((
+                    label.name.clone(),
+                    [rect.left(), rect.top(), rect.right(), rect.bottom()],
+                )),
+                _ => None,
+            })
+            .collect();
+    }
+    report
 }
 
 /// The toolbar's buttons that act once rather than toggle a panel.
