@@ -10,7 +10,7 @@
 //! same moment without the Moon.
 
 use std::fmt;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use bevy_ecs::prelude::*;
@@ -27,6 +27,7 @@ use crate::colours::{VertexColours, visible_vertex_indices};
 use crate::frame::FrameData;
 use crate::light::LightSelection;
 use crate::mesh::{Shell, Shells};
+use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::simulation::{Simulation, UnknownBody};
 use crate::system::SolarSystem;
@@ -661,9 +662,12 @@ fn scene_without(scene: &Scene, choice: &ViewportChoice) -> Result<Scene, Compar
 /// view rays.
 pub struct ReferenceJob {
     body: Entity,
+    /// Vertices done, of `total`.
     done: Arc<AtomicUsize>,
     total: usize,
-    cancel: Arc<AtomicBool>,
+    /// The same as a fraction, with the time left; cancelling it stops
+    /// the thread.
+    progress: Progress,
     /// The ground and sky colours, updated in batches.
     colours: Arc<Mutex<[Arc<Vec<Scattering>>; 2]>>,
 }
@@ -726,21 +730,21 @@ impl ReferenceJob {
             start_colours[0].clone(),
             start_colours[1].clone(),
         ]));
-        let (done, cancel) = (
-            Arc::new(AtomicUsize::new(0)),
-            Arc::new(AtomicBool::new(false)),
-        );
+        let (done, progress) = (Arc::new(AtomicUsize::new(0)), Progress::new());
+        if total == 0 {
+            progress.finish();
+        }
         let job = Self {
             body,
             done: done.clone(),
             total,
-            cancel: cancel.clone(),
+            progress: progress.clone(),
             colours: colours.clone(),
         };
         std::thread::spawn(move || {
             for (shell, (positions, to_light)) in work.into_iter().enumerate() {
                 for batch in positions.chunks(BATCH) {
-                    if cancel.load(Ordering::Relaxed) {
+                    if progress.is_cancelled() {
                         return;
                     }
                     let results: Vec<(u32, Scattering)> = batch
@@ -764,7 +768,8 @@ impl ReferenceJob {
                     for (i, s) in results {
                         target[i as usize] = s;
                     }
-                    done.fetch_add(batch.len(), Ordering::Relaxed);
+                    let done = done.fetch_add(batch.len(), Ordering::Relaxed) + batch.len();
+                    progress.advance_to(done as f64 / total as f64);
                 }
             }
         });
@@ -773,10 +778,13 @@ impl ReferenceJob {
 
     /// Fraction done, in [0, 1].
     pub fn progress(&self) -> f64 {
-        if self.total == 0 {
-            return 1.0;
-        }
-        self.done.load(Ordering::Relaxed) as f64 / self.total as f64
+        self.progress.fraction()
+    }
+
+    /// The job's progress, with its time left; cancelling it stops the job
+    /// where it is.
+    pub fn progress_handle(&self) -> &Progress {
+        &self.progress
     }
 
     pub fn finished(&self) -> bool {
@@ -808,6 +816,6 @@ impl ReferenceJob {
 
 impl Drop for ReferenceJob {
     fn drop(&mut self) {
-        self.cancel.store(true, Ordering::Relaxed);
+        self.progress.cancel();
     }
 }

@@ -13,6 +13,7 @@ pub mod frame;
 pub mod light;
 pub mod mesh;
 pub mod orbit;
+pub mod progress;
 pub mod scene;
 pub mod simulation;
 pub mod system;

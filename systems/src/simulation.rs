@@ -19,7 +19,7 @@ use crate::mesh::DEFAULT_SUBDIVISIONS;
 use crate::orbit::update_orbits;
 use crate::scene::{Scene, spawn_scene};
 use crate::system::SolarSystem;
-use crate::tables::{ScatterSettings, rebuild_lookup_tables};
+use crate::tables::{ScatterSettings, TableBuilds, rebuild_lookup_tables};
 use crate::timings::Timings;
 
 /// A body name the scene does not have, with the names it does, so that
@@ -76,6 +76,7 @@ impl Simulation {
         world.init_resource::<CameraInput>();
         world.init_resource::<Viewport>();
         world.init_resource::<ScatterSettings>();
+        world.init_resource::<TableBuilds>();
         world.init_resource::<LightSelection>();
         world.init_resource::<CustomLight>();
         world.init_resource::<Timings>();

@@ -1,16 +1,23 @@
 //! Each body's own lookup tables, the optical depths' and the higher
 //! orders of scattering's, rebuilt when its atmosphere, its ground's albedo
-//! or the table settings change.
+//! or the table settings change: within the frame, or on a background
+//! thread while the old tables stay in use (see [`TableBuilds`]).
+
+use std::collections::HashMap;
+use std::sync::OnceLock;
+use std::task::Poll;
+use std::time::{Duration, Instant};
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::atmosphere::{
-    Atmosphere, AtmosphereError, DEFAULT_SAMPLES, MultipleScatteringTable, OpticalDepthTable,
-    TableLayout,
+    Atmosphere, AtmosphereError, DEFAULT_SAMPLES, InstructionSet, MultipleScatteringTable,
+    OpticalDepthTable, TableLayout,
 };
 use crate::body::Surface;
+use crate::progress::{Job, Progress};
 use crate::timings::Timings;
 
 /// Which orders of scattering the vertex colours carry.
@@ -96,69 +103,233 @@ pub struct TableError(pub AtmosphereError);
 /// sky: black, so that its sky is what its air alone scatters.
 const NO_SURFACE_ALBEDO: Vec3 = Vec3::ZERO;
 
+/// The optical depths' share of a rebuild's time, for its progress; the
+/// higher orders take the rest (a 256 × 256 table against the orders'
+/// iterative solve).
+const OPTICAL_DEPTH_SHARE: f64 = 0.1;
+
+/// Both of a body's tables, or why its atmosphere has none.
+type Built = Result<(OpticalDepthTable, MultipleScatteringTable), AtmosphereError>;
+
+/// How table rebuilds run, and those under way.
+///
+/// Within the frame by default, so that the frame after an edit draws with
+/// the new tables, as a command-line render or a test wants. With
+/// `background` set, as a window wants, a body that has tables rebuilds
+/// them on another thread and keeps drawing with the old ones until the
+/// new are ready; a later edit supersedes a rebuild under way, so that the
+/// latest wins. A body's first tables are always built within the frame,
+/// since there is nothing to draw it with meanwhile.
+#[derive(Resource, Default)]
+pub struct TableBuilds {
+    pub background: bool,
+    /// Each body's rebuild under way; `None` from one superseded and
+    /// stopped short.
+    running: HashMap<Entity, Job<Option<Built>>>,
+}
+
+impl TableBuilds {
+    /// Rebuilds on background threads.
+    pub fn in_background() -> Self {
+        Self {
+            background: true,
+            running: HashMap::new(),
+        }
+    }
+
+    /// The progress of `body`'s rebuild under way, if one is.
+    pub fn progress(&self, body: Entity) -> Option<&Progress> {
+        self.running.get(&body).map(Job::progress)
+    }
+
+    /// Every rebuild under way, by body.
+    pub fn running(&self) -> impl Iterator<Item = (Entity, &Progress)> {
+        self.running
+            .iter()
+            .map(|(&body, job)| (body, job.progress()))
+    }
+
+    /// Starts rebuilding `body`'s tables on a background thread, stopping
+    /// any rebuild of its under way.
+    /// Starts rebuilding `body`'s tables on a background thread, stopping
+    /// any rebuild of its under way.
+    fn start(
+        &mut self,
+        body: Entity,
+        atmosphere: Atmosphere,
+        albedo: Vec3,
+        settings: TableSettings,
+    ) {
+        // The thread runs with the instruction set this one would have.
+        let instructions = InstructionSet::current();
+        let job = Job::spawn(move |progress| {
+            let build =
+                || instructions.limit(|| build_tables(&atmosphere, albedo, settings, progress));
+            match background_pool() {
+                Some(pool) => pool.install(build),
+                None => build(),
+            }
+        });
+        // Dropping the job it replaces cancels it.
+        self.running.insert(body, job);
+    }
+
+    /// Stops `body`'s rebuild under way, if any: its thread ends at its
+    /// next check, and its tables are thrown away.
+    fn stop(&mut self, body: Entity) {
+        self.running.remove(&body);
+    }
+
+    /// The rebuilds that have ended, with how long each took. One that
+    /// panicked leaves the old tables in use.
+    fn take_finished(&mut self) -> Vec<(Entity, Built, Duration)> {
+        let mut finished = Vec::new();
+        self.running.retain(|&body, job| match job.poll() {
+            Poll::Pending => true,
+            Poll::Ready(built) => {
+                if let Some(Some(built)) = built {
+                    finished.push((body, built, job.progress().elapsed()));
+                }
+                false
+            }
+        });
+        finished
+    }
+}
+
+/// The threads background rebuilds run their parallel loops on, apart from
+/// the global pool that the frame's vertex colours use, which would
+/// otherwise queue behind a rebuild's rows; `None` if it could not be made,
+/// and then they share the global pool.
+fn background_pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
+    POOL.get_or_init(|| {
+        rayon::ThreadPoolBuilder::new()
+            .thread_name(|i| format!("orrery tables {i}"))
+            .build()
+            .ok()
+    })
+    .as_ref()
+}
+
+/// Both tables of `atmosphere` over a ground of `albedo`, saying on
+/// `progress` how far it has got; `None` if cancelled on `progress`
+/// before it finished.
+fn build_tables(
+    atmosphere: &Atmosphere,
+    albedo: Vec3,
+    settings: TableSettings,
+    progress: &Progress,
+) -> Option<Built> {
+    let table = OpticalDepthTable::with_size_and_progress(
+        atmosphere,
+        settings.width,
+        settings.height,
+        settings.layout,
+        &progress.part(0.0, OPTICAL_DEPTH_SHARE),
+    );
+    let table = match table {
+        Ok(table) if !progress.is_cancelled() => table,
+        Ok(_) => return None,
+        Err(error) => return Some(Err(error)),
+    };
+    let higher_orders = MultipleScatteringTable::with_progress(
+        atmosphere,
+        albedo,
+        &progress.part(OPTICAL_DEPTH_SHARE, 1.0),
+    );
+    (!progress.is_cancelled()).then(|| higher_orders.map(|ms| (table, ms)))
+}
+
 /// Builds the tables of every body whose `Atmosphere` or `Surface` changed
 /// (which includes newly spawned ones), or of every body when the table
-/// settings change.
+/// settings change; within the frame or in the background, as
+/// [`TableBuilds`] says, and puts in place those finished in the
+/// background.
 pub fn rebuild_lookup_tables(
     mut commands: Commands,
     settings: Res<ScatterSettings>,
-    all: Query<(Entity, Ref<Atmosphere>, Option<Ref<Surface>>)>,
+    all: Query<(
+        Entity,
+        Ref<Atmosphere>,
+        Option<Ref<Surface>>,
+        Has<OpticalDepthTable>,
+    )>,
     mut built_for: Local<Option<TableSettings>>,
+    mut builds: ResMut<TableBuilds>,
     mut timings: ResMut<Timings>,
 ) {
-    let start = std::time::Instant::now();
+    let start = Instant::now();
     // Samples and orders change the colours, not the tables.
     let table_settings = TableSettings::of(&settings);
     let resized = *built_for != Some(table_settings);
     *built_for = Some(table_settings);
-    let stale: Vec<(Entity, Atmosphere, Vec3)> = all
-        .iter()
-        .filter(|(_, atmosphere, surface)| {
-            resized || atmosphere.is_changed() || surface.as_ref().is_some_and(|s| s.is_changed())
-        })
-        .map(|(entity, atmosphere, surface)| {
-            let albedo = surface.map_or(NO_SURFACE_ALBEDO, |s| s.albedo);
-            (entity, *atmosphere, albedo)
-        })
-        .collect();
-    timings.tables_built = 0;
-    if stale.is_empty() {
-        timings.record("rebuild_lookup_tables", start);
-        return;
+    let mut stale: Vec<(Entity, Atmosphere, Vec3)> = Vec::new();
+    for (entity, atmosphere, surface, has_tables) in &all {
+        let changed =
+            resized || atmosphere.is_changed() || surface.as_ref().is_some_and(|s| s.is_changed());
+        if !changed {
+            continue;
+        }
+        let albedo = surface.map_or(NO_SURFACE_ALBEDO, |s| s.albedo);
+        if builds.background && has_tables {
+            builds.start(entity, *atmosphere, albedo, table_settings);
+        } else {
+            builds.stop(entity);
+            stale.push((entity, *atmosphere, albedo));
+        }
     }
-    // Bodies build side by side; each build is itself parallel over rows.
-    type Built = Result<(OpticalDepthTable, MultipleScatteringTable), AtmosphereError>;
-    let built: Vec<(Entity, Built)> = stale
-        .into_par_iter()
-        .map(|(entity, atmosphere, albedo)| {
-            let tables = OpticalDepthTable::with_size(
-                &atmosphere,
-                settings.table_width,
-                settings.table_height,
-                settings.table_layout,
-            )
-            .and_then(|table| Ok((table, MultipleScatteringTable::new(&atmosphere, albedo)?)));
-            (entity, tables)
-        })
+    // Rebuilds of bodies gone, or gone airless, have nothing to go to.
+    let gone: Vec<Entity> = builds
+        .running
+        .keys()
+        .copied()
+        .filter(|&body| !all.contains(body))
         .collect();
-    for (entity, tables) in built {
+    for body in gone {
+        builds.stop(body);
+    }
+    timings.tables_built = 0;
+    let mut put = |entity: Entity, built: Built| {
         timings.tables_built += 1;
-        match tables {
+        let Ok(mut body) = commands.get_entity(entity) else {
+            return;
+        };
+        match built {
             Ok(tables) => {
-                commands
-                    .entity(entity)
-                    .insert(tables)
-                    .remove::<TableError>();
+                body.insert(tables).remove::<TableError>();
             }
             Err(error) => {
-                commands
-                    .entity(entity)
-                    .insert(TableError(error))
+                body.insert(TableError(error))
                     .remove::<(OpticalDepthTable, MultipleScatteringTable)>();
             }
         }
+    };
+    let mut last_rebuild = None;
+    for (entity, built, elapsed) in builds.take_finished() {
+        put(entity, built);
+        last_rebuild = Some(elapsed);
+    }
+    if !stale.is_empty() {
+        // Bodies build side by side; each build is itself parallel over rows.
+        let never_cancelled = Progress::new();
+        let built: Vec<(Entity, Option<Built>)> = stale
+            .into_par_iter()
+            .map(|(entity, atmosphere, albedo)| {
+                let built = build_tables(&atmosphere, albedo, table_settings, &never_cancelled);
+                (entity, built)
+            })
+            .collect();
+        for (entity, built) in built {
+            if let Some(built) = built {
+                put(entity, built);
+            }
+        }
+        last_rebuild = Some(start.elapsed());
     }
     timings.tables_built_total += timings.tables_built as u64;
-    timings.last_table_rebuild = start.elapsed();
+    if let Some(elapsed) = last_rebuild {
+        timings.last_table_rebuild = elapsed;
+    }
     timings.record("rebuild_lookup_tables", start);
 }

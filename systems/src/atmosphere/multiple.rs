@@ -40,6 +40,7 @@ use super::lanes::{Lanes, Lanes3, each};
 use super::parameters::{Atmosphere, AtmosphereError};
 use super::phase::{mie_phase, rayleigh_phase};
 use super::quadrature::gauss_legendre;
+use crate::progress::Progress;
 
 /// Channels of a texel: mean, up and sun components of the dipole, and
 /// irradiance, each RGB.
@@ -96,6 +97,16 @@ const PROFILE_STEPS: usize = 128;
 /// Share of each ray's node placement spread evenly in distance rather than
 /// in transmittance, so that the far part of a thick ray is not left bare.
 const EVEN_SHARE: f64 = 0.1;
+
+/// The shares of a build's time that its steps end at, for its progress
+/// (fractions of the whole build):
+/// the rays of every column, the first order with each texel's light, the
+/// row blocks of the preconditioner, and the sum of the orders; the last
+/// order takes the rest.
+const BUILD_SHARE: f64 = 0.1;
+const FIRST_ORDER_SHARE: f64 = 0.27;
+const BLOCKS_SHARE: f64 = 0.55;
+const SOLVE_SHARE: f64 = 0.9;
 
 /// Steps from one order to the next that the sum of the orders may take at
 /// most, and the Krylov dimension before GMRES restarts.
@@ -172,15 +183,27 @@ impl MultipleScatteringTable {
     /// Builds the table for `atmosphere` over a ground of the given albedo
     /// (Lambertian, RGB in [0, 1]).
     pub fn new(atmosphere: &Atmosphere, ground_albedo: Vec3) -> Result<Self, AtmosphereError> {
-        Self::with_steps(atmosphere, ground_albedo, MAX_STEPS)
+        Self::with_progress(atmosphere, ground_albedo, &Progress::new())
     }
 
-    /// [`Self::new`] with at most `max_steps` steps from one order to the
-    /// next, for convergence studies.
+    /// [`Self::new`], saying on `progress` how far the build has got. A
+    /// build cancelled on `progress` stops short of convergence, and its
+    /// table is only fit to be thrown away.
+    pub fn with_progress(
+        atmosphere: &Atmosphere,
+        ground_albedo: Vec3,
+        progress: &Progress,
+    ) -> Result<Self, AtmosphereError> {
+        Self::with_steps(atmosphere, ground_albedo, MAX_STEPS, progress)
+    }
+
+    /// [`Self::with_progress`] with at most `max_steps` steps from one
+    /// order to the next, for convergence studies.
     pub(crate) fn with_steps(
         atmosphere: &Atmosphere,
         ground_albedo: Vec3,
         max_steps: usize,
+        progress: &Progress,
     ) -> Result<Self, AtmosphereError> {
         atmosphere.validate()?;
         if !ground_albedo.is_finite()
@@ -195,7 +218,8 @@ impl MultipleScatteringTable {
         }
         let (width, height) = (Self::WIDTH, Self::HEIGHT);
         let build = Build::new(atmosphere, ground_albedo, width, height);
-        let texels = build.run(max_steps);
+        progress.advance_to(BUILD_SHARE);
+        let texels = build.run(max_steps, progress);
         let display = texels
             .iter()
             .flat_map(|t| {
@@ -791,7 +815,7 @@ impl Build {
     /// The last order is scattered from the sum clipped to fields that a
     /// mean and a dipole can carry without negative radiance, so that no
     /// texel's mean or irradiance is negative however small it is.
-    fn run(&self, max_steps: usize) -> Vec<Texel> {
+    fn run(&self, max_steps: usize, progress: &Progress) -> Vec<Texel> {
         let cells = self.width * self.height;
         let first: Vec<Texel> = (0..cells)
             .into_par_iter()
@@ -801,6 +825,7 @@ impl Build {
             .into_par_iter()
             .map(|cell| self.light(cell))
             .collect();
+        progress.advance_to(FIRST_ORDER_SHARE);
         let step = |x: &[Texel]| -> Vec<Texel> {
             lights
                 .par_iter()
@@ -809,14 +834,17 @@ impl Build {
                 .collect()
         };
         let blocks = RowBlocks::new(self, &lights);
+        progress.advance_to(BLOCKS_SHARE);
         let sum = solve(
             &widen(&first),
             |x| widen(&step(&narrow(x))),
             |x| blocks.solve(x),
             max_steps,
+            &progress.part(BLOCKS_SHARE, SOLVE_SHARE),
         );
         let admissible: Vec<Texel> = sum.iter().map(|t| self.admissible(t)).collect();
         let last = step(&admissible);
+        progress.finish();
         first
             .iter()
             .zip(&last)
@@ -1313,18 +1341,38 @@ fn add_scaled(y: &mut [Wide], a: [f64; 3], x: &[Wide]) {
 /// (an approximate inverse of `I - K`), with `step` applying `K`; at most
 /// `max_steps` applications of `K` in all. The basis is orthogonalised
 /// twice, as one pass loses orthogonality when `I - K` is nearly singular.
+///
+/// Progress is the larger of the steps taken of `max_steps` and the
+/// residual's fall, on a log scale, from the first to the tolerance, which
+/// GMRES makes at a roughly steady rate. A cancelled solve stops where it
+/// is.
 fn solve(
     b: &[Wide],
     step: impl Fn(&[Wide]) -> Vec<Wide>,
     precondition: impl Fn(&[Wide]) -> Vec<Wide>,
     max_steps: usize,
+    progress: &Progress,
 ) -> Vec<Wide> {
     let norm = |v: &[Wide]| dot(v, v).map(f64::sqrt);
     let target = norm(b).map(|n| n * SOLVE_TOLERANCE);
     let converged = |residual: [f64; 3]| (0..3).all(|c| residual[c] <= target[c]);
+    let mut first_residual = None;
+    let report = |steps: usize, residual: [f64; 3], first: [f64; 3]| {
+        let fallen = (0..3)
+            .map(|c| {
+                let whole = (first[c] / target[c]).ln();
+                if whole > 0.0 {
+                    (first[c] / residual[c]).ln() / whole
+                } else {
+                    1.0
+                }
+            })
+            .fold(1.0, f64::min);
+        progress.advance_to(fallen.max(steps as f64 / max_steps.max(1) as f64));
+    };
     let mut x = precondition(b);
     let mut steps = 0;
-    while steps < max_steps {
+    while steps < max_steps && !progress.is_cancelled() {
         // r = b - (x - K x)
         let mut r = step(&x);
         steps += 1;
@@ -1334,6 +1382,8 @@ fn solve(
             }
         }
         let beta = norm(&r);
+        let first = *first_residual.get_or_insert(beta);
+        report(steps, beta, first);
         if converged(beta) {
             break;
         }
@@ -1345,7 +1395,7 @@ fn solve(
         let mut h: Vec<[Vec<f64>; 3]> = Vec::new();
         let mut rotations: Vec<[(f64, f64); 3]> = Vec::new();
         let mut g: Vec<[f64; 3]> = vec![beta];
-        while basis.len() <= KRYLOV_DIMENSION && steps < max_steps {
+        while basis.len() <= KRYLOV_DIMENSION && steps < max_steps && !progress.is_cancelled() {
             let j = basis.len() - 1;
             let mut w = precondition(&basis[j]);
             let kw = step(&w);
@@ -1391,6 +1441,7 @@ fn solve(
             let mut v = vec![[0.0; CHANNELS]; b.len()];
             add_scaled(&mut v, w_norm.map(inverse), &w);
             basis.push(v);
+            report(steps, next_g.map(f64::abs), first);
             if converged(next_g.map(f64::abs)) {
                 break;
             }

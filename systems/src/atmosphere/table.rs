@@ -32,6 +32,7 @@ use super::instructions::{Batches, InstructionSet, Instructions, Portable};
 use super::lanes::{Lanes, each};
 use super::parameters::{Atmosphere, AtmosphereError};
 use super::quadrature::gauss_legendre;
+use crate::progress::Progress;
 
 /// How texel rows map to ray angles.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -98,6 +99,17 @@ impl OpticalDepthTable {
         height: usize,
         layout: TableLayout,
     ) -> Result<Self, AtmosphereError> {
+        Self::with_size_and_progress(atmosphere, width, height, layout, &Progress::new())
+    }
+
+    /// [`Self::with_size`], saying on `progress` how many rows are done.
+    pub fn with_size_and_progress(
+        atmosphere: &Atmosphere,
+        width: usize,
+        height: usize,
+        layout: TableLayout,
+        progress: &Progress,
+    ) -> Result<Self, AtmosphereError> {
         atmosphere.validate()?;
         let size_error = |field, value: usize, allowed: &str| AtmosphereError {
             field,
@@ -132,6 +144,8 @@ impl OpticalDepthTable {
         let (columns, rows) = (table.width, table.height);
         let geometry = table.clone_geometry();
         let instructions = InstructionSet::current();
+        // The ozone's rows cost little beside the optical depths'.
+        let rows_done = progress.steps(rows);
         table
             .texels
             .par_chunks_mut(columns * 4)
@@ -139,6 +153,7 @@ impl OpticalDepthTable {
             .for_each(|(row, texels)| {
                 let v = row as f64 / (rows - 1) as f64;
                 shell.build_row(instructions, &geometry, v, texels);
+                rows_done.tick();
             });
         if atmosphere.has_ozone() {
             let layer = OzoneLayer::new(atmosphere);

@@ -12,7 +12,10 @@ mod candidates;
 mod search;
 
 pub use candidates::{may_shadow, shadow_candidates};
-pub use search::{EclipseEvent, EclipseKind, Ephemeris, GroundPoint, SEARCH_SPAN_S, find_eclipses};
+pub use search::{
+    EclipseEvent, EclipseKind, Ephemeris, GroundPoint, SEARCH_SPAN_S, find_eclipses,
+    find_eclipses_with_progress,
+};
 
 use glam::DVec3;
 

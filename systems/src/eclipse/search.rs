@@ -18,6 +18,7 @@ use super::angle_between;
 use crate::body::{Orientation, Radius, Spin};
 use crate::camera::local_axes;
 use crate::orbit::{Orbit, OrbitChain};
+use crate::progress::Progress;
 use crate::system::SolarSystem;
 
 /// The shortest step a scan takes, seconds: an eclipse whose contacts are
@@ -254,6 +255,34 @@ pub fn find_eclipses(
     span_s: f64,
     count: usize,
 ) -> Vec<EclipseEvent> {
+    find_eclipses_with_progress(ephemeris, focus, from_s, span_s, count, &Progress::new())
+        .unwrap_or_default()
+}
+
+/// [`find_eclipses`], saying on `progress` how much of the span it has
+/// searched (it may stop early, once it has found `count`); `None` if
+/// cancelled on `progress` before it finished.
+pub fn find_eclipses_with_progress(
+    ephemeris: &Ephemeris,
+    focus: Entity,
+    from_s: f64,
+    span_s: f64,
+    count: usize,
+    progress: &Progress,
+) -> Option<Vec<EclipseEvent>> {
+    let found = scan_for_eclipses(ephemeris, focus, from_s, span_s, count, progress);
+    progress.finish();
+    (!progress.is_cancelled()).then_some(found)
+}
+
+fn scan_for_eclipses(
+    ephemeris: &Ephemeris,
+    focus: Entity,
+    from_s: f64,
+    span_s: f64,
+    count: usize,
+    progress: &Progress,
+) -> Vec<EclipseEvent> {
     let Some(focus) = ephemeris.index(focus) else {
         return Vec::new();
     };
@@ -277,9 +306,19 @@ pub fn find_eclipses(
     let mut events = Vec::new();
     let mut reached_s = from_s;
     while reached_s < limit_s {
+        let chunk_from_s = reached_s;
         reached_s = (reached_s + CHUNK_S).min(limit_s);
+        let chunk = progress.part(
+            (chunk_from_s - from_s) / span_s,
+            (reached_s - from_s) / span_s,
+        );
+        let scans_done = chunk.steps(scans.len());
         for scan in &mut scans {
+            if progress.is_cancelled() {
+                return events;
+            }
             scan.run_until(reached_s, &mut events);
+            scans_done.tick();
         }
         // Every eclipse that begins before `reached_s` is known now.
         if events.iter().filter(|e| e.start_s < reached_s).count() >= count {
