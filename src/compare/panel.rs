@@ -13,6 +13,7 @@ use super::split;
 use super::{CompareState, LoadedScene};
 use crate::offscreen::Image;
 use crate::ui::orders;
+use crate::ui::progress;
 use crate::ui::sliders::atmosphere_sliders;
 
 /// The atmosphere viewport `index` shows or will show: its variant, or its
@@ -346,10 +347,19 @@ fn method(ui: &mut egui::Ui, state: &mut CompareState) {
         return;
     }
     ui.separator();
-    ui.add(
-        egui::ProgressBar::new(method.job.progress() as f32)
-            .text(format!("reference {:.0} %", method.job.progress() * 100.0)),
-    );
+    if !method.job.finished()
+        && progress::bar(
+            ui,
+            "Brute-force reference",
+            method.job.progress_handle(),
+            true,
+        )
+    {
+        // Dropping the comparison stops its reference.
+        state.method = None;
+        state.method_textures.clear();
+        return;
+    }
     let size = method::picture_size(comparison);
     // The window draws the pictures, on its device, before the UI runs.
     if std::mem::take(&mut state.method_redrawn) {

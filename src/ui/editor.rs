@@ -5,7 +5,8 @@
 //!
 //! The editor works on a copy and writes the `Atmosphere` component only
 //! when a value really changed and the whole passes `validate()`, so that
-//! change detection rebuilds that body's table and nothing else.
+//! change detection rebuilds that body's table and nothing else. Where the
+//! rebuild runs in the background, a progress bar shows it.
 
 use std::collections::HashMap;
 
@@ -13,10 +14,10 @@ use bevy_ecs::change_detection::{DetectChanges, Tick};
 use bevy_ecs::prelude::*;
 use orrery_systems::atmosphere::{Atmosphere, MultipleScatteringTable, OpticalDepthTable};
 use orrery_systems::scene::save_atmosphere;
-use orrery_systems::tables::TableError;
+use orrery_systems::tables::{TableBuilds, TableError};
 
 use super::sliders::atmosphere_sliders;
-use super::{AppInfo, UiState, focus, name_of};
+use super::{AppInfo, UiState, focus, name_of, progress};
 use crate::ui::table_image::{channel_strip, multiple_scattering_strip};
 
 /// Width of the table images, points.
@@ -93,6 +94,13 @@ fn edit(
             ui.colored_label(ui.visuals().error_fg_color, text);
         }
         None => {}
+    }
+    // The old tables stay in use until the new ones are ready.
+    if let Some(rebuild) = world
+        .get_resource::<TableBuilds>()
+        .and_then(|builds| builds.progress(body))
+    {
+        progress::bar(ui, "Rebuilding the tables", rebuild, false);
     }
     ui.separator();
     let edited = if reset {

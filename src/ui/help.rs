@@ -45,6 +45,10 @@ pub const CONTROLS: &[(&str, &str)] = &[
     ),
     ("Labels", "show or hide body names over the view"),
     (
+        "Cancel",
+        "beside a progress bar: stop an eclipse search or the method comparison's reference",
+    ),
+    (
         "Compare window",
         "split the view into two to four atmospheres under the same view; drag in any to turn them all, wheel to move them all up or down; Edit varies one; single or all orders per viewport, or Single vs all orders of one body side by side",
     ),

@@ -10,6 +10,7 @@ mod labels;
 mod light;
 pub mod orders;
 pub mod overlay;
+pub(crate) mod progress;
 pub mod sliders;
 mod stats;
 pub mod table_image;
@@ -22,6 +23,7 @@ use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 
 pub use editor::EditorState;
+pub use time::EclipseSearch;
 
 use crate::compare::{self, CompareState};
 pub use labels::project;
@@ -55,8 +57,8 @@ pub struct UiState {
     /// Where Land puts the camera, degrees.
     pub land_latitude_deg: f64,
     pub land_longitude_deg: f64,
-    /// What the Time panel's last eclipse search found.
-    pub eclipse_status: Option<String>,
+    /// What the Time panel's last eclipse search found, and one under way.
+    pub eclipse_status: EclipseSearch,
     pub editor: EditorState,
 }
 
@@ -72,7 +74,7 @@ impl Default for UiState {
             labels: true,
             land_latitude_deg: 0.0,
             land_longitude_deg: 0.0,
-            eclipse_status: None,
+            eclipse_status: EclipseSearch::default(),
             editor: EditorState::default(),
         }
     }

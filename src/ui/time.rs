@@ -1,16 +1,22 @@
 //! The time panel: pause, rate, single steps, the simulated date, the next
 //! eclipse and, when landed, the time of day.
 
+use std::task::Poll;
+use std::time::Duration;
+
 use bevy_ecs::prelude::*;
 use glam::DQuat;
 use orrery_systems::body::Spin;
 use orrery_systems::camera::{BodyView, CameraRig, MIN_ALTITUDE_M, fly_to};
 use orrery_systems::clock::Clock;
-use orrery_systems::eclipse::{EclipseEvent, EclipseKind, Ephemeris, SEARCH_SPAN_S, find_eclipses};
+use orrery_systems::eclipse::{
+    EclipseEvent, EclipseKind, Ephemeris, SEARCH_SPAN_S, find_eclipses_with_progress,
+};
+use orrery_systems::progress::Job;
 use orrery_systems::view::{set_solar_hour, solar_hour};
 
 use super::bodies::orbit_view;
-use super::{UiState, focus, name_of};
+use super::{UiState, focus, name_of, progress};
 
 /// Single steps offered, as (label, simulated seconds).
 const STEPS: &[(&str, f64)] = &[("+1 min", 60.0), ("+1 h", 3_600.0), ("+1 day", 86_400.0)];
@@ -51,38 +57,81 @@ pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState
     state.time_open = open;
 }
 
-/// The "Next eclipse" button for the focused body, and what the last
-/// search found.
-fn next_eclipse(ui: &mut egui::Ui, world: &mut World, status: &mut Option<String>) {
+/// The Time panel's eclipse search: what the last one found, and the one
+/// under way.
+#[derive(Default)]
+pub struct EclipseSearch {
+    status: Option<String>,
+    running: Option<(Entity, Job<Option<Vec<EclipseEvent>>>)>,
+}
+
+/// Seconds in a Julian year.
+const YEAR_S: f64 = 365.25 * 86_400.0;
+
+/// How long a click on "Next eclipse" waits for the search within the
+/// frame before it goes on in the background with a progress bar: the
+/// shipped scenes' searches take tens of milliseconds.
+const IN_FRAME_SEARCH: Duration = Duration::from_millis(250);
+
+/// The "Next eclipse" button for the focused body, the search's progress
+/// while it runs, and what the last search found.
+fn next_eclipse(ui: &mut egui::Ui, world: &mut World, search: &mut EclipseSearch) {
     let focused = focus(world);
     let clicked = ui
-        .add_enabled(focused.is_some(), egui::Button::new("Next eclipse"))
+        .add_enabled(
+            focused.is_some() && search.running.is_none(),
+            egui::Button::new("Next eclipse"),
+        )
         .on_hover_text(
             "jump to the next time another body hides part of a star from the focused body's \
              ground, paused at greatest eclipse",
         )
         .clicked();
     if clicked && let Some(body) = focused {
-        *status = Some(jump_to_next_eclipse(world, body));
+        let from_s = world.resource::<Clock>().time_s;
+        let ephemeris = Ephemeris::from_world(world);
+        let mut job = Job::spawn(move |progress| {
+            find_eclipses_with_progress(&ephemeris, body, from_s, SEARCH_SPAN_S, 1, progress)
+        });
+        // A search that ends at once applies at once, with no bar to flash.
+        let _ = job.wait_for(IN_FRAME_SEARCH);
+        search.running = Some((body, job));
     }
-    if let Some(text) = status {
+    if let Some((body, job)) = &mut search.running {
+        let body = *body;
+        match job.poll() {
+            Poll::Ready(found) => {
+                search.running = None;
+                search.status = Some(match found.flatten() {
+                    Some(found) => jump_to_next_eclipse(world, body, found.first().copied()),
+                    None => "The eclipse search stopped short.".to_owned(),
+                });
+            }
+            Poll::Pending => {
+                let what = format!("Searching {:.0} years ahead", SEARCH_SPAN_S / YEAR_S);
+                if progress::bar(ui, &what, job.progress(), true) {
+                    // Dropping the search stops it.
+                    search.running = None;
+                    search.status = Some("Eclipse search cancelled.".to_owned());
+                }
+            }
+        }
+    }
+    if let Some(text) = &search.status {
         ui.label(text.as_str());
     }
 }
 
-/// Searches forward from now for the next eclipse seen from `body`, pauses
-/// the clock at its greatest and flies the camera there: onto the ground in
-/// the umbra or antumbra where one reaches it, else into orbit over the
-/// sunward side. Says what it found.
-fn jump_to_next_eclipse(world: &mut World, body: Entity) -> String {
-    let from_s = world.resource::<Clock>().time_s;
-    let ephemeris = Ephemeris::from_world(world);
-    let found = find_eclipses(&ephemeris, body, from_s, SEARCH_SPAN_S, 1);
-    let Some(event) = found.first().copied() else {
+/// Pauses the clock at the greatest of `event`, the eclipse a search found
+/// seen from `body`, and flies the camera there: onto the ground in the
+/// umbra or antumbra where one reaches it, else into orbit over the
+/// sunward side. Says what it found; `None` is none found.
+fn jump_to_next_eclipse(world: &mut World, body: Entity, event: Option<EclipseEvent>) -> String {
+    let Some(event) = event else {
         return format!(
             "No eclipse seen from {} within {:.0} years.",
             name_of(world, body),
-            SEARCH_SPAN_S / (365.25 * 86_400.0)
+            SEARCH_SPAN_S / YEAR_S
         );
     };
     {

@@ -19,6 +19,7 @@ use bevy_ecs::prelude::*;
 use orrery_systems::camera::{Camera, CameraInput, CameraRig, Viewport};
 use orrery_systems::compare::Comparison;
 use orrery_systems::simulation::Simulation;
+use orrery_systems::tables::TableBuilds;
 use winit::application::ApplicationHandler;
 use winit::event::{KeyEvent, StartCause, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
@@ -56,6 +57,9 @@ pub fn run(
 ) -> Result<(), AppError> {
     let event_loop = EventLoop::new().map_err(|e| no_display(&e))?;
     sim.world.init_resource::<AppInfo>();
+    // An edit's tables build off the frame, so that dragging a slider
+    // never stalls the window.
+    sim.world.insert_resource(TableBuilds::in_background());
     let mut app = App {
         sim,
         options,

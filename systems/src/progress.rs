@@ -170,7 +170,15 @@ const WAIT_POLL: Duration = Duration::from_millis(1);
 impl<T: Send + 'static> Job<T> {
     /// Starts `work` on a new thread, with a progress started now.
     pub fn spawn(work: impl FnOnce(&Progress) -> T + Send + 'static) -> Self {
-        let progress = Progress::new();
+        Self::spawn_with(Progress::new(), work)
+    }
+
+    /// Starts `work` on a new thread, reporting on `progress`, which
+    /// may have been shown before the work could start.
+    pub fn spawn_with(
+        progress: Progress,
+        work: impl FnOnce(&Progress) -> T + Send + 'static,
+    ) -> Self {
         let shared = progress.clone();
         Self {
             progress,

@@ -117,15 +117,40 @@ type Built = Result<(OpticalDepthTable, MultipleScatteringTable), AtmosphereErro
 /// the new tables, as a command-line render or a test wants. With
 /// `background` set, as a window wants, a body that has tables rebuilds
 /// them on another thread and keeps drawing with the old ones until the
-/// new are ready; a later edit supersedes a rebuild under way, so that the
-/// latest wins. A body's first tables are always built within the frame,
-/// since there is nothing to draw it with meanwhile.
+/// new are ready. A later edit cancels a rebuild under way and waits for
+/// it to stop, so that the latest wins and a dragged slider keeps no more
+/// than one thread per body busy. A body's first tables are always built
+/// within the frame, since there is nothing to draw it with meanwhile.
 #[derive(Resource, Default)]
 pub struct TableBuilds {
     pub background: bool,
-    /// Each body's rebuild under way; `None` from one superseded and
-    /// stopped short.
-    running: HashMap<Entity, Job<Option<Built>>>,
+    running: HashMap<Entity, Rebuild>,
+}
+
+/// One body's rebuild in the background.
+struct Rebuild {
+    /// The thread under way; its result is `None` if it was cancelled.
+    job: Job<Option<Built>>,
+    /// The latest edit, with the progress shown for it, to build once
+    /// `job`, cancelled, has stopped.
+    next: Option<(TableRequest, Progress)>,
+}
+
+/// What a body's tables are to be built from.
+#[derive(Clone, Copy)]
+struct TableRequest {
+    atmosphere: Atmosphere,
+    albedo: Vec3,
+    settings: TableSettings,
+}
+
+impl Rebuild {
+    /// The progress of the latest edit's tables.
+    fn progress(&self) -> &Progress {
+        self.next
+            .as_ref()
+            .map_or_else(|| self.job.progress(), |(_, progress)| progress)
+    }
 }
 
 impl TableBuilds {
@@ -137,64 +162,84 @@ impl TableBuilds {
         }
     }
 
-    /// The progress of `body`'s rebuild under way, if one is.
+    /// The progress of `body`'s rebuild under way, if one is: of its
+    /// latest edit's.
     pub fn progress(&self, body: Entity) -> Option<&Progress> {
-        self.running.get(&body).map(Job::progress)
+        self.running.get(&body).map(Rebuild::progress)
     }
 
     /// Every rebuild under way, by body.
     pub fn running(&self) -> impl Iterator<Item = (Entity, &Progress)> {
         self.running
             .iter()
-            .map(|(&body, job)| (body, job.progress()))
+            .map(|(&body, rebuild)| (body, rebuild.progress()))
     }
 
-    /// Starts rebuilding `body`'s tables on a background thread, stopping
-    /// any rebuild of its under way.
-    /// Starts rebuilding `body`'s tables on a background thread, stopping
-    /// any rebuild of its under way.
-    fn start(
-        &mut self,
-        body: Entity,
-        atmosphere: Atmosphere,
-        albedo: Vec3,
-        settings: TableSettings,
-    ) {
-        // The thread runs with the instruction set this one would have.
-        let instructions = InstructionSet::current();
-        let job = Job::spawn(move |progress| {
-            let build =
-                || instructions.limit(|| build_tables(&atmosphere, albedo, settings, progress));
-            match background_pool() {
-                Some(pool) => pool.install(build),
-                None => build(),
+    /// Rebuilds `body`'s tables from `request` in the background: now, or
+    /// once the rebuild under way, cancelled, has stopped.
+    fn request(&mut self, body: Entity, request: TableRequest) {
+        match self.running.get_mut(&body) {
+            Some(rebuild) => {
+                rebuild.job.progress().cancel();
+                rebuild.next = Some((request, Progress::new()));
             }
-        });
-        // Dropping the job it replaces cancels it.
-        self.running.insert(body, job);
+            None => {
+                let job = start_rebuild(request, Progress::new());
+                self.running.insert(body, Rebuild { job, next: None });
+            }
+        }
     }
 
     /// Stops `body`'s rebuild under way, if any: its thread ends at its
     /// next check, and its tables are thrown away.
     fn stop(&mut self, body: Entity) {
+        // Dropping the job cancels it.
         self.running.remove(&body);
     }
 
-    /// The rebuilds that have ended, with how long each took. One that
-    /// panicked leaves the old tables in use.
+    /// The rebuilds that have ended and are the latest of their bodies,
+    /// with how long each took; those superseded start their successors.
+    /// One that panicked leaves the old tables in use.
     fn take_finished(&mut self) -> Vec<(Entity, Built, Duration)> {
         let mut finished = Vec::new();
-        self.running.retain(|&body, job| match job.poll() {
-            Poll::Pending => true,
-            Poll::Ready(built) => {
-                if let Some(Some(built)) = built {
-                    finished.push((body, built, job.progress().elapsed()));
+        self.running.retain(|&body, rebuild| {
+            let Poll::Ready(built) = rebuild.job.poll() else {
+                return true;
+            };
+            match rebuild.next.take() {
+                Some((request, progress)) => {
+                    rebuild.job = start_rebuild(request, progress);
+                    true
                 }
-                false
+                None => {
+                    if let Some(Some(built)) = built {
+                        finished.push((body, built, rebuild.job.progress().elapsed()));
+                    }
+                    false
+                }
             }
         });
         finished
     }
+}
+
+/// Starts building the tables of `request` on a thread of its own,
+/// reporting on `progress`.
+fn start_rebuild(request: TableRequest, progress: Progress) -> Job<Option<Built>> {
+    // The thread runs with the instruction set this one would have.
+    let instructions = InstructionSet::current();
+    Job::spawn_with(progress, move |progress| {
+        let TableRequest {
+            atmosphere,
+            albedo,
+            settings,
+        } = request;
+        let build = || instructions.limit(|| build_tables(&atmosphere, albedo, settings, progress));
+        match background_pool() {
+            Some(pool) => pool.install(build),
+            None => build(),
+        }
+    })
 }
 
 /// The threads background rebuilds run their parallel loops on, apart from
@@ -273,7 +318,12 @@ pub fn rebuild_lookup_tables(
         }
         let albedo = surface.map_or(NO_SURFACE_ALBEDO, |s| s.albedo);
         if builds.background && has_tables {
-            builds.start(entity, *atmosphere, albedo, table_settings);
+            let request = TableRequest {
+                atmosphere: *atmosphere,
+                albedo,
+                settings: table_settings,
+            };
+            builds.request(entity, request);
         } else {
             builds.stop(entity);
             stale.push((entity, *atmosphere, albedo));
