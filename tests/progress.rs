@@ -171,7 +171,7 @@ fn is_bar(text: &str, what: &str) -> bool {
 
 #[test]
 fn an_eclipse_search_shows_its_progress_and_cancel_leaves_the_clock_alone() {
-    let mut screen = Screen::new(&rocky_scene(120));
+    let mut screen = Screen::new(&rocky_scene(200));
     screen.focus_paused("Focus");
     let before = *screen.sim.world.resource::<Clock>();
     screen.click("Next eclipse");
@@ -186,7 +186,7 @@ fn an_eclipse_search_shows_its_progress_and_cancel_leaves_the_clock_alone() {
     assert!(screen.text("Eclipse search cancelled.").is_some());
     assert!(screen.text("Searching").is_none(), "the bar stayed");
     // Wait longer than the whole search takes: nothing arrives later.
-    std::thread::sleep(Duration::from_secs(3));
+    std::thread::sleep(Duration::from_secs(8));
     screen.frames(2);
     assert_eq!(*screen.sim.world.resource::<Clock>(), before);
     assert!(screen.text("Eclipse search cancelled.").is_some());
@@ -194,7 +194,7 @@ fn an_eclipse_search_shows_its_progress_and_cancel_leaves_the_clock_alone() {
 
 #[test]
 fn an_eclipse_search_in_the_background_jumps_to_what_it_found() {
-    let scene = rocky_scene(120);
+    let scene = rocky_scene(200);
     let mut screen = Screen::new(&scene);
     let focus = screen.focus_paused("Focus");
     let from_s = screen.sim.world.resource::<Clock>().time_s;
@@ -290,7 +290,10 @@ fn the_method_comparison_shows_the_references_progress_and_cancels_it() {
         "the comparison stayed"
     );
     assert!(progress.is_cancelled(), "the reference thread runs on");
+    // Past the batch in hand, it moves no more.
+    std::thread::sleep(Duration::from_millis(500));
     let stopped_at = progress.fraction();
-    std::thread::sleep(Duration::from_millis(300));
-    assert!(progress.fraction() < 1.0 && progress.fraction() - stopped_at < 0.05);
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(progress.fraction(), stopped_at, "the reference went on");
+    assert!(stopped_at < 1.0);
 }

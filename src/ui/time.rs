@@ -70,8 +70,9 @@ const YEAR_S: f64 = 365.25 * 86_400.0;
 
 /// How long a click on "Next eclipse" waits for the search within the
 /// frame before it goes on in the background with a progress bar: the
-/// shipped scenes' searches take tens of milliseconds.
-const IN_FRAME_SEARCH: Duration = Duration::from_millis(250);
+/// shipped scenes' searches take tens of milliseconds alone, and several
+/// times that on a loaded machine.
+const IN_FRAME_SEARCH: Duration = Duration::from_secs(1);
 
 /// The "Next eclipse" button for the focused body, the search's progress
 /// while it runs, and what the last search found.
