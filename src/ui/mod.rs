@@ -12,6 +12,7 @@ pub mod labels;
 mod light;
 pub mod orders;
 pub mod overlay;
+pub(crate) mod progress;
 pub mod sliders;
 mod stats;
 pub mod table_image;
@@ -24,6 +25,7 @@ use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 
 pub use editor::EditorState;
+pub use time::EclipseSearch;
 
 use crate::compare::{self, CompareState};
 use crate::settings::{Bookmark, Settings, SettingsError, SettingsFile};
@@ -69,8 +71,8 @@ pub struct UiState {
     pub land_exact: bool,
     /// What the last Land had to change, such as a latitude in polar night.
     pub landing_note: Option<String>,
-    /// What the Time panel's last eclipse search found.
-    pub eclipse_status: Option<String>,
+    /// What the Time panel's last eclipse search found, and one under way.
+    pub eclipse_status: EclipseSearch,
     pub editor: EditorState,
     /// The saved views, kept in the settings.
     pub bookmarks: Vec<Bookmark>,
@@ -99,7 +101,7 @@ impl Default for UiState {
             land_longitude_deg: 0.0,
             land_exact: false,
             landing_note: None,
-            eclipse_status: None,
+            eclipse_status: EclipseSearch::default(),
             editor: EditorState::default(),
             bookmarks: Vec::new(),
             bookmark_name: String::new(),
