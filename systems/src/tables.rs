@@ -286,6 +286,15 @@ fn build_tables(
     (!progress.is_cancelled()).then(|| higher_orders.map(|ms| (table, ms)))
 }
 
+/// What [`rebuild_lookup_tables`] reads of each body with an atmosphere:
+/// whether its atmosphere or surface changed, and whether it has tables.
+type TableInputs = (
+    Entity,
+    Ref<'static, Atmosphere>,
+    Option<Ref<'static, Surface>>,
+    Has<OpticalDepthTable>,
+);
+
 /// Builds the tables of every body whose `Atmosphere` or `Surface` changed
 /// (which includes newly spawned ones), or of every body when the table
 /// settings change; within the frame or in the background, as
@@ -294,12 +303,7 @@ fn build_tables(
 pub fn rebuild_lookup_tables(
     mut commands: Commands,
     settings: Res<ScatterSettings>,
-    all: Query<(
-        Entity,
-        Ref<Atmosphere>,
-        Option<Ref<Surface>>,
-        Has<OpticalDepthTable>,
-    )>,
+    all: Query<TableInputs>,
     mut built_for: Local<Option<TableSettings>>,
     mut builds: ResMut<TableBuilds>,
     mut timings: ResMut<Timings>,
