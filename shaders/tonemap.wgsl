@@ -32,10 +32,10 @@ fn vs_main(@builtin(vertex_index) index: u32) -> @builtin(position) vec4<f32> {
 // Khronos PBR Neutral (2024): linear, less a small toe, up to 0.76; above,
 // the largest channel is compressed toward 1 with the hue kept, and the
 // colour is mixed toward white as it is compressed.
+// Khronos PBR Neutral without its toe, which would take a share of the
+// dimmest channel off all three and so darken a dark sky that gains light.
 fn pbr_neutral(input: vec3<f32>) -> vec3<f32> {
-    let x = min(input.r, min(input.g, input.b));
-    let offset = select(0.04, x - 6.25 * x * x, x < 0.08);
-    var colour = input - offset;
+    var colour = input;
     let peak = max(colour.r, max(colour.g, colour.b));
     if peak < START_COMPRESSION {
         return colour;

@@ -344,8 +344,8 @@ fn render_draws_the_orders_it_is_told() {
     let (single, all) = (sunset_with("single"), sunset_with("all"));
     // The higher orders and the sky's light on the ground only add light:
     // no pixel darker (but for rounding), and the picture brighter. A
-    // pixel's brightest channel is what the tone curve keeps in order: PBR
-    // Neutral scales the others down as the brightest one compresses.
+    // pixel's brightest channel is what the tone curve keeps in order: past
+    // its knee it scales the others down as the brightest one compresses.
     let peak = |rgba: &[u8]| -> Vec<u8> {
         rgba.chunks_exact(4)
             .map(|p| p[0].max(p[1]).max(p[2]))

@@ -73,16 +73,21 @@ fn the_tone_curve_rises_everywhere_and_joins_at_the_knee() {
         last = y;
         x *= 1.01;
     }
-    // The knee, where the compression starts: grey 0.8 (0.76 after the
-    // offset). Value and slope agree on both sides.
-    let (below, above) = (grey(0.8 - 1e-4), grey(0.8 + 1e-4));
+    // The knee, where the compression starts: grey 0.76. Value and slope
+    // agree on both sides.
+    let (below, above) = (grey(0.76 - 1e-4), grey(0.76 + 1e-4));
     assert!((above - below - 2e-4).abs() < 2e-5, "{below} {above}");
-    // The toe joins the linear part at 0.08, value and slope.
-    let (low, high) = (grey(0.08 - 1e-3), grey(0.08 + 1e-3));
-    assert!((high - low - 2e-3).abs() < 2e-5, "{low} {high}");
-    // Below the knee a colour is kept as it is, less 0.04.
-    let kept = pbr_neutral(Vec3::new(0.6, 0.3, 0.1));
-    assert!((kept - Vec3::new(0.56, 0.26, 0.06)).abs().max_element() < 1e-6);
+    // Below the knee a colour is kept as it is, dark ones too: there is no
+    // toe to take the dimmest channel off the others.
+    for kept in [Vec3::new(0.6, 0.3, 0.1), Vec3::new(0.07, 0.03, 0.01)] {
+        assert!(
+            (pbr_neutral(kept) - kept).abs().max_element() < 1e-7,
+            "{kept}"
+        );
+    }
+    // So light added to a dark coloured pixel never darkens a channel.
+    let (dusk, brighter) = (Vec3::new(0.07, 0.03, 0.01), Vec3::new(0.072, 0.04, 0.035));
+    assert!((pbr_neutral(brighter) - pbr_neutral(dusk)).min_element() > 0.0);
     // Nothing sends a NaN or a negative number to the screen.
     for bad in [f32::NAN, f32::INFINITY, -1.0, f32::MAX] {
         let out = pbr_neutral(Vec3::new(bad, 0.5, 0.5));
@@ -119,10 +124,10 @@ fn the_tone_curve_keeps_colour_at_the_top() {
                     "{colour} x {scale}: {encoded:?}"
                 );
             }
-            // Below the knee the hue (the channels' ratios, less the
-            // toe's offset) is the input's.
-            if scale * colour.max_element() < 0.8 && scale * colour.min_element() > 0.08 {
-                let ratio = (out + 0.04) / (colour * scale);
+            // Below the knee the hue (the channels' ratios) is the
+            // input's.
+            if scale * colour.max_element() < 0.76 {
+                let ratio = out / (colour * scale);
                 assert!((ratio - Vec3::ONE).abs().max_element() < 1e-5, "{ratio}");
             }
             last = out;
@@ -267,7 +272,7 @@ fn a_small_lit_planet_in_black_space_is_exposed_for_the_planet() {
         "earth_orbit at k {k}: {} lit pixels, {black} dark, shown log2 mean {log_mean:.2}",
         lit.len()
     );
-    // Middle grey is log2 0.18 = -2.5 before the toe; the planet is
+    // Middle grey is log2 0.18 = -2.5; the planet is
     // within two stops of it, not dimmed by the black around it.
     assert!((log_mean - 0.18f64.log2()).abs() < 2.0, "{log_mean}");
 }

@@ -6,7 +6,9 @@
 //! true) and compresses only the highlights, keeping their hue as it
 //! desaturates them toward white, where `1 - exp(-k L)` per channel pinned
 //! a bright sky's strongest channel at white; AgX and ACES reshape every
-//! tone, and ACES also shifts hues.
+//! tone, and ACES also shifts hues. Its toe is left out: it takes a share
+//! of a pixel's dimmest channel off all three, so light added to a dark,
+//! coloured sky (a second order of scattering at dusk) could darken it.
 
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
@@ -205,14 +207,11 @@ pub(super) const DESATURATION: f32 = 0.15;
 /// Mirrored in shaders/tonemap.wgsl.
 pub(super) const MAX_INPUT: f32 = 65504.0;
 
-/// Khronos PBR Neutral of `input`, linear RGB already times the exposure:
-/// the CPU twin of the shader's `pbr_neutral`, for tests and for the UI.
-/// Every output channel is below 1 for a finite input.
+/// Khronos PBR Neutral of `input`, linear RGB already times the exposure,
+/// without its toe: the CPU twin of the shader's `pbr_neutral`, for tests
+/// and for the UI. Every output channel is below 1 for a finite input.
 pub fn pbr_neutral(input: Vec3) -> Vec3 {
-    let input = input.max(Vec3::ZERO).min(Vec3::splat(MAX_INPUT));
-    let x = input.min_element();
-    let offset = if x < 0.08 { x - 6.25 * x * x } else { 0.04 };
-    let colour = input - offset;
+    let colour = input.max(Vec3::ZERO).min(Vec3::splat(MAX_INPUT));
     let peak = colour.max_element();
     if peak < START_COMPRESSION {
         return colour;

@@ -47,41 +47,25 @@ pub fn show(ctx: &egui::Context, world: &mut World) {
 /// The window's title: what is in view, e.g. "Orrery: Mars, landed, 16:00
 /// local".
 pub fn title(world: &World) -> String {
-    let name = |body: Entity| {
-        world
-            .get::<Name>(body)
-            .map_or_else(|| "an unnamed body".to_owned(), |name| name.to_string())
-    };
-    if let Some(comparison) = world
-        .get_resource::<CompareState>()
-        .and_then(CompareState::shown)
-    {
-        let bodies: Vec<&str> = comparison
-            .viewports
-            .iter()
-            .map(|v| v.choice.body.as_str())
-            .collect();
-        return format!("Orrery: comparing {}", bodies.join(", "));
-    }
-    let what = match world.get_resource::<CameraRig>() {
-        Some(CameraRig::Body(view)) if view.rotates_with_body => {
+    let what = match (compared(world), world.get_resource::<CameraRig>()) {
+        (Some(compared), _) => compared,
+        (None, Some(CameraRig::Body(view))) if view.rotates_with_body => {
             match solar_hour(world, view) {
                 Ok(hour) => {
                     // Whole minutes, rounded down, so 23:59.9 is not "24:00".
                     let minutes = (hour * 60.0).floor() as u32 % (24 * 60);
                     format!(
                         "{}, landed, {:02}:{:02} local",
-                        name(view.body),
+                        name(world, view.body),
                         minutes / 60,
                         minutes % 60
                     )
                 }
-                Err(_) => format!("{}, landed", name(view.body)),
+                Err(_) => format!("{}, landed", name(world, view.body)),
             }
         }
-        Some(CameraRig::Body(view)) => format!("{}, in orbit", name(view.body)),
-        Some(CameraRig::Flight(flight)) => format!("flying to {}", name(flight.to.body)),
-        Some(CameraRig::Absolute { .. }) | None => "free flight".to_owned(),
+        (None, Some(CameraRig::Body(view))) => format!("{}, in orbit", name(world, view.body)),
+        (None, rig) => moving(world, rig),
     };
     format!("Orrery: {what}")
 }
@@ -89,27 +73,38 @@ pub fn title(world: &World) -> String {
 /// Where the camera is, in words: at a body, flying to one, or free; in
 /// compare mode, the bodies compared.
 fn camera_place(world: &World) -> String {
-    if let Some(comparison) = world
+    match (compared(world), world.get_resource::<CameraRig>()) {
+        (Some(compared), _) => compared,
+        (None, Some(CameraRig::Body(view))) => format!("at {}", name(world, view.body)),
+        (None, rig) => moving(world, rig),
+    }
+}
+
+/// "comparing A, B" while compare mode is shown.
+fn compared(world: &World) -> Option<String> {
+    let comparison = world
         .get_resource::<CompareState>()
-        .and_then(CompareState::shown)
-    {
-        let bodies: Vec<&str> = comparison
-            .viewports
-            .iter()
-            .map(|v| v.choice.body.as_str())
-            .collect();
-        return format!("comparing {}", bodies.join(", "));
+        .and_then(CompareState::shown)?;
+    let bodies: Vec<&str> = comparison
+        .viewports
+        .iter()
+        .map(|v| v.choice.body.as_str())
+        .collect();
+    Some(format!("comparing {}", bodies.join(", ")))
+}
+
+/// A camera off any body: in flight to one, or free.
+fn moving(world: &World, rig: Option<&CameraRig>) -> String {
+    match rig {
+        Some(CameraRig::Flight(flight)) => format!("flying to {}", name(world, flight.to.body)),
+        _ => "free flight".to_owned(),
     }
-    let name = |body: Entity| {
-        world
-            .get::<Name>(body)
-            .map_or_else(|| "an unnamed body".to_owned(), |name| name.to_string())
-    };
-    match world.get_resource::<CameraRig>() {
-        Some(CameraRig::Body(view)) => format!("at {}", name(view.body)),
-        Some(CameraRig::Flight(flight)) => format!("flying to {}", name(flight.to.body)),
-        Some(CameraRig::Absolute { .. }) | None => "free flight".to_owned(),
-    }
+}
+
+fn name(world: &World, body: Entity) -> String {
+    world
+        .get::<Name>(body)
+        .map_or_else(|| "an unnamed body".to_owned(), |name| name.to_string())
 }
 
 #[cfg(test)]

@@ -301,14 +301,49 @@ impl ViewSpec {
             camera.fov_y_rad = self.fov_deg.clamp(1.0, 170.0).to_radians();
             camera.exposure = self.exposure;
         }
+        match self.rig(focus) {
+            CameraRig::Body(view) => {
+                if let CameraSpec::Body {
+                    on_ground: true,
+                    solar_hour: Some(hour),
+                    ..
+                } = self.camera
+                {
+                    set_solar_hour(world, &view, hour)?;
+                }
+                fly_to(world, view);
+            }
+            rig => world.insert_resource(rig),
+        }
+        Ok(())
+    }
+
+    /// Where the camera goes, on `focus` for a body view, before any
+    /// placing by the light or turning of the body.
+    fn rig(&self, focus: Entity) -> CameraRig {
         match self.camera {
-            CameraSpec::Absolute { .. } => {
-                let (position_m, orientation) =
-                    self.absolute_camera().ok_or(ViewError::NoCamera)?;
-                world.insert_resource(CameraRig::Absolute {
-                    position_m,
-                    orientation,
-                });
+            CameraSpec::Absolute {
+                position_m,
+                look_at_m,
+                up,
+            } => {
+                let position = DVec3::from(position_m);
+                let forward = (DVec3::from(look_at_m) - position).normalize_or(DVec3::NEG_Z);
+                let fallback = if forward.y.abs() > 0.99 {
+                    DVec3::Z
+                } else {
+                    DVec3::Y
+                };
+                // An up along the view, or none at all, leaves the roll
+                // undefined: the fallback picks one.
+                let up = up
+                    .map(DVec3::from)
+                    .filter(|up| up.cross(forward).length() > 1e-6 * up.length())
+                    .unwrap_or(fallback);
+                CameraRig::Absolute {
+                    position_m: position,
+                    orientation: look_rotation(forward, up),
+                }
             }
             CameraSpec::Body {
                 altitude_m,
@@ -317,51 +352,17 @@ impl ViewSpec {
                 heading_deg,
                 pitch_deg,
                 on_ground,
-                solar_hour,
                 ..
-            } => {
-                let view = BodyView {
-                    body: focus,
-                    altitude_m,
-                    latitude_rad: latitude_deg.to_radians(),
-                    longitude_rad: longitude_deg.to_radians(),
-                    heading_rad: heading_deg.to_radians(),
-                    pitch_rad: pitch_deg.clamp(-90.0, 90.0).to_radians(),
-                    rotates_with_body: on_ground,
-                };
-                if let Some(hour) = solar_hour.filter(|_| on_ground) {
-                    set_solar_hour(world, &view, hour)?;
-                }
-                fly_to(world, view);
-            }
+            } => CameraRig::Body(BodyView {
+                body: focus,
+                altitude_m,
+                latitude_rad: latitude_deg.to_radians(),
+                longitude_rad: longitude_deg.to_radians(),
+                heading_rad: heading_deg.to_radians(),
+                pitch_rad: pitch_deg.clamp(-90.0, 90.0).to_radians(),
+                rotates_with_body: on_ground,
+            }),
         }
-        Ok(())
-    }
-
-    /// An absolute camera's position, metres, and orientation.
-    fn absolute_camera(&self) -> Option<(DVec3, DQuat)> {
-        let CameraSpec::Absolute {
-            position_m,
-            look_at_m,
-            up,
-        } = self.camera
-        else {
-            return None;
-        };
-        let position = DVec3::from(position_m);
-        let forward = (DVec3::from(look_at_m) - position).normalize_or(DVec3::NEG_Z);
-        let fallback = if forward.y.abs() > 0.99 {
-            DVec3::Z
-        } else {
-            DVec3::Y
-        };
-        // An up along the view, or none at all, leaves the roll undefined:
-        // the fallback picks one.
-        let up = up
-            .map(DVec3::from)
-            .filter(|up| up.cross(forward).length() > 1e-6 * up.length())
-            .unwrap_or(fallback);
-        Some((position, look_rotation(forward, up)))
     }
 
     /// The view as the text of a view file.
@@ -400,42 +401,23 @@ impl ViewSpec {
         }
         // Solve the orbits at the view's time before placing the camera.
         sim.update(0.0);
-        let rig = match self.camera {
-            CameraSpec::Absolute { .. } => {
-                let (position_m, orientation) =
-                    self.absolute_camera().ok_or(ViewError::NoCamera)?;
-                CameraRig::Absolute {
-                    position_m,
-                    orientation,
-                }
-            }
+        let mut rig = self.rig(focus);
+        if let (
+            CameraRig::Body(view),
             CameraSpec::Body {
-                altitude_m,
-                latitude_deg,
-                longitude_deg,
-                heading_deg,
-                pitch_deg,
                 on_ground,
                 sun_elevation_deg,
                 solar_hour,
-            } => {
-                let mut view = BodyView {
-                    body: focus,
-                    altitude_m,
-                    latitude_rad: latitude_deg.to_radians(),
-                    longitude_rad: longitude_deg.to_radians(),
-                    heading_rad: heading_deg.to_radians(),
-                    pitch_rad: pitch_deg.clamp(-90.0, 90.0).to_radians(),
-                    rotates_with_body: on_ground,
-                };
-                if let Some(elevation) = sun_elevation_deg {
-                    place_under_light(sim, &mut view, elevation.to_radians())?;
-                } else if let Some(hour) = solar_hour.filter(|_| on_ground) {
-                    set_solar_hour(&mut sim.world, &view, hour)?;
-                }
-                CameraRig::Body(view)
+                ..
+            },
+        ) = (&mut rig, self.camera)
+        {
+            if let Some(elevation) = sun_elevation_deg {
+                place_under_light(sim, view, elevation.to_radians())?;
+            } else if let Some(hour) = solar_hour.filter(|_| on_ground) {
+                set_solar_hour(&mut sim.world, view, hour)?;
             }
-        };
+        }
         sim.world.insert_resource(rig);
         sim.update(0.0);
         Ok(())
