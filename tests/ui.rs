@@ -8,20 +8,25 @@
 //! amounts to).
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use egui::accesskit::{self, Action, ActionData, ActionRequest, NodeId, Role, TreeId};
 use glam::Vec3;
+use orrery::compare::CompareState;
 use orrery::ui::{self, AppInfo, UiState};
-use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable};
+use orrery_systems::atmosphere::{Atmosphere, MultipleScatteringTable, OpticalDepthTable};
+use orrery_systems::body::Surface;
 use orrery_systems::camera::{Camera, CameraRig};
+use orrery_systems::clock::Clock;
 use orrery_systems::colours::VertexColours;
+use orrery_systems::eclipse::{Ephemeris, SEARCH_SPAN_S, find_eclipses};
 use orrery_systems::light::{LightSelection, LightSource};
 use orrery_systems::mesh::Shells;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
-use orrery_systems::tables::{Orders, ScatterSettings};
+use orrery_systems::tables::{Orders, ScatterSettings, TableBuilds};
 use orrery_systems::timings::Timings;
 
 const SCENE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/solar_system.ron");
@@ -35,22 +40,29 @@ struct Harness {
     screen: egui::Vec2,
     /// The AccessKit nodes of the latest frame.
     nodes: Vec<(NodeId, accesskit::Node)>,
+    /// The text the latest frame drew, and where.
+    texts: Vec<(String, egui::Rect)>,
 }
 
 impl Harness {
     fn new(scene_path: &Path) -> Self {
-        Self::sized(scene_path, egui::vec2(1600.0, 1200.0), None)
+        Self::of_scene(&Scene::load(scene_path).unwrap())
+    }
+
+    fn of_scene(scene: &Scene) -> Self {
+        Self::sized(scene, egui::vec2(1600.0, 1200.0), None)
     }
 
     /// A harness whose window is `screen` points, with the shipped fonts,
     /// so that panels are as wide as in the window.
     fn with_screen(scene_path: &Path, screen: egui::Vec2) -> Self {
-        Self::sized(scene_path, screen, Some(ui::fonts()))
+        Self::sized(&Scene::load(scene_path).unwrap(), screen, Some(ui::fonts()))
     }
 
-    fn sized(scene_path: &Path, screen: egui::Vec2, fonts: Option<egui::FontDefinitions>) -> Self {
-        let scene = Scene::load(scene_path).unwrap();
-        let mut sim = Simulation::new(&scene, 1);
+    fn sized(scene: &Scene, screen: egui::Vec2, fonts: Option<egui::FontDefinitions>) -> Self {
+        let mut sim = Simulation::new(scene, 1);
+        sim.world
+            .insert_resource(orrery::compare::LoadedScene(scene.clone()));
         sim.update(DT);
         let ctx = egui::Context::default();
         if let Some(fonts) = fonts {
@@ -63,6 +75,7 @@ impl Harness {
             time: 0.0,
             screen,
             nodes: Vec::new(),
+            texts: Vec::new(),
         };
         // Windows measure themselves on their first frame and show on the
         // next.
@@ -88,6 +101,16 @@ impl Harness {
             .take()
             .map(|update| update.nodes)
             .unwrap_or_default();
+        self.texts = output
+            .shapes
+            .iter()
+            .filter_map(|clipped| match &clipped.shape {
+                egui::Shape::Text(text) => {
+                    Some((text.galley.text().to_owned(), text.visual_bounding_rect()))
+                }
+                _ => None,
+            })
+            .collect();
         // There is no renderer to upload the font atlas and table images to.
         output.drop_without_applying_deltas();
         self.sim.update(DT);
@@ -97,6 +120,44 @@ impl Harness {
         for _ in 0..n {
             self.frame(Vec::new());
         }
+    }
+
+    /// The first text the latest frame drew that starts with `start`.
+    fn text(&self, start: &str) -> Option<&(String, egui::Rect)> {
+        self.texts.iter().find(|(text, _)| text.starts_with(start))
+    }
+
+    /// Frames until `done` holds, or panics after [`PATIENCE`].
+    fn frames_until(&mut self, what: &str, done: impl Fn(&Self) -> bool) {
+        let start = Instant::now();
+        while !done(self) {
+            assert!(start.elapsed() < PATIENCE, "never: {what}");
+            std::thread::sleep(Duration::from_millis(10));
+            self.frame(Vec::new());
+        }
+    }
+
+    /// Orbits `name`, paused, with the Time panel open.
+    fn focus_paused(&mut self, name: &str) -> Entity {
+        let body = self.body(name);
+        let radius = self
+            .sim
+            .world
+            .get::<orrery_systems::body::Radius>(body)
+            .unwrap()
+            .0;
+        self.sim
+            .world
+            .insert_resource(CameraRig::Body(orrery_systems::camera::BodyView::orbit(
+                body,
+                3.0 * radius,
+            )));
+        self.sim
+            .world
+            .resource_mut::<orrery_systems::clock::Clock>()
+            .paused = true;
+        self.frames(3);
+        body
     }
 
     /// The first node labelled `label`.
@@ -1514,4 +1575,169 @@ fn a_panel_dragged_out_of_the_dock_stays_where_it_is_put() {
     );
     // The panel that was below it takes the top of the side.
     assert_eq!(rect_of(&h, "Time").top(), before.top());
+}
+
+/// Longer than any of these jobs takes on a loaded machine.
+const PATIENCE: Duration = Duration::from_secs(300);
+
+/// A star, a planet called Focus, and `rocks` small bodies on inclined
+/// orbits inside the planet's: each may pass in front of the star, so the
+/// search scans each, and it takes long enough to watch.
+fn rocky_scene(rocks: usize) -> Scene {
+    let mut bodies = vec![
+        "(name: \"Star\", radius_m: 7.0e8, \
+         star: Some((temperature_k: 5772.0, luminosity_suns: 1.0)))"
+            .to_owned(),
+        "(name: \"Focus\", parent: Some(\"Star\"), radius_m: 6.4e6, \
+         orbit: Some((semi_major_axis_m: 1.5e11, period_days: 365.25)), \
+         spin: Some((period_hours: 24.0)))"
+            .to_owned(),
+    ];
+    for i in 0..rocks {
+        let a_m = 0.4e11 + i as f64 * 1e9;
+        let period_days = 365.25 * (a_m / 1.5e11f64).powf(1.5);
+        bodies.push(format!(
+            "(name: \"Rock {i}\", parent: Some(\"Star\"), radius_m: 1.0e3, \
+             orbit: Some((semi_major_axis_m: {a_m:?}, period_days: {period_days:?}, \
+             inclination_deg: {:?}, phase_deg: {:?})))",
+            45.0 + (i % 40) as f64,
+            (i * 37 % 360) as f64,
+        ));
+    }
+    let text = format!("(distance_scale: 1.0, bodies: [{}])", bodies.join(", "));
+    Scene::parse(&text, "rocky test scene").unwrap()
+}
+
+/// The bar of a job: its label, a percentage and the time left.
+fn is_bar(text: &str, what: &str) -> bool {
+    text.starts_with(&format!("{what}: ")) && text.contains(" %, ") && text.ends_with(" left")
+}
+
+#[test]
+fn an_eclipse_search_shows_its_progress_and_cancel_leaves_the_clock_alone() {
+    let mut screen = Harness::of_scene(&rocky_scene(200));
+    screen.focus_paused("Focus");
+    let before = *screen.sim.world.resource::<Clock>();
+    screen.click("Next eclipse");
+    screen.frame(Vec::new());
+    let (bar, _) = screen
+        .text("Searching 30 years ahead")
+        .unwrap_or_else(|| panic!("no progress bar among {:?}", screen.texts))
+        .clone();
+    assert!(is_bar(&bar, "Searching 30 years ahead"), "{bar}");
+    screen.click("Cancel");
+    screen.frames(2);
+    assert!(screen.text("Eclipse search cancelled.").is_some());
+    assert!(screen.text("Searching").is_none(), "the bar stayed");
+    // Wait longer than the whole search takes: nothing arrives later.
+    std::thread::sleep(Duration::from_secs(8));
+    screen.frames(2);
+    assert_eq!(*screen.sim.world.resource::<Clock>(), before);
+    assert!(screen.text("Eclipse search cancelled.").is_some());
+}
+
+#[test]
+fn an_eclipse_search_in_the_background_jumps_to_what_it_found() {
+    let scene = rocky_scene(200);
+    let mut screen = Harness::of_scene(&scene);
+    let focus = screen.focus_paused("Focus");
+    let from_s = screen.sim.world.resource::<Clock>().time_s;
+    screen.click("Next eclipse");
+    screen.frame(Vec::new());
+    assert!(screen.text("Searching 30 years ahead").is_some());
+    // The window goes on drawing meanwhile.
+    screen.frames_until("the search ends", |s| s.text("Searching").is_none());
+    let ephemeris = Ephemeris::from_world(&screen.sim.world);
+    let expected = find_eclipses(&ephemeris, focus, from_s, SEARCH_SPAN_S, 1)[0];
+    let clock = *screen.sim.world.resource::<Clock>();
+    assert!(clock.paused);
+    assert_eq!(clock.time_s, expected.greatest_s);
+    let said = |(text, _): &(String, egui::Rect)| text.contains(" eclipse of Star by Rock ");
+    assert!(screen.texts.iter().any(said), "{:?}", screen.texts);
+}
+
+#[test]
+fn the_atmosphere_panel_shows_a_rebuild_while_the_old_tables_stay() {
+    let mut screen = Harness::new(Path::new(SCENE));
+    screen
+        .sim
+        .world
+        .insert_resource(TableBuilds::in_background());
+    let titan = screen.focus_paused("Titan");
+    screen.sim.world.resource_mut::<UiState>().editor_open = true;
+    screen.frames(2);
+    let tables = |screen: &Harness| {
+        let world = &screen.sim.world;
+        (
+            world.get::<OpticalDepthTable>(titan).unwrap().clone(),
+            world.get::<MultipleScatteringTable>(titan).unwrap().clone(),
+        )
+    };
+    let before = tables(&screen);
+    let mut edited = *screen.sim.world.get::<Atmosphere>(titan).unwrap();
+    edited.mie_scale_height *= 0.8;
+    *screen.sim.world.get_mut::<Atmosphere>(titan).unwrap() = edited;
+    screen.frames(2);
+    let (bar, _) = screen
+        .text("Rebuilding the tables")
+        .unwrap_or_else(|| panic!("no progress bar among {:?}", screen.texts))
+        .clone();
+    assert!(is_bar(&bar, "Rebuilding the tables"), "{bar}");
+    assert_eq!(
+        tables(&screen),
+        before,
+        "the old tables went before the new came"
+    );
+    screen.frames_until("the rebuild ends", |s| s.text("Rebuilding").is_none());
+
+    let settings = *screen.sim.world.resource::<ScatterSettings>();
+    let albedo = screen
+        .sim
+        .world
+        .get::<Surface>(titan)
+        .map_or(Vec3::ZERO, |s| s.albedo);
+    let direct = (
+        OpticalDepthTable::with_size(
+            &edited,
+            settings.table_width,
+            settings.table_height,
+            settings.table_layout,
+        )
+        .unwrap(),
+        MultipleScatteringTable::new(&edited, albedo).unwrap(),
+    );
+    assert_eq!(tables(&screen), direct);
+}
+
+#[test]
+fn the_method_comparison_shows_the_references_progress_and_cancels_it() {
+    let mut screen = Harness::new(Path::new(SCENE));
+    screen.click("Compare");
+    screen.frames(2);
+    screen.click("Same view");
+    screen.frames(2);
+    screen.click("Table vs reference (first viewport)");
+    screen.frame(Vec::new());
+    let (bar, _) = screen
+        .text("Brute-force reference")
+        .unwrap_or_else(|| panic!("no progress bar among {:?}", screen.texts))
+        .clone();
+    assert!(is_bar(&bar, "Brute-force reference"), "{bar}");
+    let progress = {
+        let state = screen.sim.world.resource::<CompareState>();
+        let method = state.method.as_ref().expect("a method comparison");
+        method.job.progress_handle().clone()
+    };
+    screen.click("Cancel");
+    assert!(
+        screen.sim.world.resource::<CompareState>().method.is_none(),
+        "the comparison stayed"
+    );
+    assert!(progress.is_cancelled(), "the reference thread runs on");
+    // Past the batch in hand, it moves no more.
+    std::thread::sleep(Duration::from_millis(500));
+    let stopped_at = progress.fraction();
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(progress.fraction(), stopped_at, "the reference went on");
+    assert!(stopped_at < 1.0);
 }
