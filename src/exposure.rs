@@ -50,7 +50,8 @@ pub const AUTO_RANGE: RangeInclusive<f32> = 1e-3..=1e5;
 pub const COMPENSATION_RANGE_EV: RangeInclusive<f32> = -4.0..=4.0;
 
 /// How the exposure is chosen: the window's setting.
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ExposureControl {
     pub mode: ExposureMode,
     /// Stops added to auto exposure's choice: +1 shows the scene twice as
@@ -68,18 +69,7 @@ impl Default for ExposureControl {
     }
 }
 
-impl ExposureControl {
-    /// Manual: the camera's exposure as it is, for a view file or
-    /// `--exposure`.
-    pub fn manual() -> Self {
-        Self {
-            mode: ExposureMode::Manual,
-            ..Self::default()
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum ExposureMode {
     /// From the frame's own luminance.
     Auto,

@@ -9,7 +9,7 @@ use bevy_ecs::name::Name;
 use bevy_ecs::world::World;
 use orrery::assets::{DEFAULT_SCENE, DEFAULT_VIEW};
 use orrery::compare::{CompareState, LoadedScene};
-use orrery::exposure::ExposureControl;
+use orrery::exposure::ExposureMode;
 use orrery::gpu::{self, Gpu};
 use orrery::offscreen::Headless;
 use orrery::offscreen::screenshot;
@@ -249,11 +249,13 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
             .apply(&mut sim)
             .map_err(|e| Failure::Run(format!("cannot apply the view: {e}")))?;
     }
-    // A view file's exposure, and `--exposure`, are manual; otherwise the
-    // window exposes for what it shows.
+    // The exposure as the last run left it, or for what the window shows; a
+    // view file's exposure, and `--exposure`, are manual.
+    let mut control = kept.as_ref().and_then(|k| k.exposure).unwrap_or_default();
     if options.view.is_some() || options.exposure.is_some() {
-        sim.world.insert_resource(ExposureControl::manual());
+        control.mode = ExposureMode::Manual;
     }
+    sim.world.insert_resource(control);
     let mut ui_state = UiState::default();
     if let Some(kept) = &kept {
         ui_state.apply_settings(kept);

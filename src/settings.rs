@@ -12,6 +12,8 @@ use orrery_systems::scene::{SceneError, write_atomically};
 use orrery_systems::view::ViewSpec;
 use serde::{Deserialize, Serialize};
 
+use crate::exposure::ExposureControl;
+
 /// The environment variable that names the settings folder instead of the
 /// platform's.
 pub const CONFIG_DIR_VARIABLE: &str = "ORRERY_CONFIG_DIR";
@@ -31,6 +33,9 @@ pub struct Settings {
     pub labels: bool,
     /// The view when the window closed.
     pub last_view: Option<ViewSpec>,
+    /// Auto or manual exposure and the compensation, as the window closed
+    /// with them; a manual exposure's value is the last view's.
+    pub exposure: Option<ExposureControl>,
     pub bookmarks: Vec<Bookmark>,
 }
 
@@ -41,6 +46,7 @@ impl Default for Settings {
             panel_places: Vec::new(),
             labels: true,
             last_view: None,
+            exposure: None,
             bookmarks: Vec::new(),
         }
     }
@@ -186,6 +192,10 @@ mod tests {
             panel_places: vec![("Light".into(), [400.0, 60.5])],
             labels: false,
             last_view: Some(view.clone()),
+            exposure: Some(ExposureControl {
+                compensation_ev: 1.5,
+                ..ExposureControl::default()
+            }),
             bookmarks: vec![Bookmark {
                 name: "home".into(),
                 view,

@@ -365,7 +365,8 @@ fn the_next_run_opens_with_the_panels_and_the_view_of_the_last() {
     let folder = scratch("next-run");
     std::fs::write(
         folder.join("settings.ron"),
-        r#"(open_panels: ["Bodies", "Light"], labels: false)"#,
+        r#"(open_panels: ["Bodies", "Light"], labels: false,
+            exposure: Some((mode: Auto, compensation_ev: 1.5)))"#,
     )
     .unwrap();
     let run = |args: &[&str]| {
@@ -405,6 +406,11 @@ fn the_next_run_opens_with_the_panels_and_the_view_of_the_last() {
         .unwrap()
         .unwrap();
     assert_eq!(kept.last_view.map(|v| v.focus), Some("Mars".to_owned()));
+    // The first run's view file made it manual; the second kept that.
+    assert_eq!(
+        kept.exposure.map(|e| (e.mode, e.compensation_ev)),
+        Some((orrery::exposure::ExposureMode::Manual, 1.5))
+    );
 }
 
 #[test]

@@ -149,6 +149,9 @@ impl UiState {
             panel_places: self.panel_places.clone(),
             labels: self.labels,
             last_view: ViewSpec::capture(world).ok(),
+            exposure: world
+                .get_resource::<crate::exposure::ExposureControl>()
+                .copied(),
             bookmarks: self.bookmarks.clone(),
         }
     }
