@@ -273,7 +273,6 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         screenshot: options.screenshot.clone(),
         size,
         layout_report: options.layout_report.clone(),
-        settings: settings_path,
     };
     if let Some(entries) = &options.compare {
         // Only a view asked for places compare mode; the default one is the

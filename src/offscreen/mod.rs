@@ -29,6 +29,14 @@ pub struct Image {
 }
 
 impl Image {
+    /// Sets every pixel's alpha to opaque: a window is opaque, whatever
+    /// alpha the UI left in its surface.
+    pub fn make_opaque(&mut self) {
+        for pixel in self.rgba.chunks_exact_mut(4) {
+            pixel[3] = u8::MAX;
+        }
+    }
+
     /// The pixel at column `x`, row `y` (0 at the top); `None` outside.
     pub fn pixel(&self, x: u32, y: u32) -> Option<[u8; 4]> {
         if x >= self.width || y >= self.height {

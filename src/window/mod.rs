@@ -50,8 +50,6 @@ pub struct Options {
     pub size: Option<(u32, u32)>,
     /// Where to write the last frame's panel and label rectangles.
     pub layout_report: Option<PathBuf>,
-    /// Where to keep the UI's settings when the window closes.
-    pub settings: Option<PathBuf>,
 }
 
 /// The window's size unless told otherwise, pixels.
@@ -85,9 +83,7 @@ pub fn run(
         result: Ok(()),
     };
     event_loop.run_app(&mut app).map_err(AppError::EventLoop)?;
-    if let Some(path) = &app.options.settings {
-        keep_settings(&mut app.sim.world, path);
-    }
+    keep_settings(&mut app.sim.world);
     app.result?;
     if let (Some(frames), Some(start)) = (app.options.frames, app.first_frame) {
         let seconds = start.elapsed().as_secs_f64();
@@ -162,19 +158,18 @@ fn shown_comparison_mut(world: &mut World) -> Option<&mut Comparison> {
 /// Writes the window's frame to `path`. The window is opaque, whatever
 /// alpha the UI left in the surface.
 fn save_screenshot(mut image: Image, path: &std::path::Path) -> Result<(), AppError> {
-    for pixel in image.rgba.chunks_exact_mut(4) {
-        pixel[3] = u8::MAX;
-    }
+    image.make_opaque();
     image.write_png(path).map_err(AppError::Screenshot)
 }
 
-/// Writes the UI's settings, if it has any, to `path`; a failure is told on
-/// standard error, since the window is gone.
-fn keep_settings(world: &mut World, path: &std::path::Path) {
+/// Writes the UI's settings, if it has any, to the world's settings file,
+/// if it has one; a failure is told on standard error, since the window is
+/// gone.
+fn keep_settings(world: &mut World) {
     let Some(mut state) = world.remove_resource::<UiState>() else {
         return;
     };
-    if let Err(error) = state.settings(world).save(path) {
+    if let Err(error) = crate::ui::save_settings(&mut state, world) {
         let _ = writeln!(io::stderr(), "orrery: {error}");
     }
 }

@@ -90,10 +90,7 @@ pub fn save_in(
     view: Option<&ViewSpec>,
 ) -> Result<Saved, ScreenshotError> {
     std::fs::create_dir_all(folder).map_err(|e| ScreenshotError::Io(folder.to_owned(), e))?;
-    // The window is opaque, whatever alpha the UI left in the surface.
-    for pixel in image.rgba.chunks_exact_mut(4) {
-        pixel[3] = u8::MAX;
-    }
+    image.make_opaque();
     let free = (1..=u32::MAX)
         .map(|n| folder.join(format!("orrery-{n:04}")))
         .find(|stem| !stem.with_extension("png").exists() && !stem.with_extension("ron").exists())
