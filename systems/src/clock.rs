@@ -65,7 +65,15 @@ fn rate_ladder() -> impl Iterator<Item = f64> {
 
 /// Advances the clock by the frame's real time times the rate, plus any
 /// pending single step.
-pub fn advance_clock(mut clock: ResMut<Clock>, mut timings: ResMut<Timings>) {
+///
+/// Centuries from the epoch a 1x frame is a few thousand ulps of
+/// `time_s`, so each sum rounds; the rounding is carried into the next
+/// frame, which keeps ten minutes of frames ten minutes to the microsecond.
+pub fn advance_clock(
+    mut clock: ResMut<Clock>,
+    mut carry: Local<Carry>,
+    mut timings: ResMut<Timings>,
+) {
     let start = std::time::Instant::now();
     let running = if clock.paused {
         0.0
@@ -74,12 +82,38 @@ pub fn advance_clock(mut clock: ResMut<Clock>, mut timings: ResMut<Timings>) {
     };
     let advance = running + clock.pending_step_s;
     if advance != 0.0 && advance.is_finite() {
-        clock.time_s += advance;
+        // A time set from outside (a view, a jump to an eclipse) starts
+        // afresh.
+        if clock.time_s != carry.after_s {
+            carry.rounding_s = 0.0;
+        }
+        let (sum, rounding) = two_sum(clock.time_s, advance + carry.rounding_s);
+        clock.time_s = sum;
+        *carry = Carry {
+            after_s: sum,
+            rounding_s: rounding,
+        };
     }
     if clock.pending_step_s != 0.0 {
         clock.pending_step_s = 0.0;
     }
     timings.record("advance_clock", start);
+}
+
+/// What [`advance_clock`] lost to rounding in its last sum, seconds, and
+/// the time that sum gave.
+#[derive(Default)]
+pub struct Carry {
+    after_s: f64,
+    rounding_s: f64,
+}
+
+/// `a + b` rounded, and exactly what the rounding lost (Knuth's TwoSum).
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let sum = a + b;
+    let b_part = sum - a;
+    let lost = (a - (sum - b_part)) + (b - b_part);
+    (sum, lost)
 }
 
 /// Seconds in a day.
@@ -193,6 +227,78 @@ mod tests {
             minute,
             second,
         }
+    }
+
+    /// A world with a clock at `time_s` running at `rate`, and its schedule.
+    fn running_clock(time_s: f64, rate: f64) -> (World, Schedule) {
+        let mut world = World::new();
+        world.insert_resource(Clock {
+            time_s,
+            rate,
+            real_delta_s: 1.0 / 60.0,
+            ..Clock::default()
+        });
+        world.init_resource::<Timings>();
+        let mut schedule = Schedule::default();
+        schedule.add_systems(advance_clock);
+        (world, schedule)
+    }
+
+    #[test]
+    fn ten_minutes_of_frames_three_centuries_out_are_ten_minutes() {
+        let start_s = 300.0 * 365.25 * DAY_S;
+        let (mut world, mut schedule) = running_clock(start_s, 1.0);
+        let mut naive_s = start_s;
+        let mut previous_s = start_s;
+        for _ in 0..60 * 600 {
+            schedule.run(&mut world);
+            let time_s = world.resource::<Clock>().time_s;
+            assert!(time_s > previous_s, "a frame was lost at {time_s} s");
+            previous_s = time_s;
+            naive_s += 1.0 / 60.0;
+        }
+        let error_s = world.resource::<Clock>().time_s - (start_s + 600.0);
+        // One ulp of the time is 1.9e-6 s.
+        assert!(error_s.abs() < 4e-6, "ten minutes off by {error_s} s");
+        // What the plain sum would have made of it, so the test measures
+        // something.
+        let naive_error_s = naive_s - (start_s + 600.0);
+        assert!(naive_error_s.abs() > 1e-4, "plain sum {naive_error_s} s");
+    }
+
+    #[test]
+    fn every_rate_advances_the_clock_centuries_out() {
+        let mut rate = 1.0;
+        loop {
+            for direction in [1.0, -1.0] {
+                let start_s = 500.0 * 365.25 * DAY_S;
+                let (mut world, mut schedule) = running_clock(start_s, direction * rate);
+                schedule.run(&mut world);
+                let advanced_s = world.resource::<Clock>().time_s - start_s;
+                let wanted_s = direction * rate / 60.0;
+                assert!(
+                    (advanced_s - wanted_s).abs() <= 4e-6,
+                    "{rate}x advanced {advanced_s} s"
+                );
+            }
+            if rate >= MAX_RATE {
+                break;
+            }
+            rate = Clock {
+                rate,
+                ..Clock::default()
+            }
+            .faster();
+        }
+    }
+
+    #[test]
+    fn a_time_set_from_outside_starts_without_the_old_rounding() {
+        let (mut world, mut schedule) = running_clock(3e9, 1.0);
+        schedule.run(&mut world);
+        world.resource_mut::<Clock>().time_s = 1e3;
+        schedule.run(&mut world);
+        assert_eq!(world.resource::<Clock>().time_s, 1e3 + 1.0 / 60.0);
     }
 
     #[test]

@@ -36,6 +36,73 @@ pub struct FrameData {
     pub stars: Vec<StarDraw>,
 }
 
+impl FrameData {
+    /// Where the first NaN or infinite number in the frame is, if there is
+    /// one: the renderer would draw it as garbage, so long runs and edge
+    /// cases check every frame with this.
+    pub fn first_non_finite(&self) -> Option<String> {
+        let camera = &self.camera;
+        if !(camera.orientation.is_finite()
+            && camera.fov_y_radians.is_finite()
+            && camera.exposure.is_finite())
+        {
+            return Some(format!("the camera: {camera:?}"));
+        }
+        for (index, body) in self.bodies.iter().enumerate() {
+            let at = |what: &str| Some(format!("body {index} ({:?}): {what}", body.body));
+            let uniform = &body.uniform;
+            if !all_finite(uniform.model.iter().flatten())
+                || !all_finite(&uniform.albedo)
+                || !all_finite(&uniform.shape)
+            {
+                return at(&format!("its uniform {uniform:?}"));
+            }
+            for (name, mesh) in [("ground", Some(&body.ground)), ("sky", body.sky.as_ref())] {
+                if let Some(mesh) = mesh
+                    && let Some(i) = mesh.positions.iter().position(|p| !p.is_finite())
+                {
+                    return at(&format!("{name} vertex {i} at {}", mesh.positions[i]));
+                }
+            }
+            for (l, light) in body.lights.iter().enumerate() {
+                let uniform = &light.uniform;
+                if !all_finite(&uniform.to_light)
+                    || !all_finite(&uniform.irradiance)
+                    || !all_finite(&uniform.star)
+                    || !all_finite(uniform.occluders.iter().flatten())
+                {
+                    return at(&format!("light {l}'s uniform {uniform:?}"));
+                }
+                for (name, colours) in [("ground", &light.ground), ("sky", &light.sky)] {
+                    if let Some(i) = colours.iter().position(|c| !c.is_finite()) {
+                        return at(&format!("light {l}, {name} colour {i}: {:?}", colours[i]));
+                    }
+                }
+                for (name, light_on_ground) in [
+                    ("sunlight", &light.ground_sunlight),
+                    ("skylight", &light.ground_skylight),
+                ] {
+                    if let Some(i) = light_on_ground.iter().position(|v| !v.is_finite()) {
+                        return at(&format!(
+                            "light {l}, ground {name} {i}: {}",
+                            light_on_ground[i]
+                        ));
+                    }
+                }
+            }
+        }
+        let star = self
+            .stars
+            .iter()
+            .position(|s| !all_finite(&s.centre_radius) || !all_finite(&s.radiance))?;
+        Some(format!("star {star}: {:?}", self.stars[star]))
+    }
+}
+
+fn all_finite<'a>(values: impl IntoIterator<Item = &'a f32>) -> bool {
+    values.into_iter().all(|v| v.is_finite())
+}
+
 /// The camera, which sits at the origin of the camera-relative frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraData {

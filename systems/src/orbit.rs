@@ -34,8 +34,10 @@ impl Orbit {
     /// Position relative to the parent at `time_s` seconds, metres.
     pub fn offset_at(&self, time_s: f64) -> DVec3 {
         let e = self.eccentricity;
-        let turns = time_s / self.period_s;
-        let mean_anomaly = TAU * turns.fract() + self.phase_rad;
+        // The remainder is exact, where `time_s / period_s` would round away
+        // millimetres of a moon's place centuries out.
+        let turns = time_s.rem_euclid(self.period_s) / self.period_s;
+        let mean_anomaly = TAU * turns + self.phase_rad;
         let eccentric = eccentric_anomaly(mean_anomaly, e);
         let a = self.semi_major_axis_m;
         // Perifocal coordinates: periapsis along +x, motion toward -z so that

@@ -92,6 +92,12 @@ impl Scattering {
         multiple: Vec3::ZERO,
     };
 
+    pub fn is_finite(&self) -> bool {
+        [self.rayleigh, self.mie, self.transmittance, self.multiple]
+            .iter()
+            .all(|v| v.is_finite())
+    }
+
     /// In-scattered radiance toward the camera, in the light's units, for a
     /// light of `intensity` (RGB). `view_dir` points from the camera toward
     /// the vertex and `to_light` toward the light, both unit vectors.
