@@ -62,6 +62,9 @@ pub struct WindowOptions {
     /// Where to write, after the last of `frames`, the rectangles of the
     /// panels and labels drawn: a test's measure of the layout.
     pub layout_report: Option<PathBuf>,
+    /// Where to write, each frame, the window's size and the GPU objects
+    /// alive: a test's measure of leaks.
+    pub gpu_report: Option<PathBuf>,
 }
 
 /// One `--compare` viewport, its names as written on the command line;
@@ -164,7 +167,7 @@ pub fn usage() -> String {
 Orrery: a small solar system whose bodies have physically based atmospheres.
 
 Usage:
-  orrery [--scene FILE.ron] [--view FILE.ron] [--compare VIEWPORT,VIEWPORT,...] [--orders single|all] [--exposure K] [--size WxH] [--frames N [--screenshot FILE.png] [--layout-report FILE.ron]]
+  orrery [--scene FILE.ron] [--view FILE.ron] [--compare VIEWPORT,VIEWPORT,...] [--orders single|all] [--exposure K] [--size WxH] [--frames N [--screenshot FILE.png] [--layout-report FILE.ron]] [--gpu-report FILE]
       Open the window, on the scene (default: the built-in solar system) seen
       from the view (default: the Earth from orbit, as in
       assets/views/earth_orbit.ron). With --compare, open in compare mode:
@@ -182,7 +185,9 @@ Usage:
       (default 1280x720). With --frames, close after N frames; with
       --screenshot as well, save the last frame, UI included, as a PNG;
       with --layout-report, write the rectangles of the panels and labels
-      of the last frame (for tests). The window keeps its panels, labels,
+      of the last frame (for tests). --gpu-report writes a line a frame of
+      the window's size and the GPU objects alive (for finding leaks). The
+      window keeps its panels, labels,
       bookmarks and last view in settings.ron in the platform's config
       folder (or in $ORRERY_CONFIG_DIR); a run with --frames leaves them
       alone unless ORRERY_CONFIG_DIR is set. F12 saves the view as a PNG,
@@ -287,6 +292,7 @@ fn parse_window(mut args: Args<impl Iterator<Item = OsString>>) -> Result<Comman
                 &flag,
                 args.value_os(&flag)?.into(),
             )?,
+            "--gpu-report" => set(&mut options.gpu_report, &flag, args.value_os(&flag)?.into())?,
             "--help" | "-h" => return Ok(Command::Help),
             other => return Err(invalid(format!("unknown option `{other}`"))),
         }

@@ -17,6 +17,7 @@ use orrery::settings::{self, Settings, SettingsFile};
 use orrery::ui::overlay;
 use orrery::ui::table_image;
 use orrery::ui::{self, AppInfo, UiState};
+use orrery::window::hooks::Hooks;
 use orrery::window::{self, AppError};
 use orrery_systems::atmosphere::OpticalDepthTable;
 use orrery_systems::compare::ViewportChoice;
@@ -273,6 +274,8 @@ fn window(options: &WindowOptions) -> Result<(), Failure> {
         screenshot: options.screenshot.clone(),
         size,
         layout_report: options.layout_report.clone(),
+        gpu_report: options.gpu_report.clone(),
+        hooks: Hooks::from_env().map_err(|e| Failure::Usage(e.to_string()))?,
     };
     if let Some(entries) = &options.compare {
         // Only a view asked for places compare mode; the default one is the

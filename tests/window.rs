@@ -283,30 +283,44 @@ fn panels_and_labels_open_apart_at_1280x720_and_1920x1080() {
     }
 }
 
-/// Waits for the window of the process `pid` and presses `key` in it,
-/// with xdotool, as a user would. Other tests' windows share the X server,
-/// so the window is found by its process.
-fn press_in_window(pid: u32, key: &str) {
+/// The X window of the process `pid`, once it is shown. Other tests'
+/// windows share the X server, so the window is found by its process.
+fn window_of(pid: u32) -> String {
     let deadline = Instant::now() + Duration::from_secs(120);
-    let window = loop {
+    loop {
         let found = Command::new("xdotool")
             .args(["search", "--onlyvisible", "--pid", &pid.to_string()])
             .output()
             .expect("xdotool runs: apt-get install xdotool");
-        let found = text(&found.stdout);
-        if let Some(id) = found.lines().next() {
-            break id.to_owned();
+        if let Some(id) = text(&found.stdout).lines().next() {
+            return id.to_owned();
         }
         assert!(Instant::now() < deadline, "no window appeared");
         thread::sleep(Duration::from_millis(200));
-    };
+    }
+}
+
+/// Runs xdotool with `args`, which must succeed.
+fn xdotool(args: &[&str]) {
+    assert!(xdotool_ran(args), "xdotool {args:?}");
+}
+
+/// Whether xdotool did what `args` asked; it fails on a window gone.
+fn xdotool_ran(args: &[&str]) -> bool {
+    Command::new("xdotool")
+        .args(args)
+        .status()
+        .unwrap()
+        .success()
+}
+
+/// Waits for the window of the process `pid` and presses `key` in it,
+/// with xdotool, as a user would.
+fn press_in_window(pid: u32, key: &str) {
+    let window = window_of(pid);
     // A few frames in, so that the view has settled.
     thread::sleep(Duration::from_secs(3));
-    let pressed = Command::new("xdotool")
-        .args(["windowfocus", "--sync", &window, "key", key])
-        .status()
-        .unwrap();
-    assert!(pressed.success());
+    xdotool(&["windowfocus", "--sync", &window, "key", key]);
 }
 
 #[test]
@@ -442,4 +456,279 @@ fn a_damaged_settings_file_is_told_once_set_aside_and_replaced() {
     orrery::settings::Settings::load(&folder.join("settings.ron"))
         .unwrap()
         .expect("written on exit");
+}
+
+/// One line of `--gpu-report`: the frame, the surface's size and the GPU
+/// objects alive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct GpuLine {
+    frame: u64,
+    size: (u32, u32),
+    /// Buffers, texture views, bind groups, buffer bytes and texture
+    /// bytes.
+    objects: [i64; 5],
+}
+
+fn gpu_report(path: &Path) -> Vec<GpuLine> {
+    let report = std::fs::read_to_string(path).unwrap_or_default();
+    report
+        .lines()
+        .skip(1)
+        .filter_map(|line| {
+            let values: Vec<i64> = line
+                .split_whitespace()
+                .map(|v| v.parse().ok())
+                .collect::<Option<_>>()?;
+            // A line being written is short.
+            let [frame, width, height, objects @ ..] = values.as_slice() else {
+                return None;
+            };
+            Some(GpuLine {
+                frame: *frame as u64,
+                size: (*width as u32, *height as u32),
+                objects: objects.try_into().ok()?,
+            })
+        })
+        .collect()
+}
+
+/// Each GPU count's least over `lines` and its most: staging buffers for
+/// uploads come and go within a frame or two, so a leak shows as the least
+/// of later frames passing the most of earlier ones.
+fn least_and_most(lines: &[GpuLine]) -> ([i64; 5], [i64; 5]) {
+    let mut least = [i64::MAX; 5];
+    let mut most = [i64::MIN; 5];
+    for line in lines {
+        for (i, &value) in line.objects.iter().enumerate() {
+            least[i] = least[i].min(value);
+            most[i] = most[i].max(value);
+        }
+    }
+    (least, most)
+}
+
+/// Whether each of `counts` is at most its partner in `limits`.
+fn at_most(counts: &[i64], limits: &[i64]) -> bool {
+    counts
+        .iter()
+        .zip(limits)
+        .all(|(count, limit)| count <= limit)
+}
+
+/// Waits until the window has drawn `more` frames past those in `report`
+/// now, and returns the report then.
+fn frames_beyond(report: &Path, more: usize) -> Vec<GpuLine> {
+    let wanted = gpu_report(report).len() + more;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let lines = gpu_report(report);
+        if lines.len() >= wanted {
+            return lines;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the window stopped drawing after {} frames",
+            lines.len()
+        );
+        thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+#[ignore = "needs an X server and xdotool: xvfb-run -a cargo test --test window -- --ignored"]
+fn resizes_and_minimising_leave_it_drawing_with_no_more_on_the_gpu() {
+    let folder = scratch("abuse");
+    let report = folder.join("gpu.txt");
+    let args = [
+        "--size",
+        "640x360",
+        "--gpu-report",
+        report.to_str().unwrap(),
+    ];
+    let child = start(&args, |command| {
+        command.env("ORRERY_CONFIG_DIR", &folder);
+    });
+    let window = window_of(child.id());
+    let before = frames_beyond(&report, 30);
+    let before = &before[before.len() - 20..];
+    assert!(before.iter().all(|line| line.size == (640, 360)));
+    // Twice over: 200 sizes in 10 s, the extremes among them, the rest
+    // spread between by a fixed sequence; then minimised and restored.
+    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut rounds = Vec::new();
+    let mut lines = Vec::new();
+    for _ in 0..2 {
+        let started = Instant::now();
+        for i in 0..200u32 {
+            let (width, height) = match i % 10 {
+                0 => (1, 1),
+                5 => (3840, 2160),
+                _ => {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (
+                        1 + (seed >> 33) as u32 % 3840,
+                        1 + (seed >> 13) as u32 % 2160,
+                    )
+                }
+            };
+            let target = started + Duration::from_millis(50 * u64::from(i));
+            thread::sleep(target.saturating_duration_since(Instant::now()));
+            if !xdotool_ran(&[
+                "windowsize",
+                &window,
+                &width.to_string(),
+                &height.to_string(),
+            ]) {
+                let output = finish(child, &args, Duration::from_secs(10));
+                panic!(
+                    "the window went at {width}x{height}: {}",
+                    text(&output.stderr)
+                );
+            }
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(12),
+            "{:?}",
+            started.elapsed()
+        );
+        // Minimising unmaps the window, which is what a window manager does
+        // to iconify one; restoring maps it again.
+        for _ in 0..3 {
+            xdotool(&["windowunmap", "--sync", &window]);
+            thread::sleep(Duration::from_millis(500));
+            xdotool(&["windowmap", "--sync", &window]);
+            thread::sleep(Duration::from_millis(500));
+        }
+        xdotool(&["windowsize", "--sync", &window, "640", "360"]);
+        lines = frames_beyond(&report, 30);
+        rounds.push(lines[lines.len() - 20..].to_vec());
+    }
+    xdotool(&["windowfocus", "--sync", &window, "key", "Escape"]);
+    let output = finish(child, &args, Duration::from_secs(60));
+    let complained = text(&output.stderr);
+    assert!(output.status.success(), "{complained}");
+    assert!(!complained.contains("panicked"), "{complained}");
+    // It drew at both extremes, not only between them.
+    let drawn_at = |test: fn((u32, u32)) -> bool| lines.iter().filter(|l| test(l.size)).count();
+    assert!(drawn_at(|(w, h)| w * h <= 4) > 0, "no frame at 1x1");
+    assert!(
+        drawn_at(|(w, h)| w >= 3840 && h >= 2160) > 0,
+        "no frame at 3840x2160"
+    );
+    let (_, most_before) = least_and_most(before);
+    let (_, most_first) = least_and_most(&rounds[0]);
+    let (least_second, _) = least_and_most(&rounds[1]);
+    assert!(rounds.iter().flatten().all(|line| line.size == (640, 360)));
+    // As many objects as before; the bytes may rise once, as buffers grow
+    // to the largest frame's needs, but not again.
+    assert!(
+        at_most(&least_second[..3], &most_before[..3]),
+        "GPU objects {least_second:?} after, {most_before:?} before"
+    );
+    assert!(
+        at_most(&least_second[3..], &most_first[3..]),
+        "GPU bytes {least_second:?} after the second round, {most_first:?} after the first"
+    );
+}
+
+#[test]
+#[ignore = "needs an X server: xvfb-run -a cargo test --test window -- --ignored"]
+fn a_lost_surface_and_a_lost_device_are_rebuilt_and_it_draws_on() {
+    let folder = scratch("lost");
+    let (report, shot) = (folder.join("gpu.txt"), folder.join("last.png"));
+    let args = [
+        "--size",
+        "320x180",
+        "--frames",
+        "80",
+        "--gpu-report",
+        report.to_str().unwrap(),
+        "--screenshot",
+        shot.to_str().unwrap(),
+    ];
+    let output = orrery(
+        &args,
+        |command| {
+            command
+                .env("ORRERY_CONFIG_DIR", &folder)
+                .env("ORRERY_TEST_HOOKS", "lose-surface@20,lose-device@45");
+        },
+        Duration::from_secs(300),
+    );
+    let (said, complained) = (text(&output.stdout), text(&output.stderr));
+    assert!(output.status.success(), "{said}\n{complained}");
+    assert!(!complained.contains("panicked"), "{complained}");
+    assert!(
+        said.contains("surface was lost; drawing again on"),
+        "{said}"
+    );
+    assert!(said.contains("device was lost"), "{said}");
+    assert!(said.contains("drew 80 frames"), "{said}");
+    let lines = gpu_report(&report);
+    assert_eq!(lines.len(), 80);
+    // Each rebuild starts a device's count afresh; the view is the same, so
+    // what it holds settles to what the first device held.
+    // The bytes depend on how large the UI's buffers have grown on each.
+    let (_, first) = least_and_most(&lines[5..20]);
+    let (last, _) = least_and_most(&lines[60..]);
+    assert!(
+        at_most(&last[..3], &first[..3]),
+        "GPU objects {last:?} on the last device, {first:?} on the first"
+    );
+    // The last frame, on the third device, shows the Earth and the UI's
+    // text: the font atlas reached the new renderer.
+    let ((width, height), rgba) = read_rgba(&shot);
+    let earth = mean(
+        &rgba,
+        width,
+        (width / 3, height / 3),
+        (2 * width / 3, 2 * height / 3),
+    );
+    assert!(earth.iter().sum::<f64>() > 60.0, "{earth:?}");
+    let toolbar_bright = (0..width)
+        .flat_map(|x| (0..16).map(move |y| (x, y)))
+        .filter(|&(x, y)| rgba[((y * width + x) * 4) as usize] > 180)
+        .count();
+    assert!(
+        toolbar_bright > 20,
+        "{toolbar_bright} bright pixels in the toolbar"
+    );
+}
+
+#[test]
+#[ignore = "needs an X server: xvfb-run -a cargo test --test window -- --ignored"]
+fn closing_while_tables_rebuild_or_the_reference_runs_ends_at_once() {
+    let folder = scratch("close-busy");
+    let report = folder.join("gpu.txt");
+    for (mut args, hooks) in [
+        (vec![], "rebuild-tables@3,close@5"),
+        (vec!["--compare", "Earth,Mars"], "start-reference@3,close@5"),
+    ] {
+        args.extend(["--gpu-report", report.to_str().unwrap()]);
+        let output = orrery(
+            &args,
+            |command| {
+                command
+                    .env("ORRERY_CONFIG_DIR", &folder)
+                    .env("ORRERY_TEST_HOOKS", hooks);
+            },
+            Duration::from_secs(300),
+        );
+        let exited = std::time::SystemTime::now();
+        let (said, complained) = (text(&output.stdout), text(&output.stderr));
+        assert!(output.status.success(), "{hooks}: {said}\n{complained}");
+        assert!(!complained.contains("panicked"), "{hooks}: {complained}");
+        assert!(!complained.contains("cannot"), "{hooks}: {complained}");
+        assert_eq!(gpu_report(&report).len(), 5, "{hooks}");
+        // The last frame's line is the last thing written before closing;
+        // the work under way must not hold the exit back.
+        let last_frame = std::fs::metadata(&report).unwrap().modified().unwrap();
+        let closing = exited.duration_since(last_frame).unwrap_or_default();
+        assert!(
+            closing < Duration::from_secs(3),
+            "{hooks}: {closing:?} to exit"
+        );
+    }
 }

@@ -71,6 +71,14 @@ impl Default for CompareState {
 const SUBDIVISIONS: u32 = orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
 
 impl CompareState {
+    /// Lets go of the method comparison's textures, which a new renderer
+    /// does not have, so that the next frame makes them again from its
+    /// pictures.
+    pub fn forget_textures(&mut self) {
+        self.method_textures.clear();
+        self.method_redrawn = true;
+    }
+
     /// Closed, with a viewport for each of `bodies` under the default
     /// view, not yet built.
     pub fn with_bodies(bodies: &[&str]) -> Self {

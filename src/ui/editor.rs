@@ -46,6 +46,15 @@ struct TableTexture {
     texture: egui::TextureHandle,
 }
 
+impl EditorState {
+    /// Lets go of the tables' textures, which a new renderer does not have,
+    /// so that the next frame makes them again.
+    pub(super) fn forget_textures(&mut self) {
+        self.table = None;
+        self.multiple = None;
+    }
+}
+
 pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState) {
     let mut open = state.editor_open;
     dock::window(ctx, "Atmosphere", Side::Left, &mut open)

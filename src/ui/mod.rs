@@ -179,6 +179,17 @@ pub(crate) fn save_settings(state: &mut UiState, world: &World) -> Result<(), Se
     }
 }
 
+/// Lets go of every texture the UI made, after the window's renderer was
+/// made anew, so that the next frame makes them again.
+pub fn forget_textures(world: &mut World) {
+    if let Some(mut state) = world.get_resource_mut::<UiState>() {
+        state.editor.forget_textures();
+    }
+    if let Some(mut state) = world.get_resource_mut::<CompareState>() {
+        state.forget_textures();
+    }
+}
+
 /// Builds every panel for this frame from `world`, and applies what the
 /// user did to it.
 pub fn show(ctx: &egui::Context, world: &mut World) {

@@ -27,8 +27,9 @@ pub enum AppError {
     DeviceLost(String),
     /// The last frame could not be read back or saved.
     Screenshot(HeadlessError),
-    /// The layout report could not be written: where, and why.
-    LayoutReport(std::path::PathBuf, std::io::Error),
+    /// A report the command line asked for could not be written: where,
+    /// and why.
+    Report(std::path::PathBuf, std::io::Error),
 }
 
 impl fmt::Display for AppError {
@@ -50,12 +51,8 @@ impl fmt::Display for AppError {
                  repeats, check the graphics driver"
             ),
             Self::Screenshot(error) => write!(f, "cannot save the screenshot: {error}"),
-            Self::LayoutReport(path, error) => {
-                write!(
-                    f,
-                    "cannot write the layout report {}: {error}",
-                    path.display()
-                )
+            Self::Report(path, error) => {
+                write!(f, "cannot write the report {}: {error}", path.display())
             }
         }
     }
@@ -69,7 +66,7 @@ impl std::error::Error for AppError {
             Self::Render(error) => Some(error),
             Self::Wgpu(error) => Some(error),
             Self::Screenshot(error) => Some(error),
-            Self::LayoutReport(_, error) => Some(error),
+            Self::Report(_, error) => Some(error),
             Self::NoDisplay(_) | Self::Surface(_) | Self::DeviceLost(_) => None,
         }
     }

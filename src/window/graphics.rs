@@ -1,6 +1,9 @@
 //! The window's surface and everything drawn into it: the device, the
 //! renderers, and egui's input state and renderer.
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use bevy_ecs::world::World;
@@ -35,6 +38,10 @@ pub(super) struct Graphics {
     /// The method comparison's pictures, drawn offscreen for the compare
     /// window.
     method: MethodViews,
+    /// Whether a frame will be read back, as asked when the window opened.
+    screenshot: bool,
+    /// Set by a test hook: the next frame finds the surface lost.
+    surface_lost: bool,
     /// Whether the surface's textures can be copied from, for a
     /// screenshot; if not, its frame is drawn again into one that can.
     surface_copies: bool,
@@ -61,6 +68,27 @@ impl Graphics {
                 .create_window(attributes)
                 .map_err(|e| no_display(&e))?,
         );
+        let egui_ctx = egui::Context::default();
+        egui_ctx.set_fonts(crate::ui::fonts());
+        let egui = egui_winit::State::new(
+            egui_ctx,
+            egui::ViewportId::ROOT,
+            event_loop,
+            Some(window.scale_factor() as f32),
+            window.theme(),
+            None,
+        );
+        Self::on_window(event_loop, window, egui, screenshot)
+    }
+
+    /// Everything on the GPU for `window`, made anew: a device and surface,
+    /// the renderers, and egui's renderer.
+    fn on_window(
+        event_loop: &ActiveEventLoop,
+        window: Arc<Window>,
+        mut egui: egui_winit::State,
+        screenshot: bool,
+    ) -> Result<Self, AppError> {
         // The display handle lets backends that need one for presenting
         // (GL on Wayland) use this window's display.
         let instance =
@@ -86,11 +114,12 @@ impl Graphics {
         } else {
             wgpu::TextureUsages::RENDER_ATTACHMENT
         };
+        let limit = gpu.device.limits().max_texture_dimension_2d;
         let config = wgpu::SurfaceConfiguration {
             usage,
             format,
-            width: size.width,
-            height: size.height,
+            width: size.width.min(limit),
+            height: size.height.min(limit),
             // Every adapter supports FIFO, and it spares the CPU from
             // drawing frames the screen never shows.
             present_mode: wgpu::PresentMode::AutoVsync,
@@ -125,17 +154,7 @@ impl Graphics {
         let pipelines = Pipelines::new(&gpu.device, &gpu.queue, &[format, offscreen::FORMAT])
             .map_err(AppError::Render)?;
         let main = View::new(&pipelines, format).map_err(AppError::Render)?;
-        let egui_ctx = egui::Context::default();
-        egui_ctx.set_fonts(crate::ui::fonts());
-        let max_texture_side = gpu.device.limits().max_texture_dimension_2d as usize;
-        let egui = egui_winit::State::new(
-            egui_ctx,
-            egui::ViewportId::ROOT,
-            event_loop,
-            Some(window.scale_factor() as f32),
-            window.theme(),
-            Some(max_texture_side),
-        );
+        egui.set_max_texture_side(limit as usize);
         let egui_renderer =
             egui_wgpu::Renderer::new(&gpu.device, format, egui_wgpu::RendererOptions::default());
         let graphics = Self {
@@ -147,6 +166,8 @@ impl Graphics {
             main,
             split: SplitViews::new(format),
             method: MethodViews::default(),
+            screenshot,
+            surface_lost: false,
             surface_copies,
             egui,
             egui_renderer,
@@ -154,6 +175,66 @@ impl Graphics {
         };
         graphics.configure();
         Ok(graphics)
+    }
+
+    /// The same window drawn on everything made anew, after its device or
+    /// surface was lost. What was on the old device goes first, since a
+    /// window may have only one surface presenting to it.
+    pub(super) fn rebuild(self, event_loop: &ActiveEventLoop) -> Result<Self, AppError> {
+        let Self {
+            window,
+            egui,
+            screenshot,
+            surface,
+            ..
+        } = self;
+        drop(surface);
+        let mut graphics = Self::on_window(event_loop, window, egui, screenshot)?;
+        // egui sends each texture once, so the new renderer gets the font
+        // atlas as it stands; the UI's own textures are made again.
+        let ctx = graphics.egui.egui_ctx().clone();
+        let font_options = ctx
+            .tex_manager()
+            .read()
+            .meta(egui::TextureId::default())
+            .map(|meta| meta.options);
+        if let Some(options) = font_options {
+            let atlas = egui::epaint::ImageDelta::full(ctx.fonts(|f| f.image()), options);
+            graphics.egui_renderer.update_texture(
+                &graphics.gpu.device,
+                &graphics.gpu.queue,
+                egui::TextureId::default(),
+                &atlas,
+            );
+        }
+        Ok(graphics)
+    }
+
+    /// Makes the next frame find the surface lost, for a test.
+    pub(super) fn lose_surface(&mut self) {
+        self.surface_lost = true;
+    }
+
+    /// Destroys the device and reports it lost, as a driver reset would,
+    /// for a test.
+    pub(super) fn lose_device(&self) {
+        self.gpu.device.destroy();
+        raise(
+            &self.alarm,
+            AppError::DeviceLost(format!("destroyed by {}", super::hooks::VARIABLE)),
+        );
+    }
+
+    /// The GPU objects alive on the device, for finding leaks.
+    pub(super) fn gpu_objects(&self) -> GpuObjects {
+        let hal = self.gpu.device.get_internal_counters().hal;
+        GpuObjects {
+            buffers: hal.buffers.read(),
+            texture_views: hal.texture_views.read(),
+            bind_groups: hal.bind_groups.read(),
+            buffer_bytes: hal.buffer_memory.read(),
+            texture_bytes: hal.texture_memory.read(),
+        }
     }
 
     /// Applies the configuration, unless the window is minimised: a
@@ -281,14 +362,14 @@ impl Graphics {
         capture: Capture,
     ) -> Result<Drawn, AppError> {
         let (primitives, screen) = (ui.primitives.as_slice(), &ui.screen);
-        let texture = match self.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(texture) => texture,
-            wgpu::CurrentSurfaceTexture::Suboptimal(texture) => {
-                // Still drawable; the new configuration applies from the
-                // next frame.
-                self.configure();
-                texture
-            }
+        if std::mem::take(&mut self.surface_lost) {
+            return Ok(Drawn::Lost);
+        }
+        let (texture, suboptimal) = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(texture) => (texture, false),
+            // Still drawable; the surface is configured again once this
+            // texture is presented, since wgpu refuses it while one is out.
+            wgpu::CurrentSurfaceTexture::Suboptimal(texture) => (texture, true),
             wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
                 return Ok(Drawn::Skipped);
             }
@@ -296,15 +377,7 @@ impl Graphics {
                 self.configure();
                 return Ok(Drawn::Skipped);
             }
-            wgpu::CurrentSurfaceTexture::Lost => {
-                self.surface = self
-                    .gpu
-                    .instance
-                    .create_surface(self.window.clone())
-                    .map_err(|e| AppError::Surface(e.to_string()))?;
-                self.configure();
-                return Ok(Drawn::Skipped);
-            }
+            wgpu::CurrentSurfaceTexture::Lost => return Ok(Drawn::Lost),
             wgpu::CurrentSurfaceTexture::Validation => {
                 return Err(AppError::Surface("the window's surface was refused".into()));
             }
@@ -337,6 +410,9 @@ impl Graphics {
         self.split.submitted();
         self.window.pre_present_notify();
         queue.present(texture);
+        if suboptimal {
+            self.configure();
+        }
         let image = readback
             .map(|readback| readback.finish(device))
             .transpose()
@@ -428,6 +504,64 @@ impl Graphics {
     }
 }
 
+/// GPU objects alive on a device, and the memory of its buffers and
+/// textures, bytes. (wgpu's Vulkan backend does not count the textures it
+/// makes, only those it frees, so textures are counted by their bytes.)
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct GpuObjects {
+    pub buffers: isize,
+    pub texture_views: isize,
+    pub bind_groups: isize,
+    pub buffer_bytes: isize,
+    pub texture_bytes: isize,
+}
+
+/// `--gpu-report`: a line a frame of the frame count, the surface's size
+/// and the GPU objects alive, written as it goes so that a test can read
+/// it while the window runs.
+pub(super) struct GpuReport {
+    path: PathBuf,
+    file: BufWriter<File>,
+}
+
+impl GpuReport {
+    pub(super) fn create(path: &Path) -> Result<Self, AppError> {
+        let fail = |error| AppError::Report(path.to_owned(), error);
+        let mut file = BufWriter::new(File::create(path).map_err(fail)?);
+        writeln!(
+            file,
+            "frame width height buffers texture_views bind_groups buffer_bytes texture_bytes"
+        )
+        .map_err(fail)?;
+        Ok(Self {
+            path: path.to_owned(),
+            file,
+        })
+    }
+
+    pub(super) fn record(
+        &mut self,
+        frame: u64,
+        (width, height): (u32, u32),
+        objects: GpuObjects,
+    ) -> Result<(), AppError> {
+        let GpuObjects {
+            buffers,
+            texture_views,
+            bind_groups,
+            buffer_bytes,
+            texture_bytes,
+        } = objects;
+        writeln!(
+            self.file,
+            "{frame} {width} {height} {buffers} {texture_views} {bind_groups} \
+             {buffer_bytes} {texture_bytes}"
+        )
+        .and_then(|()| self.file.flush())
+        .map_err(|error| AppError::Report(self.path.clone(), error))
+    }
+}
+
 /// Which of a frame, if any, is read back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Capture {
@@ -460,6 +594,8 @@ pub(super) enum Drawn {
     /// The surface gave no texture this time; the frame should be tried
     /// again.
     Skipped,
+    /// The surface is gone; the window must be rebuilt to draw again.
+    Lost,
     /// The frame is on screen, and read back if that was asked for.
     Presented(Option<Image>),
 }

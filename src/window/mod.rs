@@ -9,6 +9,7 @@
 
 mod error;
 mod graphics;
+pub mod hooks;
 pub mod input;
 pub mod screenshot;
 
@@ -29,7 +30,8 @@ use winit::window::WindowId;
 
 use error::no_display;
 pub use error::{AppError, HEADLESS_COMMAND};
-use graphics::{Capture, Drawn, Graphics, Picture};
+use graphics::{Capture, Drawn, GpuReport, Graphics, Picture};
+use hooks::{Hook, Hooks};
 use input::{InputState, KeyAction};
 
 use crate::compare::CompareState;
@@ -50,7 +52,15 @@ pub struct Options {
     pub size: Option<(u32, u32)>,
     /// Where to write the last frame's panel and label rectangles.
     pub layout_report: Option<PathBuf>,
+    /// Where to write, each frame, the GPU objects alive.
+    pub gpu_report: Option<PathBuf>,
+    /// Faults and actions a test asked for, at chosen frames.
+    pub hooks: Hooks,
 }
+
+/// Rebuilds in a row, with no frame drawn between, before a lost device or
+/// surface ends the run.
+const MAX_RECOVERIES: u32 = 3;
 
 /// The window's size unless told otherwise, pixels.
 pub const DEFAULT_SIZE: (u32, u32) = (1280, 720);
@@ -79,6 +89,8 @@ pub fn run(
         last_frame: None,
         first_frame: None,
         frames_drawn: 0,
+        recoveries: 0,
+        gpu_report: None,
         title: String::new(),
         result: Ok(()),
     };
@@ -109,6 +121,10 @@ struct App<U> {
     last_frame: Option<Instant>,
     first_frame: Option<Instant>,
     frames_drawn: u64,
+    /// Rebuilds after a lost device or surface since the last frame drawn;
+    /// a few in a row mean the GPU cannot draw at all.
+    recoveries: u32,
+    gpu_report: Option<GpuReport>,
     /// The window's title as last set.
     title: String,
     result: Result<(), AppError>,
@@ -201,8 +217,59 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
     /// raised first, which is the cause of whatever failed after it.
     fn fail(&mut self, event_loop: &ActiveEventLoop, error: AppError) {
         let alarm = self.graphics.as_ref().and_then(Graphics::take_alarm);
-        self.result = Err(alarm.unwrap_or(error));
+        let error = alarm.unwrap_or(error);
+        if let AppError::DeviceLost(_) = error
+            && self.recoveries < MAX_RECOVERIES
+        {
+            return self.recover(event_loop, &error);
+        }
+        self.result = Err(error);
         event_loop.exit();
+    }
+
+    /// Draws on everything made anew after `cause`, a lost device or
+    /// surface, and says so on the status line; exits if that fails too.
+    fn recover(&mut self, event_loop: &ActiveEventLoop, cause: &dyn std::fmt::Display) {
+        let Some(graphics) = self.graphics.take() else {
+            return;
+        };
+        self.recoveries += 1;
+        match graphics.rebuild(event_loop) {
+            Ok(graphics) => {
+                crate::ui::forget_textures(&mut self.sim.world);
+                let news = format!("{cause}; drawing again on {}", graphics.gpu.describe());
+                let _ = writeln!(io::stdout(), "orrery: {news}");
+                if let Some(mut info) = self.sim.world.get_resource_mut::<AppInfo>() {
+                    info.status = Some(news);
+                }
+                graphics.window.request_redraw();
+                self.graphics = Some(graphics);
+            }
+            Err(error) => {
+                self.result = Err(error);
+                event_loop.exit();
+            }
+        }
+    }
+
+    /// Does what the test hooks ask for before this frame.
+    fn run_hooks(&mut self, event_loop: &ActiveEventLoop) {
+        for hook in self.options.hooks.due(self.frames_drawn) {
+            let Some(graphics) = &mut self.graphics else {
+                return;
+            };
+            match hook {
+                Hook::LoseSurface => graphics.lose_surface(),
+                Hook::LoseDevice => graphics.lose_device(),
+                Hook::RebuildTables => hooks::rebuild_tables(&mut self.sim.world),
+                Hook::StartReference => {
+                    if let Err(why) = hooks::start_reference(&mut self.sim.world) {
+                        let _ = writeln!(io::stderr(), "orrery: cannot start the reference: {why}");
+                    }
+                }
+                Hook::Close => event_loop.exit(),
+            }
+        }
     }
 
     fn key(&mut self, event_loop: &ActiveEventLoop, event: &KeyEvent, consumed: bool) {
@@ -222,6 +289,10 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
     }
 
     fn redraw(&mut self, event_loop: &ActiveEventLoop) {
+        self.run_hooks(event_loop);
+        if event_loop.exiting() {
+            return;
+        }
         let Some(graphics) = &mut self.graphics else {
             return;
         };
@@ -263,7 +334,7 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
         if last && let Some(path) = &self.options.layout_report {
             let report = crate::ui::layout_report(graphics.egui.egui_ctx(), &self.sim.world);
             if let Err(error) = report.write(path) {
-                return self.fail(event_loop, AppError::LayoutReport(path.clone(), error));
+                return self.fail(event_loop, AppError::Report(path.clone(), error));
             }
         }
         // What F12 asked for is the view as it is now, before the frame
@@ -296,7 +367,7 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
                     return self.finish_frame(event_loop, Ok(Drawn::Presented(None)));
                 }
                 // Not shown, so not read back: the next frame tries again.
-                Ok(Drawn::Skipped) => {
+                Ok(Drawn::Skipped | Drawn::Lost) => {
                     if let Some(mut info) = self.sim.world.get_resource_mut::<AppInfo>() {
                         info.screenshot_requested = true;
                     }
@@ -348,11 +419,30 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
     fn finish_frame(&mut self, event_loop: &ActiveEventLoop, drawn: Result<Drawn, AppError>) {
         match drawn {
             Ok(Drawn::Presented(image)) => {
+                self.recoveries = 0;
                 if let (Some(image), Some(path)) = (image, &self.options.screenshot)
                     && let Err(error) = save_screenshot(image, path)
                 {
                     return self.fail(event_loop, error);
                 }
+                let recorded = match (&mut self.gpu_report, &self.graphics) {
+                    (Some(report), Some(graphics)) => {
+                        report.record(self.frames_drawn, graphics.size(), graphics.gpu_objects())
+                    }
+                    _ => Ok(()),
+                };
+                if let Err(error) = recorded {
+                    return self.fail(event_loop, error);
+                }
+            }
+            Ok(Drawn::Lost) if self.recoveries < MAX_RECOVERIES => {
+                return self.recover(event_loop, &"the window's surface was lost");
+            }
+            Ok(Drawn::Lost) => {
+                return self.fail(
+                    event_loop,
+                    AppError::Surface("the surface is lost again after rebuilding".into()),
+                );
             }
             Ok(Drawn::Skipped) => {
                 // Off screen (occluded) or not ready: try again shortly
@@ -401,6 +491,11 @@ impl<U: FnMut(&egui::Context, &mut World)> ApplicationHandler for App<U> {
                 self.sim.world.resource_mut::<AppInfo>().adapter = adapter;
                 graphics.window.request_redraw();
                 self.graphics = Some(graphics);
+                let report = self.options.gpu_report.as_deref().map(GpuReport::create);
+                match report.transpose() {
+                    Ok(report) => self.gpu_report = report,
+                    Err(error) => self.fail(event_loop, error),
+                }
             }
             Err(error) => self.fail(event_loop, error),
         }
