@@ -189,7 +189,7 @@ proptest! {
 mod save {
     use super::*;
     use orrery_systems::atmosphere::Atmosphere;
-    use orrery_systems::scene::{save_atmosphere, with_atmosphere, write_atomically};
+    use orrery_systems::scene::{SAVE_STEPS, save_atmosphere, with_atmosphere, write_atomically};
 
     fn scratch(name: &str) -> PathBuf {
         let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("scene-save");
@@ -247,11 +247,13 @@ mod save {
         );
     }
 
+    /// Up to the rename the file is the old one; after it, with only the
+    /// folder's sync to go, it is the new one.
     #[test]
-    fn an_interrupted_save_leaves_the_old_file() {
-        for step in ["create", "write", "sync", "backup", "rename"] {
+    fn an_interrupted_save_leaves_the_old_file_or_the_new_one() {
+        let new_text = with_atmosphere(&default_source(), "x", "Mars", &edited_mars()).unwrap();
+        for step in SAVE_STEPS {
             let path = scratch(&format!("interrupted_{step}.ron"));
-            let new_text = with_atmosphere(&default_source(), "x", "Mars", &edited_mars()).unwrap();
             let error = write_atomically(&path, &new_text, &mut |at| {
                 if at == step {
                     Err(std::io::Error::other(format!("power cut at {at}")))
@@ -261,9 +263,14 @@ mod save {
             })
             .unwrap_err();
             assert!(error.to_string().contains(step));
+            let expected = if step == "sync-folder" {
+                new_text.clone()
+            } else {
+                default_source()
+            };
             assert_eq!(
                 std::fs::read_to_string(&path).unwrap(),
-                default_source(),
+                expected,
                 "after a failure at {step}"
             );
             let mut temporary = path.clone().into_os_string();
@@ -273,6 +280,49 @@ mod save {
                 "a temporary file is left after {step}"
             );
         }
+    }
+
+    /// A second save of the same file begun while the first is about to
+    /// rename its temporary into place, and failing before it writes (a
+    /// full disk, say), leaves the first one's text: it once emptied the
+    /// temporary that became the file.
+    #[test]
+    fn a_second_save_at_once_leaves_the_first_whole() {
+        let path = scratch("at_once.ron");
+        let first_text = with_atmosphere(&default_source(), "x", "Mars", &edited_mars()).unwrap();
+        let (at_rename, first_waits) = std::sync::mpsc::channel();
+        let (go_on, first_goes) = std::sync::mpsc::channel();
+        let (first_done, first_ended) = std::sync::mpsc::channel();
+        let first = {
+            let (path, text) = (path.clone(), first_text.clone());
+            std::thread::spawn(move || {
+                let saved = write_atomically(&path, &text, &mut |step| {
+                    if step == "rename" {
+                        at_rename.send(()).unwrap();
+                        first_goes.recv().unwrap();
+                    }
+                    Ok(())
+                });
+                first_done.send(()).unwrap();
+                saved
+            })
+        };
+        first_waits.recv().unwrap();
+        let second = write_atomically(&path, "(bodies: [])", &mut |step| {
+            if step == "write" {
+                // The first save finishes between this one's opening of the
+                // temporary and its writing.
+                go_on.send(()).unwrap();
+                first_ended.recv().unwrap();
+                return Err(std::io::Error::other("no space left"));
+            }
+            Ok(())
+        });
+        let _ = go_on.send(());
+        let first = first.join().unwrap();
+        assert!(first.is_ok(), "{first:?}");
+        assert!(second.is_err(), "the second save went through");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), first_text);
     }
 
     #[test]

@@ -19,7 +19,9 @@ mod validate;
 use std::fmt;
 use std::path::Path;
 
-pub use save::{SaveError, save_atmosphere, with_atmosphere, write_atomically};
+pub use save::{
+    SAVE_HOLD_VARIABLE, SAVE_STEPS, SaveError, save_atmosphere, with_atmosphere, write_atomically,
+};
 pub use schema::{AtmosphereSpec, BodySpec, OrbitSpec, Scene, SpinSpec, StarSpec};
 pub use spawn::spawn_scene;
 

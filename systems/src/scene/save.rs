@@ -2,7 +2,7 @@
 //! rewritten in place, comments and all, and the file replaced atomically.
 
 use std::fmt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::SceneError;
 use super::schema::Scene;
@@ -160,40 +160,157 @@ fn matching_end(text: &str, from: usize) -> Option<usize> {
     None
 }
 
+/// The environment variable that holds a save just before the step it
+/// names, so that a test can kill the process at a chosen point.
+pub const SAVE_HOLD_VARIABLE: &str = "ORRERY_SAVE_HOLD";
+
+/// The steps of [`write_atomically`] in order, as `fail_at` and
+/// `ORRERY_SAVE_HOLD` name them.
+pub const SAVE_STEPS: [&str; 6] = ["create", "write", "sync", "backup", "rename", "sync-folder"];
+
 /// Writes `text` to a temporary file beside `path`, syncs it, keeps the old
-/// file as `PATH.bak` and renames the new one into place. `fail_at` is
-/// called before each step with its name, so tests can simulate a crash;
+/// file as `PATH.bak`, renames the new one into place and syncs the folder
+/// so that the rename is on disk too. `fail_at` is called before each step
+/// with its name (see [`SAVE_STEPS`]), so tests can simulate a crash;
 /// whatever it refuses, the file at `path` is the old one or the new one,
-/// never a mixture.
+/// never a mixture: the old one up to `rename`, the new one after it. A
+/// second save of the same file while one is under way is refused.
+///
+/// When the environment variable `ORRERY_SAVE_HOLD` names a step, the save
+/// stops just before it, writes `orrery: save held before STEP` to stderr
+/// and sleeps until the process is killed; it is read once per save.
 pub fn write_atomically(
     path: &Path,
     text: &str,
     fail_at: &mut dyn FnMut(&str) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
     use std::io::Write;
-    let mut temporary = path.as_os_str().to_owned();
-    temporary.push(".saving");
-    let temporary = std::path::PathBuf::from(temporary);
-    let mut backup = path.as_os_str().to_owned();
-    backup.push(".bak");
+    let beside = |suffix: &str| {
+        let mut name = path.as_os_str().to_owned();
+        name.push(suffix);
+        PathBuf::from(name)
+    };
+    let temporary = beside(".saving");
+    let backup = beside(".bak");
+    let hold = std::env::var(SAVE_HOLD_VARIABLE).ok();
+    if let Some(hold) = hold.as_deref().filter(|h| !SAVE_STEPS.contains(h)) {
+        eprintln!(
+            "orrery: {SAVE_HOLD_VARIABLE}={hold} names no step of a save; the steps are {}",
+            SAVE_STEPS.join(", ")
+        );
+    }
+    let mut step = |name: &str| {
+        if hold.as_deref() == Some(name) {
+            hold_before(name);
+        }
+        fail_at(name)
+    };
+    step("create")?;
+    let mut file = open_temporary(&temporary)?;
     let result = (|| {
-        fail_at("create")?;
-        let mut file = std::fs::File::create(&temporary)?;
-        fail_at("write")?;
+        step("write")?;
         file.write_all(text.as_bytes())?;
-        fail_at("sync")?;
+        step("sync")?;
         file.sync_all()?;
-        drop(file);
-        fail_at("backup")?;
+        step("backup")?;
         if path.exists() {
             std::fs::copy(path, &backup)?;
         }
-        fail_at("rename")?;
+        step("rename")?;
         std::fs::rename(&temporary, path)
     })();
     if result.is_err() {
-        // A failed save leaves no half-written temporary behind.
+        // A failed save leaves no half-written temporary behind; it is
+        // still locked, so it is this save's own.
         let _ = std::fs::remove_file(&temporary);
     }
-    result
+    drop(file);
+    result?;
+    step("sync-folder")?;
+    sync_folder(path)
+}
+
+/// Opens the temporary file, locked for this save until it is renamed into
+/// place, and empties it of whatever an earlier crash left. Without the
+/// lock a second save at the same moment could empty the first one's text
+/// just as it became the file; the lock goes with the process, so a crash
+/// leaves none behind.
+fn open_temporary(temporary: &Path) -> std::io::Result<std::fs::File> {
+    let busy = || {
+        std::io::Error::new(
+            std::io::ErrorKind::ResourceBusy,
+            "another save of this file is under way",
+        )
+    };
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(temporary)?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => return Err(busy()),
+        Err(std::fs::TryLockError::Error(error)) => return Err(error),
+    }
+    // Opened just before another save renamed it into place, it is that
+    // save's file now, not a temporary to empty.
+    if !still_at(temporary, &file)? {
+        return Err(busy());
+    }
+    file.set_len(0)?;
+    Ok(file)
+}
+
+/// Whether `file` is still the file at `path`.
+#[cfg(unix)]
+fn still_at(path: &Path, file: &std::fs::File) -> std::io::Result<bool> {
+    use std::os::unix::fs::MetadataExt;
+    let here = match std::fs::metadata(path) {
+        Ok(here) => here,
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(error) => return Err(error),
+    };
+    let opened = file.metadata()?;
+    Ok((here.dev(), here.ino()) == (opened.dev(), opened.ino()))
+}
+
+/// Elsewhere the standard library cannot tell one file from another, and
+/// the lock alone guards the temporary.
+#[cfg(not(unix))]
+fn still_at(_: &Path, _: &std::fs::File) -> std::io::Result<bool> {
+    Ok(true)
+}
+
+/// Stops the save for good before `step`, saying so, for a test to kill
+/// the process at a known point.
+fn hold_before(step: &str) -> ! {
+    use std::io::Write;
+    {
+        // Written and flushed directly, past any capture of `eprintln!`,
+        // and the lock let go so that other threads can still write.
+        let mut stderr = std::io::stderr().lock();
+        let _ = writeln!(stderr, "orrery: save held before {step}");
+        let _ = stderr.flush();
+    }
+    loop {
+        std::thread::park();
+    }
+}
+
+/// Syncs the folder holding `path`: a rename is a change to the folder, and
+/// until the folder is on disk a power cut may undo it.
+#[cfg(unix)]
+fn sync_folder(path: &Path) -> std::io::Result<()> {
+    let folder = match path.parent() {
+        Some(folder) if !folder.as_os_str().is_empty() => folder,
+        _ => Path::new("."),
+    };
+    std::fs::File::open(folder)?.sync_all()
+}
+
+/// Elsewhere a folder cannot be opened as a file to sync it; the rename is
+/// as durable as the platform makes it.
+#[cfg(not(unix))]
+fn sync_folder(_: &Path) -> std::io::Result<()> {
+    Ok(())
 }
