@@ -5,8 +5,12 @@
 // systems/src/atmosphere/phase.rs.
 
 struct Body {
-    // Body frame (metres) to camera-relative world (metres).
-    model: mat4x4<f32>,
+    // Body frame to world axes: the body's rotation alone.
+    world_from_body: mat4x4<f32>,
+    // The camera in the body frame (metres), as the nearest f32 and what is
+    // left of it; w unused.
+    camera_high: vec4<f32>,
+    camera_low: vec4<f32>,
     // Surface albedo, linear RGB; w unused.
     albedo: vec4<f32>,
     // Planet radius (m), top radius (m), Mie asymmetry g, 1 if there is an
@@ -43,9 +47,12 @@ fn mie_phase(mu: f32, g: f32) -> f32 {
         / ((2.0 + g2) * denominator * sqrt(denominator));
 }
 
-// Camera-relative world position (metres) of a body-frame position.
+// Camera-relative world position (metres) of a body-frame position, as
+// `BodyUniform::world_position`: the camera's high part first, which leaves
+// a vertex near the camera exact, then the rest, then the rotation.
 fn world_position(position: vec3<f32>) -> vec3<f32> {
-    return (body.model * vec4<f32>(position, 1.0)).xyz;
+    let relative = (position - body.camera_high.xyz) - body.camera_low.xyz;
+    return (body.world_from_body * vec4<f32>(relative, 0.0)).xyz;
 }
 
 // Light scattered toward the camera along the segment whose unit-intensity

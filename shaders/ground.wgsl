@@ -54,7 +54,7 @@ fn vs_lit(in: GroundIn) -> GroundOut {
     var out: GroundOut;
     out.clip = globals.clip_from_world * vec4<f32>(world, 1.0);
     out.world = world;
-    out.normal = (body.model * vec4<f32>(in.position, 0.0)).xyz;
+    out.normal = (body.world_from_body * vec4<f32>(in.position, 0.0)).xyz;
     out.rayleigh = in.rayleigh;
     out.mie = in.mie;
     out.transmittance = in.transmittance;

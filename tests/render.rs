@@ -7,15 +7,20 @@ use std::path::Path;
 use std::sync::Arc;
 
 use bevy_ecs::entity::Entity;
-use glam::{DVec3, Mat4, Quat, Vec3};
+use glam::{DVec3, Quat, Vec3};
 use orrery::gpu::{self, Gpu};
 use orrery::offscreen::{Headless, Image};
 use orrery::render::{ColourKind, FrameProblem, RenderError};
 use orrery_systems::atmosphere::{Atmosphere, OpticalDepthTable, Scattering, scatter};
+use orrery_systems::body::{Orientation, Radius, WorldPosition};
+use orrery_systems::camera::{Camera, CameraRig, Viewport, look_rotation};
+use orrery_systems::clock::Clock;
 use orrery_systems::frame::{
     BodyDraw, BodyLight, BodyUniform, CameraData, FrameData, LightUniform, MAX_OCCLUDERS,
     ShellMesh, StarDraw,
 };
+use orrery_systems::scene::Scene;
+use orrery_systems::simulation::Simulation;
 
 const WIDTH: u32 = 96;
 const HEIGHT: u32 = 64;
@@ -131,7 +136,6 @@ fn scene(placement: &Placement, revision: u64) -> FrameData {
             Vec3::new((-depth.x).exp(), (-depth.y).exp(), (-depth.z).exp())
         })
         .collect();
-    let world_from_body = Mat4::from_translation((placement.body - placement.camera).as_vec3());
     let star_direction = placement.orientation * pixel_direction(STAR_PIXEL);
     let star_centre = star_direction.as_dvec3() * STAR_DISTANCE_M;
     FrameData {
@@ -139,11 +143,14 @@ fn scene(placement: &Placement, revision: u64) -> FrameData {
             orientation: placement.orientation,
             fov_y_radians: FOV_Y_RADIANS,
             exposure: 1.0,
+            altitude_m: (placement.camera - placement.body).length() as f32
+                - atmosphere.planet_radius,
         },
         bodies: vec![BodyDraw {
             body: Entity::from_raw_u32(7).expect("a valid index"),
             uniform: BodyUniform::new(
-                world_from_body,
+                Quat::IDENTITY,
+                placement.camera - placement.body,
                 Vec3::new(0.25, 0.3, 0.35),
                 [
                     atmosphere.planet_radius,
@@ -403,4 +410,371 @@ fn lights_add_up() {
         .max()
         .unwrap_or(0);
     assert!(largest <= 1, "largest difference {largest}");
+}
+
+// Numbers at the edges: the whole pipeline, from scene text through the
+// simulation's frame schedule to pixels, far from the origin, a millimetre
+// above the ground, and for bodies of 1 m and 10^9 m.
+
+/// The planet's name in the edge scenes.
+const WORLD: &str = "World";
+/// Its distance from its star, metres: 1 AU.
+const WORLD_ORBIT_M: f64 = 1.49598e11;
+
+/// A star and one planet of `radius_m` at 1 AU round it, with the Earth's
+/// air scaled to its size, a tilted, turned spin and a pale ground. With
+/// `star_from_origin_m` the star orbits an airless speck at the world's
+/// origin at that distance, so that the whole system sits that far out,
+/// along an uneven direction.
+fn edge_scene(radius_m: f64, star_from_origin_m: Option<f64>) -> Scene {
+    let air = Atmosphere::earth().scaled_to(radius_m as f32);
+    let rgb = |v: Vec3| format!("({:?}, {:?}, {:?})", v.x, v.y, v.z);
+    let (anchor, star_orbit) = match star_from_origin_m {
+        Some(distance_m) => (
+            "(name: \"Anchor\", radius_m: 1.0),".to_string(),
+            format!(
+                "parent: Some(\"Anchor\"), orbit: Some((semi_major_axis_m: {distance_m:?}, \
+                 inclination_deg: 37.0, ascending_node_deg: 123.0, phase_deg: 45.0, \
+                 period_days: 1e12)),"
+            ),
+        ),
+        None => (String::new(), String::new()),
+    };
+    let text = format!(
+        "(bodies: [
+            {anchor}
+            (
+                name: \"Sun\", radius_m: 6.957e8, {star_orbit}
+                star: Some((temperature_k: 5772.0, luminosity_suns: 1.0)),
+            ),
+            (
+                name: \"{WORLD}\", parent: Some(\"Sun\"), radius_m: {radius_m:?},
+                albedo: (0.3, 0.3, 0.3),
+                orbit: Some((semi_major_axis_m: {WORLD_ORBIT_M:?}, period_days: 365.256, phase_deg: 30.0)),
+                spin: Some((period_hours: 23.9345, axial_tilt_deg: 23.44, phase_deg: 71.3)),
+                atmosphere: Some(Layers(
+                    height_m: {height:?},
+                    rayleigh_scattering_per_m: {rayleigh},
+                    rayleigh_scale_height_m: {rayleigh_height:?},
+                    mie_scattering_per_m: {mie},
+                    mie_extinction_per_m: {mie_extinction},
+                    mie_scale_height_m: {mie_height:?},
+                    mie_g: {g:?},
+                    ozone_absorption_per_m: {ozone},
+                    ozone_center_height_m: {ozone_height:?},
+                    ozone_width_m: {ozone_width:?},
+                )),
+            ),
+        ])",
+        height = air.thickness(),
+        rayleigh = rgb(air.rayleigh_scattering),
+        rayleigh_height = air.rayleigh_scale_height,
+        mie = rgb(air.mie_scattering),
+        mie_extinction = rgb(air.mie_extinction),
+        mie_height = air.mie_scale_height,
+        g = air.mie_g,
+        ozone = rgb(air.ozone_absorption),
+        ozone_height = air.ozone_center_height,
+        ozone_width = air.ozone_width,
+    );
+    Scene::parse(&text, "edge scene").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A simulation of `scene` at the test's image size, its clock stopped.
+fn edge_simulation(scene: &Scene) -> (Simulation, Entity) {
+    let mut sim = Simulation::with_default_meshes(scene);
+    sim.world.insert_resource(Viewport {
+        width_px: WIDTH,
+        height_px: HEIGHT,
+    });
+    sim.world.resource_mut::<Clock>().paused = true;
+    sim.update(0.0);
+    let world = sim.body_named(WORLD).unwrap_or_else(|e| panic!("{e}"));
+    (sim, world)
+}
+
+/// Every value in `frame` that is not a finite number, by where it is.
+fn non_finite(frame: &FrameData) -> Vec<String> {
+    let mut found = Vec::new();
+    let mut check = |place: String, values: &[f32]| {
+        if let Some(value) = values.iter().find(|v| !v.is_finite()) {
+            found.push(format!("{place}: {value}"));
+        }
+    };
+    let camera = &frame.camera;
+    check("camera orientation".into(), &camera.orientation.to_array());
+    check(
+        "camera".into(),
+        &[camera.fov_y_radians, camera.exposure, camera.altitude_m],
+    );
+    for (b, body) in frame.bodies.iter().enumerate() {
+        check(
+            format!("body {b} uniform"),
+            bytemuck::cast_slice(bytemuck::bytes_of(&body.uniform)),
+        );
+        for (shell, mesh) in [("ground", Some(&body.ground)), ("sky", body.sky.as_ref())] {
+            if let Some(mesh) = mesh {
+                check(
+                    format!("body {b} {shell} mesh"),
+                    bytemuck::cast_slice(&mesh.positions),
+                );
+            }
+        }
+        for (l, light) in body.lights.iter().enumerate() {
+            let place = |what: &str| format!("body {b} light {l} {what}");
+            check(
+                place("uniform"),
+                bytemuck::cast_slice(bytemuck::bytes_of(&light.uniform)),
+            );
+            for (shell, colours) in [("ground", &light.ground), ("sky", &light.sky)] {
+                for s in colours.iter() {
+                    let values = [s.rayleigh, s.mie, s.transmittance, s.multiple];
+                    check(place(shell), bytemuck::cast_slice(&values));
+                }
+            }
+            check(
+                place("sunlight"),
+                bytemuck::cast_slice(&light.ground_sunlight),
+            );
+            check(
+                place("skylight"),
+                bytemuck::cast_slice(&light.ground_skylight),
+            );
+        }
+    }
+    for (s, star) in frame.stars.iter().enumerate() {
+        check(format!("star {s}"), bytemuck::cast_slice(&[*star]));
+    }
+    found
+}
+
+/// Runs a frame with the camera at `rig` and draws it, after checking that
+/// the frame data holds only finite numbers.
+fn edge_render(headless: &mut Headless, sim: &mut Simulation, rig: CameraRig, name: &str) -> Image {
+    sim.world.insert_resource(rig);
+    sim.update(0.0);
+    let problems = non_finite(sim.frame());
+    assert!(problems.is_empty(), "{name}: {problems:?}");
+    assert!(!sim.frame().bodies.is_empty(), "{name}: nothing drawn");
+    render(headless, sim.frame(), name)
+}
+
+/// The largest difference of any channel between two pictures, and the
+/// mean over every channel.
+fn difference(a: &Image, b: &Image) -> (u8, f64) {
+    let largest = a.rgba.iter().zip(&b.rgba).map(|(&x, &y)| x.abs_diff(y));
+    let sum: u64 = largest.clone().map(u64::from).sum();
+    (largest.max().unwrap_or(0), sum as f64 / a.rgba.len() as f64)
+}
+
+/// Mean red, green and blue over rows `rows` of the picture.
+fn mean_rgb(image: &Image, rows: std::ops::Range<u32>) -> [f32; 3] {
+    let mut sum = [0.0; 3];
+    let count = (rows.len() as u32 * image.width) as f32;
+    for y in rows {
+        for x in 0..image.width {
+            for (total, value) in sum.iter_mut().zip(rgb(image, x, y)) {
+                *total += value / count;
+            }
+        }
+    }
+    sum
+}
+
+/// A place on the ground by day, on the sphere over a vertex of the drawn
+/// ground (where the two meet), with the star 20 degrees up: the place,
+/// world metres, and the world directions of its up and of the horizon a
+/// quarter turn from the star.
+struct Site {
+    ground: DVec3,
+    up: DVec3,
+    across: DVec3,
+}
+
+impl Site {
+    fn by_day(sim: &mut Simulation, world: Entity) -> Self {
+        let centre = sim.world.get::<WorldPosition>(world).unwrap().0;
+        let orientation = sim.world.get::<Orientation>(world).unwrap().0;
+        let radius = sim.world.get::<Radius>(world).unwrap().0;
+        let sun = sim.body_named("Sun").unwrap();
+        let sun = sim.world.get::<WorldPosition>(sun).unwrap().0;
+        let to_sun = orientation.inverse() * (sun - centre).normalize();
+        let drawn = sim.frame().bodies.iter().find(|b| b.body == world);
+        let up = drawn
+            .expect("the planet drawn")
+            .ground
+            .positions
+            .iter()
+            .map(|p| p.as_dvec3().normalize())
+            .min_by(|a, b| {
+                let off = |up: &DVec3| (up.dot(to_sun) - 20f64.to_radians().sin()).abs();
+                off(a).total_cmp(&off(b))
+            })
+            .unwrap();
+        Self {
+            ground: centre + orientation * up * radius,
+            up: orientation * up,
+            across: orientation * up.cross(to_sun).normalize(),
+        }
+    }
+
+    /// The camera `altitude_m` above the site, moved `aside_m` along the
+    /// horizon, looking `pitch_rad` above it.
+    fn camera(&self, altitude_m: f64, aside_m: f64, pitch_rad: f64) -> CameraRig {
+        let forward = self.across * pitch_rad.cos() + self.up * pitch_rad.sin();
+        CameraRig::Absolute {
+            position_m: self.ground + self.up * altitude_m + self.across.cross(self.up) * aside_m,
+            orientation: look_rotation(forward, self.up),
+        }
+    }
+}
+
+/// A millimetre over the site, looking along the horizon: sky above, lit
+/// and blue, and ground below, lit. Moved along the ground by a millimetre
+/// and by float-unfriendly steps up to a ten-millionth of the radius, which
+/// cross f32's spacing at that distance from the centre, the picture does
+/// not change, and looking down every pixel is ground. Every frame's data
+/// is all finite numbers, at the ground and under it too.
+fn assert_a_millimetre_up_is_steady(sim: &mut Simulation, world: Entity, label: &str) {
+    let mut headless = headless();
+    let site = Site::by_day(sim, world);
+    let horizon = edge_render(
+        &mut headless,
+        sim,
+        site.camera(1e-3, 0.0, 0.0),
+        &format!("{label}-1mm"),
+    );
+    let [r, g, b] = mean_rgb(&horizon, 0..HEIGHT / 4);
+    assert!(b > 40.0 && b > r && g > r, "{label}: sky {r} {g} {b}");
+    let ground = mean_rgb(&horizon, HEIGHT * 3 / 4..HEIGHT);
+    assert!(
+        ground.iter().all(|&c| c > 20.0),
+        "{label}: ground {ground:?}"
+    );
+    for altitude_m in [0.0, -1e-3] {
+        edge_render(
+            &mut headless,
+            sim,
+            site.camera(altitude_m, 0.0, 0.0),
+            &format!("{label}-{altitude_m}m"),
+        );
+    }
+    let largest_m = 1e-7 * sim.world.get::<Radius>(world).unwrap().0;
+    let steps = [0.0, 1e-3, 0.0291 * largest_m, 0.3713 * largest_m, largest_m];
+    for aside_m in steps.into_iter().filter(|&step| step <= largest_m) {
+        let down = edge_render(
+            &mut headless,
+            sim,
+            site.camera(1e-3, aside_m, -1.0),
+            &format!("{label}-1mm-down-{aside_m}m"),
+        );
+        let darkest = (0..HEIGHT)
+            .flat_map(|y| (0..WIDTH).map(move |x| (x, y)))
+            .map(|(x, y)| rgb(&down, x, y).into_iter().fold(f32::MAX, f32::min))
+            .fold(f32::MAX, f32::min);
+        assert!(
+            darkest > 20.0,
+            "{label}: {aside_m} m aside, a pixel of the ground at {darkest}"
+        );
+        let moved = edge_render(
+            &mut headless,
+            sim,
+            site.camera(1e-3, aside_m, 0.0),
+            &format!("{label}-1mm-aside-{aside_m}m"),
+        );
+        let (largest, mean) = difference(&horizon, &moved);
+        assert!(
+            largest <= 2 && mean < 0.1,
+            "{label}: {aside_m} m aside, largest {largest}, mean {mean}"
+        );
+    }
+}
+
+/// Three radii from the centre on the day side, looking at the centre,
+/// the camera sees a lit disc in dark space, and the same picture when
+/// moved a hundred-millionth of a radius aside.
+fn assert_the_disc_is_lit(sim: &mut Simulation, world: Entity, label: &str) {
+    let mut headless = headless();
+    let radius = sim.world.get::<Radius>(world).unwrap().0;
+    let centre = sim.world.get::<WorldPosition>(world).unwrap().0;
+    let sun = sim.body_named("Sun").unwrap();
+    let to_sun = (sim.world.get::<WorldPosition>(sun).unwrap().0 - centre).normalize();
+    let place = |offset: DVec3| CameraRig::Absolute {
+        position_m: centre + to_sun * 3.0 * radius + offset,
+        orientation: look_rotation(-to_sun, to_sun.any_orthonormal_vector()),
+    };
+    let image = edge_render(&mut headless, sim, place(DVec3::ZERO), label);
+    let (cx, cy, _) = planet_pixels();
+    assert!(
+        mean_brightness(&image, (cx, cy), 2) > 60.0,
+        "{label}: the disc's centre"
+    );
+    assert!(
+        mean_brightness(&image, (4, 4), 3) < 20.0,
+        "{label}: space in the corner"
+    );
+    let moved = edge_render(
+        &mut headless,
+        sim,
+        place(to_sun.any_orthonormal_vector() * 1e-8 * radius),
+        &format!("{label}-aside"),
+    );
+    let (largest, mean) = difference(&image, &moved);
+    assert!(
+        largest <= 2 && mean < 0.1,
+        "{label}: largest {largest}, mean {mean}"
+    );
+}
+
+#[test]
+fn edges_the_camera_far_from_the_origin_sees_what_it_sees_at_the_origin() {
+    let mut headless = headless();
+    let (mut near, near_world) = edge_simulation(&edge_scene(6.36e6, None));
+    let (mut far, far_world) = edge_simulation(&edge_scene(6.36e6, Some(1e12)));
+    let far_camera = far.world.resource::<Camera>().position.length();
+    // The star 10^12 m out and the planet 1 AU from it.
+    assert!(far_camera > 0.8e12, "the camera {far_camera} m out");
+    for (label, altitude_m, pitch_rad) in [("ground", 2.0, 0.1), ("orbit", 2e6, -1.2)] {
+        let mut draw = |sim: &mut Simulation, world, name: &str| {
+            let site = Site::by_day(sim, world);
+            edge_render(
+                &mut headless,
+                sim,
+                site.camera(altitude_m, 0.0, pitch_rad),
+                &format!("far-{label}-{name}"),
+            )
+        };
+        let at_origin = draw(&mut near, near_world, "origin");
+        let out_there = draw(&mut far, far_world, "1e12");
+        let (largest, mean) = difference(&at_origin, &out_there);
+        assert!(
+            largest <= 2 && mean < 0.05,
+            "{label}: largest {largest}, mean {mean}"
+        );
+        assert!(
+            mean_brightness(&at_origin, (WIDTH / 2, HEIGHT * 3 / 4), 4) > 20.0,
+            "{label}: the ground"
+        );
+    }
+    assert_a_millimetre_up_is_steady(&mut far, far_world, "far");
+}
+
+#[test]
+fn edges_a_millimetre_above_the_ground_sky_and_ground_are_steady() {
+    let (mut sim, world) = edge_simulation(&edge_scene(6.36e6, None));
+    assert_a_millimetre_up_is_steady(&mut sim, world, "earth");
+}
+
+#[test]
+fn edges_a_body_of_one_metre_draws() {
+    let (mut sim, world) = edge_simulation(&edge_scene(1.0, None));
+    assert_the_disc_is_lit(&mut sim, world, "1m-orbit");
+    assert_a_millimetre_up_is_steady(&mut sim, world, "1m");
+}
+
+#[test]
+fn edges_a_body_of_a_billion_metres_draws() {
+    let (mut sim, world) = edge_simulation(&edge_scene(1e9, None));
+    assert_the_disc_is_lit(&mut sim, world, "1e9m-orbit");
+    assert_a_millimetre_up_is_steady(&mut sim, world, "1e9m");
 }

@@ -76,7 +76,9 @@ fn uniforms_match_their_wgsl_twins() {
         (
             "BodyUniform",
             rust_layout!(BodyUniform {
-                model,
+                world_from_body,
+                camera_high,
+                camera_low,
                 albedo,
                 shape
             }),

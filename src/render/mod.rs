@@ -35,7 +35,7 @@ use std::fmt;
 use bevy_ecs::entity::Entity;
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec4};
-use orrery_systems::frame::{CameraData, FrameData};
+use orrery_systems::frame::{BodyDraw, CameraData, FrameData};
 use wgpu::util::DeviceExt;
 
 use cache::BodyCache;
@@ -45,9 +45,23 @@ pub use exposure::Histogram;
 pub const HDR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 /// The scene pass's depth format; reversed-Z needs float depth.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// Near plane, metres. Reversed-Z with float depth keeps relative precision
-/// at every distance, so a small near plane costs nothing far away.
-pub const NEAR_PLANE_M: f32 = 0.5;
+/// The near plane's farthest and nearest, metres. Reversed-Z with float
+/// depth keeps relative precision at every distance, but wgpu's GL backend
+/// loses it past about 10^7 near planes, so the near plane stays at its
+/// farthest unless the ground comes closer.
+const MAX_NEAR_PLANE_M: f32 = 0.5;
+const MIN_NEAR_PLANE_M: f32 = 1e-5;
+
+/// The near plane for `camera` in a view of `aspect`, metres: half the
+/// depth that the nearest ground can have, `altitude_m` away in the view's
+/// corner, within [`MIN_NEAR_PLANE_M`, `MAX_NEAR_PLANE_M`].
+fn near_plane_m(camera: &CameraData, aspect: f32) -> f32 {
+    let tan_y = (camera.fov_y_radians / 2.0).tan();
+    let corner_cos = (1.0 + tan_y * tan_y * (1.0 + aspect * aspect))
+        .sqrt()
+        .recip();
+    (0.5 * camera.altitude_m * corner_cos).clamp(MIN_NEAR_PLANE_M, MAX_NEAR_PLANE_M)
+}
 
 /// Frame constants. Mirrored in shaders/globals.wgsl as `Globals`.
 #[repr(C)]
@@ -66,7 +80,7 @@ impl Globals {
         let projection_from_camera = glam::camera::rh::proj::directx::perspective_infinite_reverse(
             camera.fov_y_radians,
             aspect,
-            NEAR_PLANE_M,
+            near_plane_m(camera, aspect),
         );
         let camera_from_world = Mat4::from_quat(camera.orientation.normalize().inverse());
         let clip_from_world = projection_from_camera * camera_from_world;
@@ -160,6 +174,8 @@ pub enum CameraError {
     Exposure(f32),
     /// The orientation is not a finite, non-zero quaternion.
     Orientation(glam::Quat),
+    /// The altitude is not a number.
+    Altitude(f32),
 }
 
 impl fmt::Display for CameraError {
@@ -172,6 +188,7 @@ impl fmt::Display for CameraError {
             Self::Orientation(orientation) => {
                 write!(f, "orientation {orientation} is not a rotation")
             }
+            Self::Altitude(altitude) => write!(f, "altitude {altitude} m is not a number"),
         }
     }
 }
@@ -269,6 +286,9 @@ fn check_camera(camera: &CameraData) -> Result<(), CameraError> {
     }
     if !camera.orientation.is_finite() || camera.orientation.length_squared() < 1e-12 {
         return Err(CameraError::Orientation(camera.orientation));
+    }
+    if camera.altitude_m.is_nan() {
+        return Err(CameraError::Altitude(camera.altitude_m));
     }
     Ok(())
 }
@@ -773,15 +793,12 @@ impl View {
         }
         // Each sky attenuates what is behind it, so the farthest goes first.
         let mut skies = bodies;
-        skies.sort_by(|(a, _), (b, _)| distance_m(b).total_cmp(&distance_m(a)));
+        skies.sort_by(|(a, _), (b, _)| {
+            let distance_m = |draw: &BodyDraw| draw.uniform.camera_distance_m();
+            distance_m(b).total_cmp(&distance_m(a))
+        });
         for (_, body) in &skies {
             pipelines.sky.draw(&mut pass, body);
         }
     }
-}
-
-/// Distance from the camera to a body's centre, metres.
-fn distance_m(draw: &orrery_systems::frame::BodyDraw) -> f32 {
-    let [x, y, z, _] = draw.uniform.model[3];
-    (x * x + y * y + z * z).sqrt()
 }

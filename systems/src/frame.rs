@@ -4,13 +4,15 @@
 //! The renderer draws from it alone and never reads the ECS world, so the
 //! two sides meet only here. Everything is relative to the camera and in
 //! f32: the f64 world positions are subtracted on the CPU first, which keeps
-//! a body 10^11 m from the origin as steady as one at the origin.
+//! a body 10^11 m from the origin as steady as one at the origin, and the
+//! camera's place in each body's frame comes in two f32 parts, which keeps
+//! the ground a millimetre below the camera steady on a body of any size.
 
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 use bytemuck::{Pod, Zeroable};
-use glam::{Mat4, Quat, Vec3};
+use glam::{DVec3, Mat4, Quat, Vec3, Vec4};
 
 use crate::atmosphere::{Atmosphere, Scattering};
 use crate::body::{Light, Orientation, Radius, Surface, WorldPosition};
@@ -47,6 +49,11 @@ pub struct CameraData {
     /// Exposure `k`, dimensionless: the tone map shows radiance `L` as PBR
     /// Neutral of `k L`.
     pub exposure: f32,
+    /// Height above the nearest body's sphere, metres: negative inside one,
+    /// infinite with no bodies. No ground is nearer than this, so the
+    /// renderer keeps its near plane closer, and ground a millimetre below
+    /// is drawn.
+    pub altitude_m: f32,
 }
 
 impl Default for CameraData {
@@ -55,6 +62,7 @@ impl Default for CameraData {
             orientation: Quat::IDENTITY,
             fov_y_radians: 50f32.to_radians(),
             exposure: 1.0,
+            altitude_m: f32::INFINITY,
         }
     }
 }
@@ -97,12 +105,21 @@ pub struct BodyLight {
 }
 
 /// Per-body shader constants. Mirrored in shaders/body.wgsl as `Body`.
+///
+/// The camera is subtracted from the vertices in the body frame, before
+/// the rotation, and in two parts: a vertex near the camera then keeps its
+/// millimetres however far both are from the body's centre, where a
+/// translation by `body - camera` in f32 would round them to the float
+/// spacing of the body's radius.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct BodyUniform {
-    /// Body frame (metres) to camera-relative world (metres): the spin
-    /// rotation followed by the translation `body - camera`.
-    pub model: [[f32; 4]; 4],
+    /// Body frame to world axes: the body's rotation alone.
+    pub world_from_body: [[f32; 4]; 4],
+    /// The camera in the body frame, metres: the nearest f32 (xyz) and
+    /// what is left of it (xyz of `camera_low`); w unused.
+    pub camera_high: [f32; 4],
+    pub camera_low: [f32; 4],
     /// Surface albedo, linear RGB; w unused.
     pub albedo: [f32; 4],
     /// Planet radius (m), top radius (m, equal to the planet radius when
@@ -111,12 +128,37 @@ pub struct BodyUniform {
 }
 
 impl BodyUniform {
-    pub fn new(model: Mat4, albedo: Vec3, shape: [f32; 4]) -> Self {
+    /// The constants of a body turned by `world_from_body`, with the camera
+    /// at `camera_in_body` (body frame, metres).
+    pub fn new(
+        world_from_body: Quat,
+        camera_in_body: DVec3,
+        albedo: Vec3,
+        shape: [f32; 4],
+    ) -> Self {
+        let high = camera_in_body.as_vec3();
+        let low = (camera_in_body - high.as_dvec3()).as_vec3();
         Self {
-            model: model.to_cols_array_2d(),
+            world_from_body: Mat4::from_quat(world_from_body).to_cols_array_2d(),
+            camera_high: high.extend(0.0).to_array(),
+            camera_low: low.extend(0.0).to_array(),
             albedo: albedo.extend(0.0).to_array(),
             shape,
         }
+    }
+
+    /// Camera-relative world position (metres) of a body-frame vertex, as
+    /// `world_position` in shaders/body.wgsl computes it.
+    pub fn world_position(&self, vertex: Vec3) -> Vec3 {
+        let high = Vec4::from(self.camera_high).truncate();
+        let low = Vec4::from(self.camera_low).truncate();
+        let rotation = Mat4::from_cols_array_2d(&self.world_from_body);
+        rotation.transform_vector3((vertex - high) - low)
+    }
+
+    /// Distance from the camera to the body's centre, metres.
+    pub fn camera_distance_m(&self) -> f32 {
+        Vec4::from(self.camera_high).truncate().length()
     }
 }
 
@@ -188,6 +230,12 @@ pub fn extract_frame(
         orientation: camera.orientation.as_quat(),
         fov_y_radians: camera.fov_y_rad as f32,
         exposure: camera.exposure,
+        altitude_m: system
+            .bodies
+            .iter()
+            .filter_map(|&body| spheres.get(body).ok())
+            .map(|(centre, radius)| (camera.position - centre.0).length() - radius.0)
+            .fold(f64::INFINITY, f64::min) as f32,
     };
     frame.bodies.clear();
     let empty: Arc<Vec<Scattering>> = Arc::default();
@@ -262,15 +310,19 @@ pub fn extract_frame(
                 }
             })
             .collect();
-        let translation = (position.0 - camera.position).as_vec3();
-        let model = Mat4::from_rotation_translation(orientation.0.as_quat(), translation);
+        let camera_in_body = orientation.0.inverse() * (camera.position - position.0);
         let shape = match atmosphere {
             Some(a) => [a.planet_radius, a.top_radius, a.mie_g, 1.0],
             None => [radius.0 as f32, radius.0 as f32, 0.0, 0.0],
         };
         frame.bodies.push(BodyDraw {
             body,
-            uniform: BodyUniform::new(model, surface.albedo, shape),
+            uniform: BodyUniform::new(
+                orientation.0.as_quat(),
+                camera_in_body,
+                surface.albedo,
+                shape,
+            ),
             ground: ground.mesh.clone(),
             sky: sky.map(|(shell, _)| shell.mesh.clone()),
             lights,

@@ -132,10 +132,29 @@ pub fn icosphere(subdivisions: u32) -> ShellMesh {
     }
 }
 
-/// The unit sphere `unit` scaled to `radius_m` metres.
-pub fn scaled(unit: &ShellMesh, radius_m: f32) -> ShellMesh {
+/// The unit sphere `unit` scaled to `radius_m` metres, every vertex on the
+/// sphere or just inside it: f32 holds a vertex of a sphere of 10^9 m only
+/// to 64 m, and one rounded outward would stand above a camera a millimetre
+/// over the ground.
+pub fn scaled(unit: &ShellMesh, radius_m: f64) -> ShellMesh {
+    let toward_centre = |x: f32| {
+        if x > 0.0 {
+            x.next_down()
+        } else if x < 0.0 {
+            x.next_up()
+        } else {
+            x
+        }
+    };
+    let vertex = |p: &Vec3| {
+        let mut vertex = (p.as_dvec3().normalize() * radius_m).as_vec3();
+        while vertex.as_dvec3().length() > radius_m {
+            vertex = Vec3::from_array(vertex.to_array().map(toward_centre));
+        }
+        vertex
+    };
     ShellMesh {
-        positions: unit.positions.iter().map(|p| *p * radius_m).collect(),
+        positions: unit.positions.iter().map(vertex).collect(),
         indices: unit.indices.clone(),
     }
 }
@@ -145,4 +164,29 @@ pub fn scaled(unit: &ShellMesh, radius_m: f32) -> ShellMesh {
 pub fn edge_angle_rad(subdivisions: u32) -> f32 {
     let icosahedron_edge = (1.0f32 / 5f32.sqrt()).acos();
     icosahedron_edge / (1u32 << subdivisions.min(MAX_SUBDIVISIONS)) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// f32 holds a vertex of a sphere of 10^9 m to 64 m: rounded outward, it
+    /// would stand above a camera a millimetre over the sphere. Every vertex
+    /// lies on or just inside the sphere, at every size.
+    #[test]
+    fn scaled_vertices_never_stand_outside_the_sphere() {
+        let unit = icosphere(DEFAULT_SUBDIVISIONS);
+        for radius_m in [1.0, 6.36e6, 6.957e8, 1e9, 1.2345678e9] {
+            let mesh = scaled(&unit, radius_m);
+            let spacing = f64::from(f32::EPSILON) * radius_m;
+            for p in &mesh.positions {
+                let length = p.as_dvec3().length();
+                assert!(
+                    length <= radius_m && length > radius_m - 2.0 * spacing,
+                    "a vertex {} m from the centre of a sphere of {radius_m} m",
+                    length
+                );
+            }
+        }
+    }
 }

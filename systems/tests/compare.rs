@@ -666,13 +666,12 @@ fn earth_eclipse_below_camera(viewport: &CompareViewport) -> (f32, Vec<f32>) {
         .iter()
         .find(|b| world.get::<Name>(b.body).map(|n| n.as_str()) == Some("Earth"))
         .expect("the Earth drawn");
-    // The model matrix puts the camera at the origin.
-    let camera_from_body = glam::Mat4::from_cols_array_2d(&earth.uniform.model);
     let nearest = (0..earth.ground.positions.len())
         .min_by(|&a, &b| {
             let distance = |i: usize| {
-                camera_from_body
-                    .transform_point3(earth.ground.positions[i])
+                earth
+                    .uniform
+                    .world_position(earth.ground.positions[i])
                     .length()
             };
             distance(a).total_cmp(&distance(b))

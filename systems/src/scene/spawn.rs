@@ -87,7 +87,7 @@ pub fn spawn_scene(world: &mut World, scene: &Scene, subdivisions: u32) -> Solar
         let atmosphere = body
             .atmosphere
             .map(|spec| spec.atmosphere(body.radius_m as f32));
-        let ground_mesh = Arc::new(scaled(&unit, body.radius_m as f32));
+        let ground_mesh = Arc::new(scaled(&unit, body.radius_m));
         let ground = world
             .spawn((
                 Shell::new(entity, ShellKind::Ground, ground_mesh, subdivisions),
@@ -95,7 +95,7 @@ pub fn spawn_scene(world: &mut World, scene: &Scene, subdivisions: u32) -> Solar
             ))
             .id();
         let sky = atmosphere.map(|a| {
-            let sky_mesh = Arc::new(scaled(&unit, a.top_radius));
+            let sky_mesh = Arc::new(scaled(&unit, f64::from(a.top_radius)));
             world
                 .spawn((
                     Shell::new(entity, ShellKind::Sky, sky_mesh, subdivisions),
