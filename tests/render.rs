@@ -493,68 +493,14 @@ fn edge_simulation(scene: &Scene) -> (Simulation, Entity) {
     (sim, world)
 }
 
-/// Every value in `frame` that is not a finite number, by where it is.
-fn non_finite(frame: &FrameData) -> Vec<String> {
-    let mut found = Vec::new();
-    let mut check = |place: String, values: &[f32]| {
-        if let Some(value) = values.iter().find(|v| !v.is_finite()) {
-            found.push(format!("{place}: {value}"));
-        }
-    };
-    let camera = &frame.camera;
-    check("camera orientation".into(), &camera.orientation.to_array());
-    check(
-        "camera".into(),
-        &[camera.fov_y_radians, camera.exposure, camera.altitude_m],
-    );
-    for (b, body) in frame.bodies.iter().enumerate() {
-        check(
-            format!("body {b} uniform"),
-            bytemuck::cast_slice(bytemuck::bytes_of(&body.uniform)),
-        );
-        for (shell, mesh) in [("ground", Some(&body.ground)), ("sky", body.sky.as_ref())] {
-            if let Some(mesh) = mesh {
-                check(
-                    format!("body {b} {shell} mesh"),
-                    bytemuck::cast_slice(&mesh.positions),
-                );
-            }
-        }
-        for (l, light) in body.lights.iter().enumerate() {
-            let place = |what: &str| format!("body {b} light {l} {what}");
-            check(
-                place("uniform"),
-                bytemuck::cast_slice(bytemuck::bytes_of(&light.uniform)),
-            );
-            for (shell, colours) in [("ground", &light.ground), ("sky", &light.sky)] {
-                for s in colours.iter() {
-                    let values = [s.rayleigh, s.mie, s.transmittance, s.multiple];
-                    check(place(shell), bytemuck::cast_slice(&values));
-                }
-            }
-            check(
-                place("sunlight"),
-                bytemuck::cast_slice(&light.ground_sunlight),
-            );
-            check(
-                place("skylight"),
-                bytemuck::cast_slice(&light.ground_skylight),
-            );
-        }
-    }
-    for (s, star) in frame.stars.iter().enumerate() {
-        check(format!("star {s}"), bytemuck::cast_slice(&[*star]));
-    }
-    found
-}
-
 /// Runs a frame with the camera at `rig` and draws it, after checking that
 /// the frame data holds only finite numbers.
 fn edge_render(headless: &mut Headless, sim: &mut Simulation, rig: CameraRig, name: &str) -> Image {
     sim.world.insert_resource(rig);
     sim.update(0.0);
-    let problems = non_finite(sim.frame());
-    assert!(problems.is_empty(), "{name}: {problems:?}");
+    if let Some(problem) = sim.frame().first_non_finite() {
+        panic!("{name}: {problem}");
+    }
     assert!(!sim.frame().bodies.is_empty(), "{name}: nothing drawn");
     render(headless, sim.frame(), name)
 }

@@ -41,54 +41,43 @@ pub struct FrameData {
 impl FrameData {
     /// Where the first NaN or infinite number in the frame is, if there is
     /// one: the renderer would draw it as garbage, so long runs and edge
-    /// cases check every frame with this.
+    /// cases check every frame with this. The camera's altitude may be
+    /// infinite (no bodies), but not NaN.
     pub fn first_non_finite(&self) -> Option<String> {
         let camera = &self.camera;
-        if !(camera.orientation.is_finite()
-            && camera.fov_y_radians.is_finite()
-            && camera.exposure.is_finite())
+        if !all_finite(&camera.orientation.to_array())
+            || !all_finite(&[camera.fov_y_radians, camera.exposure])
+            || camera.altitude_m.is_nan()
         {
             return Some(format!("the camera: {camera:?}"));
         }
         for (index, body) in self.bodies.iter().enumerate() {
-            let at = |what: &str| Some(format!("body {index} ({:?}): {what}", body.body));
-            let uniform = &body.uniform;
-            if !all_finite(uniform.model.iter().flatten())
-                || !all_finite(&uniform.albedo)
-                || !all_finite(&uniform.shape)
-            {
-                return at(&format!("its uniform {uniform:?}"));
+            let at = |what: String| Some(format!("body {index} ({:?}): {what}", body.body));
+            if !all_finite(bytemuck::cast_slice(bytemuck::bytes_of(&body.uniform))) {
+                return at(format!("its uniform {:?}", body.uniform));
             }
             for (name, mesh) in [("ground", Some(&body.ground)), ("sky", body.sky.as_ref())] {
                 if let Some(mesh) = mesh
-                    && let Some(i) = mesh.positions.iter().position(|p| !p.is_finite())
+                    && !all_finite(bytemuck::cast_slice(&mesh.positions))
                 {
-                    return at(&format!("{name} vertex {i} at {}", mesh.positions[i]));
+                    return at(format!("a {name} vertex"));
                 }
             }
             for (l, light) in body.lights.iter().enumerate() {
-                let uniform = &light.uniform;
-                if !all_finite(&uniform.to_light)
-                    || !all_finite(&uniform.irradiance)
-                    || !all_finite(&uniform.star)
-                    || !all_finite(uniform.occluders.iter().flatten())
-                {
-                    return at(&format!("light {l}'s uniform {uniform:?}"));
+                if !all_finite(bytemuck::cast_slice(bytemuck::bytes_of(&light.uniform))) {
+                    return at(format!("light {l}'s uniform {:?}", light.uniform));
                 }
                 for (name, colours) in [("ground", &light.ground), ("sky", &light.sky)] {
                     if let Some(i) = colours.iter().position(|c| !c.is_finite()) {
-                        return at(&format!("light {l}, {name} colour {i}: {:?}", colours[i]));
+                        return at(format!("light {l}, {name} colour {i}: {:?}", colours[i]));
                     }
                 }
                 for (name, light_on_ground) in [
                     ("sunlight", &light.ground_sunlight),
                     ("skylight", &light.ground_skylight),
                 ] {
-                    if let Some(i) = light_on_ground.iter().position(|v| !v.is_finite()) {
-                        return at(&format!(
-                            "light {l}, ground {name} {i}: {}",
-                            light_on_ground[i]
-                        ));
+                    if !all_finite(bytemuck::cast_slice(light_on_ground)) {
+                        return at(format!("light {l}, the ground's {name}"));
                     }
                 }
             }
@@ -96,13 +85,13 @@ impl FrameData {
         let star = self
             .stars
             .iter()
-            .position(|s| !all_finite(&s.centre_radius) || !all_finite(&s.radiance))?;
+            .position(|s| !all_finite(bytemuck::cast_slice(bytemuck::bytes_of(s))))?;
         Some(format!("star {star}: {:?}", self.stars[star]))
     }
 }
 
-fn all_finite<'a>(values: impl IntoIterator<Item = &'a f32>) -> bool {
-    values.into_iter().all(|v| v.is_finite())
+fn all_finite(values: &[f32]) -> bool {
+    values.iter().all(|v| v.is_finite())
 }
 
 /// The camera, which sits at the origin of the camera-relative frame.
