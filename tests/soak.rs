@@ -3,7 +3,8 @@
 //! opens compare mode, while the clock sweeps from 1x to 10^7x and back.
 //! Every frame is checked for NaN, every step of the clock for rounding,
 //! and at the end memory, GPU objects and orbits are held against where
-//! they started. `ORRERY_SOAK_S` sets the wall time, 600 s unless set.
+//! they started. `ORRERY_SOAK_S` sets the wall time, 600 s unless set; the
+//! tour under way then ends.
 
 use std::time::{Duration, Instant};
 
@@ -38,8 +39,14 @@ fn scene() -> Scene {
     Scene::parse(text, file).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Resident memory of this process, bytes.
+/// Resident memory of this process, bytes, once the allocator has handed
+/// back its free pages: what it keeps free swings by 8 % from one tour to
+/// the next.
 fn resident_bytes() -> u64 {
+    // SAFETY: malloc_trim only returns free memory to the system.
+    unsafe {
+        libc::malloc_trim(0);
+    }
     let status = std::fs::read_to_string("/proc/self/status").expect("/proc/self/status");
     let line = status
         .lines()
@@ -155,14 +162,9 @@ struct Soak {
     frame_times: Vec<Duration>,
     /// Frames where the clock moved by other than the rate said.
     clock_slips: Vec<String>,
-    deadline: Instant,
 }
 
 impl Soak {
-    fn over(&self) -> bool {
-        Instant::now() >= self.deadline
-    }
-
     /// One frame of the main view at the ladder's rate, checked and drawn.
     fn frame(&mut self) {
         let rate = rate_at(self.frames);
@@ -197,9 +199,7 @@ impl Soak {
     fn fly(&mut self, to: BodyView) {
         fly_to(&mut self.sim.world, to);
         for _ in 0..MAX_FLIGHT_FRAMES {
-            if self.over()
-                || !matches!(self.sim.world.resource::<CameraRig>(), CameraRig::Flight(_))
-            {
+            if !matches!(self.sim.world.resource::<CameraRig>(), CameraRig::Flight(_)) {
                 break;
             }
             self.frame();
@@ -262,7 +262,8 @@ impl Soak {
 
     /// The tour once: to each body's orbit, down to its morning, the
     /// lights, back up, and compare mode with the next; stars are seen
-    /// from orbit alone.
+    /// from orbit alone. A tour is never cut short, so that memory is
+    /// always measured at the same point of it.
     fn tour(&mut self) {
         let system = self.sim.system();
         let stars = system.stars.clone();
@@ -292,9 +293,6 @@ impl Soak {
                     .to_owned()
             });
             self.compare([&names[0], &names[1]], 4);
-            if self.over() {
-                return;
-            }
         }
     }
 
@@ -337,7 +335,6 @@ fn a_tour_of_every_body_at_every_rate_runs_clean() {
         frames: 0,
         frame_times: Vec::new(),
         clock_slips: Vec::new(),
-        deadline: Instant::now() + Duration::from_secs(3600),
     };
     // The tour twice before anything is measured, so that what is made on
     // first sight is made and the allocator's pools have grown to what the
@@ -346,7 +343,7 @@ fn a_tour_of_every_body_at_every_rate_runs_clean() {
     soak.sim.update(0.0);
     soak.tour();
     soak.tour();
-    soak.deadline = Instant::now() + Duration::from_secs_f64(wall_s);
+    let deadline = Instant::now() + Duration::from_secs_f64(wall_s);
     let start_s = soak.sim.world.resource::<Clock>().time_s;
     let start_offsets = offsets(&mut soak.sim.world);
     let (start_bytes, start_objects) = soak.checkpoint();
@@ -354,7 +351,7 @@ fn a_tour_of_every_body_at_every_rate_runs_clean() {
     let started = Instant::now();
 
     let mut tours = 0;
-    while !soak.over() {
+    while Instant::now() < deadline {
         soak.tour();
         tours += 1;
         println!(
@@ -370,7 +367,7 @@ fn a_tour_of_every_body_at_every_rate_runs_clean() {
     times.sort();
     let ms = |d: Duration| d.as_secs_f64() * 1e3;
     println!(
-        "soak: {:.0} s, {} frames, {tours} tours (the last cut short), {:.1} simulated years; \
+        "soak: {:.0} s, {} frames, {tours} tours, {:.1} simulated years; \
          frame median {:.1} ms, 99th percentile {:.1} ms, worst {:.1} ms; \
          resident {:.1} MiB at the start, {:.1} MiB at the end; \
          GPU buffers, views, bind groups, buffer and texture bytes {start_objects:?} then {end_objects:?}",
