@@ -16,6 +16,7 @@ pub mod orbit;
 pub mod progress;
 pub mod scene;
 pub mod simulation;
+pub mod surface;
 pub mod system;
 pub mod tables;
 pub mod timings;

@@ -147,6 +147,58 @@ fn invalid_atmosphere_names_the_body_and_field() {
 }
 
 #[test]
+fn the_default_scene_paints_every_world_but_saturn() {
+    let scene = Scene::parse(&default_source(), "solar_system.ron").unwrap();
+    for body in &scene.bodies {
+        let painted = body.surface.is_some();
+        let expected = body.star.is_none() && body.name != "Saturn";
+        assert_eq!(painted, expected, "{}", body.name);
+    }
+}
+
+#[test]
+fn invalid_surface_names_the_body_field_and_place() {
+    let source = default_source().replacen("sea_level: 0.71", "sea_level: 1.2", 1);
+    let error = error_of(&source);
+    assert!(
+        error.message.contains("Earth")
+            && error.message.contains("sea_level")
+            && error.message.contains("1.2"),
+        "{error}"
+    );
+    assert_eq!(error.line, line_of(&source, "sea_level: 1.2"), "{error}");
+    assert_eq!(
+        error.column,
+        source
+            .lines()
+            .nth(error.line - 1)
+            .unwrap()
+            .find("sea_level")
+            .unwrap()
+            + 1,
+        "{error}"
+    );
+    let source = default_source().replacen("polar_caps_deg: 80.0", "polar_caps_deg: -5.0", 1);
+    let error = error_of(&source);
+    assert!(
+        error.message.contains("Mars") && error.message.contains("polar_caps_deg"),
+        "{error}"
+    );
+    let source = default_source().replacen("maria: 0.16", "maria: 0.16, seas: 2", 1);
+    assert!(error_of(&source).message.contains("seas"));
+    let source = default_source().replacen(
+        "star: Some((temperature_k: 4050.0, luminosity_suns: 0.1)),",
+        "star: Some((temperature_k: 4050.0, luminosity_suns: 0.1)), surface: Some(Hazy(seed: 1, colour: (0.1, 0.1, 0.1), contrast: 0.1)),",
+        1,
+    );
+    let error = error_of(&source);
+    assert!(
+        error.message.contains("Ember") && error.message.contains("star"),
+        "{error}"
+    );
+}
+
+#[test]
 fn missing_file_is_reported() {
     let error = Scene::load(&asset("no_such_scene.ron")).unwrap_err();
     assert!(error.message.contains("cannot read"), "{error}");

@@ -4,6 +4,7 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::atmosphere::Atmosphere;
+use crate::surface::SurfaceSpec;
 
 /// A scene file as written.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -38,6 +39,10 @@ pub struct BodySpec {
     pub albedo: [f32; 3],
     #[serde(default)]
     pub atmosphere: Option<AtmosphereSpec>,
+    /// The procedural ground; absent means one colour, `albedo`, which
+    /// stays the ground albedo of the lookup tables either way.
+    #[serde(default)]
+    pub surface: Option<SurfaceSpec>,
 }
 
 fn true_scale() -> f64 {

@@ -131,6 +131,22 @@ impl Scene {
                 );
                 return Err(problem(i, field, message));
             }
+            if let Some(spec) = &body.surface {
+                if body.star.is_some() {
+                    return Err(problem(
+                        i,
+                        "surface",
+                        format!("{name}: a star cannot have a surface"),
+                    ));
+                }
+                if let Err(error) = spec.validate() {
+                    let message = format!(
+                        "{name}: surface `{}` is {}, but must be {}",
+                        error.field, error.value, error.allowed
+                    );
+                    return Err(problem(i, error.field, message));
+                }
+            }
         }
         // Following parents from any body must end at a root; a walk longer
         // than the number of bodies has gone round a cycle.

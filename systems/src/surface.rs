@@ -1,0 +1,519 @@
+//! Procedural ground: albedo and relief of a body as functions of the unit
+//! direction in its own frame, the CPU reference for the ground shader.
+//!
+//! Everything is 3D noise on the sphere point, so nothing depends on a
+//! (latitude, longitude) mapping and there is no seam at the poles or the
+//! date line. The lattice is hashed with wrapping u32 arithmetic and every
+//! value is f32 made of additions, multiplications and comparisons only, so
+//! a WGSL twin (u32 and f32, no u64 or f64) can reproduce it and the result
+//! is the same on every machine.
+//!
+//! The body's `albedo` in the scene stays its mean ground colour, the one
+//! the lookup tables use; a generator's palette is its own, in absolute
+//! linear reflectance, and [`SurfaceGenerator::mean_albedo`] says what it
+//! averages to, so a scene can match the two.
+
+use glam::{UVec3, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// A body's optional `surface` in the scene file: which generator paints
+/// the ground, with its seed and parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum SurfaceSpec {
+    /// Oceans, continents coloured by latitude and moisture, ice caps.
+    Terran {
+        seed: u32,
+        /// Share of the surface under the sea, in [0, 1].
+        sea_level: f32,
+        /// Latitude where the ice caps begin, degrees in [0, 90].
+        ice_caps_deg: f32,
+    },
+    /// Mars: bright dusty regions, dark basaltic ones, polar caps.
+    Desert {
+        seed: u32,
+        /// Share of the surface in the dark regions, in [0, 1].
+        dark_share: f32,
+        /// Latitude where the polar caps begin, degrees in [0, 90].
+        polar_caps_deg: f32,
+    },
+    /// The Moon: dark maria on bright highlands, and craters.
+    Cratered {
+        seed: u32,
+        /// Share of the surface covered by maria, in [0, 1].
+        maria: f32,
+        /// Share of lattice cells holding a crater at each scale, in [0, 1].
+        craters: f32,
+    },
+    /// A low-contrast ground seen through thick haze (Venus, Titan).
+    Hazy {
+        seed: u32,
+        /// Mean linear albedo, RGB in [0, 1].
+        colour: [f32; 3],
+        /// Relative variation about the mean, in [0, 1].
+        contrast: f32,
+    },
+}
+
+/// A surface parameter out of its range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceError {
+    /// The offending field, as the scene names it.
+    pub field: &'static str,
+    /// The value that was given, formatted.
+    pub value: String,
+    /// What the field must satisfy, in words.
+    pub allowed: &'static str,
+}
+
+impl SurfaceSpec {
+    /// Checks every parameter's range.
+    pub fn validate(&self) -> Result<(), SurfaceError> {
+        let share = |field, value: f32| check(field, value, 0.0, 1.0, "in [0, 1]");
+        let latitude = |field, value: f32| check(field, value, 0.0, 90.0, "in [0, 90] degrees");
+        match *self {
+            SurfaceSpec::Terran {
+                sea_level,
+                ice_caps_deg,
+                ..
+            } => {
+                share("sea_level", sea_level)?;
+                latitude("ice_caps_deg", ice_caps_deg)
+            }
+            SurfaceSpec::Desert {
+                dark_share,
+                polar_caps_deg,
+                ..
+            } => {
+                share("dark_share", dark_share)?;
+                latitude("polar_caps_deg", polar_caps_deg)
+            }
+            SurfaceSpec::Cratered { maria, craters, .. } => {
+                share("maria", maria)?;
+                share("craters", craters)
+            }
+            SurfaceSpec::Hazy {
+                colour, contrast, ..
+            } => {
+                for c in colour {
+                    share("colour", c)?;
+                }
+                share("contrast", contrast)
+            }
+        }
+    }
+}
+
+fn check(
+    field: &'static str,
+    value: f32,
+    low: f32,
+    high: f32,
+    allowed: &'static str,
+) -> Result<(), SurfaceError> {
+    if (low..=high).contains(&value) {
+        Ok(())
+    } else {
+        Err(SurfaceError {
+            field,
+            value: format!("{value}"),
+            allowed,
+        })
+    }
+}
+
+/// Palettes, linear reflectance. Ocean and ice after the usual broadband
+/// values (open sea about 0.06, fresh snow and ice 0.6-0.8), land, regolith
+/// and dust after the bodies' measured mean albedos.
+pub mod palette {
+    use glam::Vec3;
+
+    pub const DEEP_SEA: Vec3 = Vec3::new(0.02, 0.04, 0.09);
+    pub const SHALLOW_SEA: Vec3 = Vec3::new(0.04, 0.09, 0.14);
+    pub const FOREST: Vec3 = Vec3::new(0.06, 0.11, 0.04);
+    pub const GRASSLAND: Vec3 = Vec3::new(0.14, 0.17, 0.07);
+    pub const SAND: Vec3 = Vec3::new(0.38, 0.30, 0.19);
+    pub const ICE: Vec3 = Vec3::new(0.75, 0.78, 0.82);
+    pub const MARS_BRIGHT: Vec3 = Vec3::new(0.40, 0.19, 0.08);
+    pub const MARS_DARK: Vec3 = Vec3::new(0.16, 0.09, 0.05);
+    pub const MARS_CAP: Vec3 = Vec3::new(0.70, 0.66, 0.62);
+    pub const HIGHLANDS: Vec3 = Vec3::new(0.16, 0.15, 0.14);
+    pub const MARIA: Vec3 = Vec3::new(0.07, 0.065, 0.06);
+}
+
+/// Relief, metres: sea floor to mountain tops on the Earth, crater depth on
+/// the Moon, the swell of low-contrast ground.
+const TERRAN_RELIEF_M: f32 = 8_000.0;
+const DESERT_RELIEF_M: f32 = 6_000.0;
+const CRATER_DEPTH_M: f32 = 3_000.0;
+const HAZY_RELIEF_M: f32 = 2_000.0;
+
+/// Octaves of the large-scale fields (continents, maria, dark regions) and
+/// of the fine detail over them. 16 octaves from 2 cycles per radius end at
+/// a lattice of 2^16 cells per radius, where f32 still resolves a cell to
+/// 1/128; finer detail needs coordinates relative to the camera.
+pub const MAX_OCTAVES: u32 = 16;
+const BASE_FREQUENCY: f32 = 2.0;
+
+/// How many directions the share thresholds are measured over.
+const CALIBRATION_SAMPLES: u32 = 4096;
+
+/// A checked spec made ready to evaluate: the thresholds that give each
+/// share, measured once (the shader gets them as uniforms).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceGenerator {
+    pub spec: SurfaceSpec,
+    /// Value of the large-scale field below which lies the share asked for
+    /// (sea, dark regions, maria); unused by `Hazy`.
+    pub threshold: f32,
+    /// Sine of the latitude where ice begins; above 1 when there is none.
+    pub ice_sine: f32,
+}
+
+/// Smooth step from 0 at `low` to 1 at `high`.
+fn smoothstep(low: f32, high: f32, x: f32) -> f32 {
+    let t = ((x - low) / (high - low)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+impl SurfaceGenerator {
+    pub fn new(spec: SurfaceSpec) -> SurfaceGenerator {
+        let (share, seed) = match spec {
+            SurfaceSpec::Terran {
+                seed, sea_level, ..
+            } => (sea_level, seed),
+            SurfaceSpec::Desert {
+                seed, dark_share, ..
+            } => (dark_share, seed),
+            SurfaceSpec::Cratered { seed, maria, .. } => (maria, seed),
+            SurfaceSpec::Hazy { seed, .. } => (0.5, seed),
+        };
+        let ice_deg = match spec {
+            SurfaceSpec::Terran { ice_caps_deg, .. } => ice_caps_deg,
+            SurfaceSpec::Desert { polar_caps_deg, .. } => polar_caps_deg,
+            _ => 90.0,
+        };
+        let mut values: Vec<f32> = (0..CALIBRATION_SAMPLES)
+            .map(|i| large_scale(fibonacci_direction(i, CALIBRATION_SAMPLES), seed))
+            .collect();
+        values.sort_by(f32::total_cmp);
+        let threshold = if share <= 0.0 {
+            -2.0
+        } else if share >= 1.0 {
+            2.0
+        } else {
+            values[((share * CALIBRATION_SAMPLES as f32) as usize).min(values.len() - 1)]
+        };
+        // f64 sine rounded to f32: the same bits on any libm.
+        let ice_sine = if ice_deg >= 90.0 {
+            2.0
+        } else {
+            f64::from(ice_deg).to_radians().sin() as f32
+        };
+        SurfaceGenerator {
+            spec,
+            threshold,
+            ice_sine,
+        }
+    }
+
+    /// Linear albedo, RGB in [0, 1], of the ground in `direction` (body
+    /// frame, any length; zero means +y) on a body of `radius_m` metres,
+    /// seen with `footprint_m` metres of ground per pixel: octaves whose
+    /// wavelength is under a few pixels fade out, so it does not shimmer.
+    pub fn albedo_at(&self, direction: Vec3, radius_m: f32, footprint_m: f32) -> Vec3 {
+        let d = unit(direction);
+        let detail = |seed: u32| fbm(d, seed, MAX_OCTAVES, radius_m, footprint_m);
+        let colour = match self.spec {
+            SurfaceSpec::Terran { seed, .. } => {
+                let c = large_scale(d, seed);
+                let sea = smoothstep(self.threshold - 0.1, self.threshold, c);
+                let water = palette::DEEP_SEA.lerp(palette::SHALLOW_SEA, sea);
+                // Deserts in the subtropics where the moisture field is low.
+                let moisture = detail(seed ^ 0x6d6f_6973);
+                let subtropic = 1.0 - smoothstep(0.1, 0.25, (d.y.abs() - 0.42).abs());
+                let dry = smoothstep(-0.1, 0.2, subtropic * 0.6 - moisture - 0.2);
+                let green =
+                    palette::FOREST.lerp(palette::GRASSLAND, smoothstep(-0.2, 0.3, moisture));
+                let land = green.lerp(palette::SAND, dry);
+                let coast = smoothstep(self.threshold, self.threshold + 0.01, c);
+                let ground = water.lerp(land, coast);
+                ground.lerp(palette::ICE, self.ice(d, seed))
+            }
+            SurfaceSpec::Desert { seed, .. } => {
+                let c = large_scale(d, seed);
+                let bright = smoothstep(self.threshold - 0.03, self.threshold + 0.03, c);
+                let ground = palette::MARS_DARK.lerp(palette::MARS_BRIGHT, bright)
+                    * (1.0 + 0.15 * detail(seed ^ 0x6475_7374));
+                ground.lerp(palette::MARS_CAP, self.ice(d, seed))
+            }
+            SurfaceSpec::Cratered { seed, craters, .. } => {
+                let c = large_scale(d, seed);
+                let highland = smoothstep(self.threshold - 0.03, self.threshold + 0.03, c);
+                let (_, brightening) = crater_field(d, seed, craters, radius_m, footprint_m);
+                palette::MARIA.lerp(palette::HIGHLANDS, highland)
+                    * (1.0 + 0.1 * detail(seed ^ 0x7265_676f) + brightening)
+            }
+            SurfaceSpec::Hazy {
+                seed,
+                colour,
+                contrast,
+            } => Vec3::from(colour) * (1.0 + contrast * detail(seed)),
+        };
+        colour.clamp(Vec3::ZERO, Vec3::ONE)
+    }
+
+    /// Height of the ground above the body's radius in `direction`, metres
+    /// (negative under the sea and in craters), with octaves under the
+    /// `footprint_m` faded as in [`albedo_at`](Self::albedo_at). For bump
+    /// normals: the mesh itself stays on the sphere.
+    pub fn height_at(&self, direction: Vec3, radius_m: f32, footprint_m: f32) -> f32 {
+        let d = unit(direction);
+        let detail = |seed: u32| fbm(d, seed, MAX_OCTAVES, radius_m, footprint_m);
+        match self.spec {
+            SurfaceSpec::Terran { seed, .. } => {
+                let c = large_scale(d, seed);
+                // Detail only roughens the land, so the coast stays where
+                // the share puts it.
+                let land = (c - self.threshold).max(0.0);
+                let roughness = smoothstep(0.0, 0.05, land) * 0.05 * detail(seed ^ 0x6d6f_756e);
+                (c - self.threshold + roughness.max(-land)) * TERRAN_RELIEF_M
+            }
+            SurfaceSpec::Desert { seed, .. } => {
+                (large_scale(d, seed) + 0.2 * detail(seed ^ 0x6475_7374)) * DESERT_RELIEF_M
+            }
+            SurfaceSpec::Cratered { seed, craters, .. } => {
+                let (depth, _) = crater_field(d, seed, craters, radius_m, footprint_m);
+                depth * CRATER_DEPTH_M + 0.1 * detail(seed ^ 0x7265_676f) * CRATER_DEPTH_M
+            }
+            SurfaceSpec::Hazy { seed, .. } => detail(seed ^ 0x6861_7a65) * HAZY_RELIEF_M,
+        }
+    }
+
+    /// Mean albedo over the sphere at continental scale, from a fixed set
+    /// of evenly spread directions.
+    pub fn mean_albedo(&self, radius_m: f32) -> Vec3 {
+        let footprint_m = radius_m / 64.0;
+        (0..CALIBRATION_SAMPLES)
+            .map(|i| {
+                self.albedo_at(
+                    fibonacci_direction(i, CALIBRATION_SAMPLES),
+                    radius_m,
+                    footprint_m,
+                )
+            })
+            .sum::<Vec3>()
+            / CALIBRATION_SAMPLES as f32
+    }
+
+    /// How much ice covers `d`, 0 to 1: above the cap's latitude, with an
+    /// edge ragged by at most `ICE_EDGE_JITTER` in sine of latitude.
+    fn ice(&self, d: Vec3, seed: u32) -> f32 {
+        let jitter = ICE_EDGE_JITTER * fbm(d, seed ^ 0x6963_6531, 6, 1.0, 0.0);
+        smoothstep(
+            self.ice_sine - 0.005,
+            self.ice_sine + 0.005,
+            d.y.abs() + jitter,
+        )
+    }
+}
+
+/// Largest shift of the ice edge, in sine of latitude.
+pub const ICE_EDGE_JITTER: f32 = 0.03;
+
+/// The normalised direction; zero (or anything not finite) reads as +y, so
+/// that bad input gives a defined colour and never NaN.
+fn unit(direction: Vec3) -> Vec3 {
+    let d = direction.normalize_or_zero();
+    if d == Vec3::ZERO || !d.is_finite() {
+        Vec3::Y
+    } else {
+        d
+    }
+}
+
+/// Continents, dark regions, maria: six octaves from two cycles per radius,
+/// unfaded, so that the shares hold at every distance.
+fn large_scale(d: Vec3, seed: u32) -> f32 {
+    fbm(d, seed, 6, 1.0, 0.0)
+}
+
+/// The `i`th of `n` directions spread evenly over the sphere (golden-angle
+/// spiral).
+pub fn fibonacci_direction(i: u32, n: u32) -> Vec3 {
+    let y = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
+    let r = (1.0 - y * y).sqrt();
+    let phi = i as f64 * std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    Vec3::new((r * phi.cos()) as f32, y as f32, (r * phi.sin()) as f32)
+}
+
+/// How much an octave of `wavelength_m` metres on the ground counts when a
+/// pixel covers `footprint_m`: 1 down to four pixels per wavelength, 0 at
+/// two, linear in between so that it changes continuously with distance.
+/// A zero (or negative, or NaN) footprint keeps every octave, an infinite
+/// one none.
+pub fn octave_weight(wavelength_m: f32, footprint_m: f32) -> f32 {
+    let footprint_m = footprint_m.max(0.0);
+    let weight = (wavelength_m - 2.0 * footprint_m) / (2.0 * footprint_m);
+    if weight >= 0.0 { weight.min(1.0) } else { 0.0 }
+}
+
+/// Fractal sum of `octaves` octaves of gradient noise on the unit
+/// direction `d`, doubling in frequency and halving in amplitude from
+/// `BASE_FREQUENCY` cycles per radius, each weighted by
+/// [`octave_weight`] on a body of `radius_m`; in [-1, 1].
+pub fn fbm(d: Vec3, seed: u32, octaves: u32, radius_m: f32, footprint_m: f32) -> f32 {
+    let mut sum = 0.0;
+    let mut total = 0.0;
+    let mut frequency = BASE_FREQUENCY;
+    let mut amplitude = 1.0;
+    for octave in 0..octaves {
+        let weight = octave_weight(radius_m / frequency, footprint_m);
+        if weight > 0.0 {
+            sum += weight * amplitude * gradient_noise(d * frequency, octave_offset(seed, octave));
+        }
+        total += amplitude;
+        frequency *= 2.0;
+        amplitude *= 0.5;
+    }
+    sum / total
+}
+
+/// Lattice offset of one octave of one seed, so octaves and seeds are
+/// independent without moving the f32 coordinates.
+fn octave_offset(seed: u32, octave: u32) -> UVec3 {
+    pcg3d(UVec3::new(seed, octave, 0x5eed_0c7a))
+}
+
+/// Jarzynski and Olano's pcg3d hash ("Hash Functions for GPU Rendering",
+/// JCGT 2020), wrapping u32 only.
+pub fn pcg3d(v: UVec3) -> UVec3 {
+    let mut v = UVec3::new(
+        v.x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223),
+        v.y.wrapping_mul(1_664_525).wrapping_add(1_013_904_223),
+        v.z.wrapping_mul(1_664_525).wrapping_add(1_013_904_223),
+    );
+    let mix = |v: &mut UVec3| {
+        v.x = v.x.wrapping_add(v.y.wrapping_mul(v.z));
+        v.y = v.y.wrapping_add(v.z.wrapping_mul(v.x));
+        v.z = v.z.wrapping_add(v.x.wrapping_mul(v.y));
+    };
+    mix(&mut v);
+    v ^= v >> 16;
+    mix(&mut v);
+    v
+}
+
+/// Lattice cell of `p` as wrapping u32 coordinates.
+fn cell_of(p: Vec3) -> (UVec3, Vec3) {
+    let floor = p.floor();
+    let cell = UVec3::new(
+        floor.x as i32 as u32,
+        floor.y as i32 as u32,
+        floor.z as i32 as u32,
+    );
+    (cell, p - floor)
+}
+
+/// Perlin's improved gradient noise at `p`, lattice hashed with `offset`;
+/// in [-1, 1].
+pub fn gradient_noise(p: Vec3, offset: UVec3) -> f32 {
+    let (cell, f) = cell_of(p);
+    let fade = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
+    let corner = |dx: u32, dy: u32, dz: u32| {
+        let h = pcg3d(
+            cell.wrapping_add(UVec3::new(dx, dy, dz))
+                .wrapping_add(offset),
+        )
+        .x;
+        gradient(h).dot(f - Vec3::new(dx as f32, dy as f32, dz as f32))
+    };
+    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+    let x00 = lerp(corner(0, 0, 0), corner(1, 0, 0), fade.x);
+    let x10 = lerp(corner(0, 1, 0), corner(1, 1, 0), fade.x);
+    let x01 = lerp(corner(0, 0, 1), corner(1, 0, 1), fade.x);
+    let x11 = lerp(corner(0, 1, 1), corner(1, 1, 1), fade.x);
+    let y0 = lerp(x00, x10, fade.y);
+    let y1 = lerp(x01, x11, fade.y);
+    lerp(y0, y1, fade.z).clamp(-1.0, 1.0)
+}
+
+/// One of Perlin's twelve cube-edge gradients (four repeated), from the
+/// hash's top bits.
+fn gradient(hash: u32) -> Vec3 {
+    const GRADIENTS: [Vec3; 16] = [
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, 0.0, 1.0),
+        Vec3::new(-1.0, 0.0, 1.0),
+        Vec3::new(1.0, 0.0, -1.0),
+        Vec3::new(-1.0, 0.0, -1.0),
+        Vec3::new(0.0, 1.0, 1.0),
+        Vec3::new(0.0, -1.0, 1.0),
+        Vec3::new(0.0, 1.0, -1.0),
+        Vec3::new(0.0, -1.0, -1.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(0.0, -1.0, 1.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+        Vec3::new(0.0, -1.0, -1.0),
+    ];
+    GRADIENTS[(hash >> 28) as usize]
+}
+
+/// Crater scales: lattice cells per radius, coarsest first.
+const CRATER_FREQUENCIES: [f32; 5] = [8.0, 32.0, 128.0, 512.0, 2048.0];
+
+/// Craters at every scale around `d`: (height in units of a crater's
+/// depth, albedo brightening of fresh rims and ejecta). In each lattice
+/// cell a share `craters` of cells hold one crater, its centre jittered in
+/// the cell and its radius a quarter to 0.45 of the cell; the sphere cuts
+/// these balls into craters of many sizes.
+fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f32) -> (f32, f32) {
+    let mut height = 0.0;
+    let mut brightening = 0.0;
+    for (level, &frequency) in CRATER_FREQUENCIES.iter().enumerate() {
+        let weight = octave_weight(radius_m / frequency, footprint_m);
+        if weight == 0.0 {
+            continue;
+        }
+        let p = d * frequency;
+        let (cell, _) = cell_of(p);
+        let offset = octave_offset(seed ^ 0x6372_6174, level as u32);
+        let scale = 1.0 / (level as f32 + 1.0);
+        for dz in 0..3u32 {
+            for dy in 0..3u32 {
+                for dx in 0..3u32 {
+                    let neighbour = cell
+                        .wrapping_add(UVec3::new(dx, dy, dz))
+                        .wrapping_sub(UVec3::ONE);
+                    let h = pcg3d(neighbour.wrapping_add(offset));
+                    if unit_float(h.x) >= craters {
+                        continue;
+                    }
+                    let jitter = Vec3::new(unit_float(h.y), unit_float(h.z), unit_float(h.x ^ h.y));
+                    let corner = Vec3::new(
+                        neighbour.x as i32 as f32,
+                        neighbour.y as i32 as f32,
+                        neighbour.z as i32 as f32,
+                    );
+                    let centre = corner + 0.25 + 0.5 * jitter;
+                    let radius = 0.25 + 0.2 * unit_float(h.z ^ h.x);
+                    let r = (p - centre).length() / radius;
+                    let bowl = (r * r - 1.0).min(0.0);
+                    let rim = (1.0 - ((r - 1.0) * 2.0) * ((r - 1.0) * 2.0)).max(0.0);
+                    let rim = rim * rim;
+                    height += weight * scale * (bowl + 0.3 * rim);
+                    brightening += weight * scale * 0.25 * rim;
+                }
+            }
+        }
+    }
+    (height, brightening)
+}
+
+/// A u32 hash as a float in [0, 1).
+fn unit_float(h: u32) -> f32 {
+    (h >> 8) as f32 / (1u32 << 24) as f32
+}

@@ -1,0 +1,347 @@
+//! The procedural ground's CPU reference: deterministic, seamless at the
+//! poles and the date line, the shares the scene asks for, octaves that fade
+//! under a pixel, and finite colours in [0, 1] for any input.
+
+use glam::Vec3;
+use orrery_systems::surface::{
+    ICE_EDGE_JITTER, MAX_OCTAVES, SurfaceGenerator, SurfaceSpec, fbm, fibonacci_direction, palette,
+};
+use proptest::prelude::*;
+
+const EARTH_RADIUS_M: f32 = 6.36e6;
+
+fn terran(sea_level: f32) -> SurfaceGenerator {
+    SurfaceGenerator::new(SurfaceSpec::Terran {
+        seed: 7,
+        sea_level,
+        ice_caps_deg: 70.0,
+    })
+}
+
+fn all_generators() -> Vec<SurfaceGenerator> {
+    [
+        SurfaceSpec::Terran {
+            seed: 1,
+            sea_level: 0.7,
+            ice_caps_deg: 70.0,
+        },
+        SurfaceSpec::Desert {
+            seed: 2,
+            dark_share: 0.4,
+            polar_caps_deg: 80.0,
+        },
+        SurfaceSpec::Cratered {
+            seed: 3,
+            maria: 0.16,
+            craters: 0.3,
+        },
+        SurfaceSpec::Hazy {
+            seed: 4,
+            colour: [0.12, 0.1, 0.08],
+            contrast: 0.3,
+        },
+    ]
+    .into_iter()
+    .map(SurfaceGenerator::new)
+    .collect()
+}
+
+/// Directions uniform on the sphere from a small LCG, independent of the
+/// spiral the generator calibrates on.
+fn random_directions(n: usize, mut state: u64) -> Vec<Vec3> {
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let y = 2.0 * next() - 1.0;
+            let phi = std::f64::consts::TAU * next();
+            let r = (1.0 - y * y).sqrt();
+            Vec3::new((r * phi.cos()) as f32, y as f32, (r * phi.sin()) as f32)
+        })
+        .collect()
+}
+
+#[test]
+fn the_same_inputs_give_the_same_bits() {
+    for generator in all_generators() {
+        let again = SurfaceGenerator::new(generator.spec);
+        assert_eq!(generator, again, "calibration is not deterministic");
+        for d in random_directions(200, 1) {
+            for footprint in [0.0, 30.0, 1e4] {
+                let a = generator.albedo_at(d, EARTH_RADIUS_M, footprint);
+                let b = again.albedo_at(d, EARTH_RADIUS_M, footprint);
+                assert_eq!(
+                    a.to_array().map(f32::to_bits),
+                    b.to_array().map(f32::to_bits)
+                );
+                let h = generator.height_at(d, EARTH_RADIUS_M, footprint);
+                let g = again.height_at(d, EARTH_RADIUS_M, footprint);
+                assert_eq!(h.to_bits(), g.to_bits());
+            }
+        }
+    }
+}
+
+#[test]
+fn seeds_give_different_worlds() {
+    let a = terran(0.7);
+    let b = SurfaceGenerator::new(SurfaceSpec::Terran {
+        seed: 8,
+        sea_level: 0.7,
+        ice_caps_deg: 70.0,
+    });
+    let directions = random_directions(2000, 2);
+    let differ = directions
+        .iter()
+        .filter(|&&d| {
+            (a.height_at(d, EARTH_RADIUS_M, 0.0) < 0.0)
+                != (b.height_at(d, EARTH_RADIUS_M, 0.0) < 0.0)
+        })
+        .count();
+    // Independent seas of 70 % disagree on 2 * 0.7 * 0.3 = 42 % of the ground.
+    assert!(differ > 2000 / 4, "only {differ} of 2000 differ");
+}
+
+/// Largest change between neighbouring samples of `f` along the great
+/// circle through `a` and `b` (orthonormal), from angle `from` to `to` in
+/// steps of `step` radians.
+fn largest_step(f: &dyn Fn(Vec3) -> Vec3, a: Vec3, b: Vec3, from: f32, to: f32, step: f32) -> f32 {
+    let mut largest: f32 = 0.0;
+    let at = |t: f32| a * t.cos() + b * t.sin();
+    let mut previous = f(at(from));
+    let mut t = from + step;
+    while t <= to {
+        let value = f(at(t));
+        largest = largest.max((value - previous).abs().max_element());
+        previous = value;
+        t += step;
+    }
+    largest
+}
+
+#[test]
+fn no_seam_at_the_poles_or_the_date_line() {
+    const STEP: f32 = 1e-4;
+    const WINDOW: f32 = 0.01;
+    // The body's frame has its spin axis along +y; longitude +-180 degrees
+    // is the -x half of the x-z plane.
+    let paths = [
+        ("north pole", Vec3::Z, Vec3::Y, std::f32::consts::FRAC_PI_2),
+        ("south pole", Vec3::X, -Vec3::Y, std::f32::consts::FRAC_PI_2),
+        (
+            "date line on the equator",
+            Vec3::Z,
+            -Vec3::X,
+            std::f32::consts::FRAC_PI_2,
+        ),
+        (
+            "date line at 40 degrees",
+            Vec3::new(0.0, 0.64, 0.77).normalize(),
+            -Vec3::X,
+            std::f32::consts::FRAC_PI_2,
+        ),
+    ];
+    for generator in all_generators() {
+        for footprint in [0.0, 500.0] {
+            let albedo = |d: Vec3| generator.albedo_at(d, EARTH_RADIUS_M, footprint);
+            let height = |d: Vec3| Vec3::splat(generator.height_at(d, EARTH_RADIUS_M, footprint));
+            for (name, a, b, seam) in paths {
+                let b = (b - a * a.dot(b)).normalize();
+                for (what, f) in [
+                    ("albedo", &albedo as &dyn Fn(Vec3) -> Vec3),
+                    ("height", &height),
+                ] {
+                    let across = largest_step(f, a, b, seam - WINDOW, seam + WINDOW, STEP);
+                    let elsewhere =
+                        largest_step(f, a, b, seam - 40.0 * WINDOW, seam - 2.0 * WINDOW, STEP).max(
+                            largest_step(f, a, b, seam + 2.0 * WINDOW, seam + 40.0 * WINDOW, STEP),
+                        );
+                    assert!(
+                        across <= 3.0 * elsewhere + 1e-6,
+                        "{:?} {what} jumps {across} across the {name}, at most {elsewhere} elsewhere",
+                        generator.spec
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn steps_are_bounded_by_the_finest_octave() {
+    // A gradient-noise octave of f cycles per radius changes by at most
+    // about 2.5 f per radian; over the fBm's normalisation that bounds a
+    // 1e-4 rad step of the whole sum.
+    const STEP: f32 = 1e-4;
+    let bound: f32 = (0..MAX_OCTAVES)
+        .map(|o| 2.5 * 2f32.powi(o as i32 + 1) * 0.5f32.powi(o as i32) * STEP)
+        .sum::<f32>()
+        / (2.0 - 0.5f32.powi(MAX_OCTAVES as i32 - 1));
+    let f = |d: Vec3| Vec3::splat(fbm(d, 9, MAX_OCTAVES, 1.0, 0.0));
+    let largest = largest_step(&f, Vec3::Z, Vec3::Y, 0.0, std::f32::consts::PI, STEP);
+    assert!(largest <= bound, "step {largest} above the bound {bound}");
+    assert!(largest > 0.0);
+}
+
+#[test]
+fn the_sea_covers_the_share_asked_for() {
+    let directions = random_directions(20_000, 3);
+    for sea_level in [0.3, 0.7] {
+        let generator = terran(sea_level);
+        let under = directions
+            .iter()
+            .filter(|&&d| generator.height_at(d, EARTH_RADIUS_M, 0.0) < 0.0)
+            .count() as f32
+            / directions.len() as f32;
+        assert!(
+            (under - sea_level).abs() < 0.02,
+            "{under} under the sea for sea_level {sea_level}"
+        );
+    }
+}
+
+#[test]
+fn ice_lies_above_the_ice_caps_latitude_and_not_far_below() {
+    let generator = terran(0.7);
+    let ice_sine = 70f32.to_radians().sin();
+    let mut above = 0;
+    for d in random_directions(20_000, 4) {
+        let albedo = generator.albedo_at(d, EARTH_RADIUS_M, 1e4);
+        if d.y.abs() > ice_sine + ICE_EDGE_JITTER + 0.01 {
+            assert!(
+                (albedo - palette::ICE).abs().max_element() < 1e-6,
+                "no ice at {d}: {albedo}"
+            );
+            above += 1;
+        } else if d.y.abs() < ice_sine - ICE_EDGE_JITTER - 0.01 {
+            assert!(albedo.x < 0.5, "ice at {d}: {albedo}");
+        }
+    }
+    assert!(above > 100, "only {above} samples above the caps");
+}
+
+#[test]
+fn maria_cover_the_share_asked_for_and_are_dark() {
+    let generator = SurfaceGenerator::new(SurfaceSpec::Cratered {
+        seed: 5,
+        maria: 0.16,
+        craters: 0.3,
+    });
+    let middle = (palette::MARIA.x + palette::HIGHLANDS.x) / 2.0;
+    let radius_m = 1.7374e6;
+    let directions = random_directions(20_000, 5);
+    // Seen from far enough that craters and fine detail have faded.
+    let albedos: Vec<Vec3> = directions
+        .iter()
+        .map(|&d| generator.albedo_at(d, radius_m, radius_m / 2.0))
+        .collect();
+    let dark: Vec<&Vec3> = albedos.iter().filter(|a| a.x < middle).collect();
+    let share = dark.len() as f32 / albedos.len() as f32;
+    assert!((share - 0.16).abs() < 0.02, "maria cover {share}");
+    let mean = |set: &[&Vec3]| set.iter().map(|a| a.x).sum::<f32>() / set.len() as f32;
+    let bright: Vec<&Vec3> = albedos.iter().filter(|a| a.x >= middle).collect();
+    assert!(mean(&dark) < 0.7 * mean(&bright));
+}
+
+#[test]
+fn craters_dent_the_ground() {
+    let generator = SurfaceGenerator::new(SurfaceSpec::Cratered {
+        seed: 5,
+        maria: 0.16,
+        craters: 0.3,
+    });
+    let none = SurfaceGenerator::new(SurfaceSpec::Cratered {
+        seed: 5,
+        maria: 0.16,
+        craters: 0.0,
+    });
+    let radius_m = 1.7374e6;
+    let depths: Vec<f32> = random_directions(5_000, 6)
+        .iter()
+        .map(|&d| generator.height_at(d, radius_m, 0.0) - none.height_at(d, radius_m, 0.0))
+        .collect();
+    let lowered = depths.iter().filter(|&&h| h < -100.0).count();
+    assert!(lowered > 250, "only {lowered} of 5000 in craters");
+}
+
+#[test]
+fn a_large_footprint_keeps_only_the_coarse_octaves() {
+    let radius_m = EARTH_RADIUS_M;
+    for d in random_directions(500, 7) {
+        // Octaves 0..=3 have wavelengths of radius / 2 to radius / 16, at
+        // least four pixels of radius / 64; octave 4 (radius / 32) is two
+        // pixels, where the fading reaches zero.
+        let far = fbm(d, 3, MAX_OCTAVES, radius_m, radius_m / 64.0);
+        let coarse = fbm(d, 3, 4, radius_m, 0.0) * (2.0 - 0.5f32.powi(3))
+            / (2.0 - 0.5f32.powi(MAX_OCTAVES as i32 - 1));
+        assert!((far - coarse).abs() < 1e-6, "{far} vs {coarse}");
+        let all = fbm(d, 3, MAX_OCTAVES, radius_m, 0.0);
+        let near = fbm(d, 3, MAX_OCTAVES, radius_m, 1e-3);
+        assert_eq!(all, near, "a millimetre footprint drops nothing");
+    }
+}
+
+#[test]
+fn fading_is_continuous_in_the_footprint() {
+    let generator = terran(0.7);
+    let d = Vec3::new(0.3, 0.2, 0.9).normalize();
+    let mut footprint = 1.0f32;
+    let mut previous = generator.albedo_at(d, EARTH_RADIUS_M, footprint);
+    let mut previous_height = generator.height_at(d, EARTH_RADIUS_M, footprint);
+    while footprint < 1e6 {
+        footprint *= 1.001;
+        let albedo = generator.albedo_at(d, EARTH_RADIUS_M, footprint);
+        let height = generator.height_at(d, EARTH_RADIUS_M, footprint);
+        assert!(
+            (albedo - previous).abs().max_element() < 0.01,
+            "albedo jumps at {footprint} m"
+        );
+        assert!(
+            (height - previous_height).abs() < 20.0,
+            "height jumps at {footprint} m"
+        );
+        previous = albedo;
+        previous_height = height;
+    }
+}
+
+#[test]
+fn shares_are_measured_on_an_even_spiral() {
+    let directions: Vec<Vec3> = (0..1000).map(|i| fibonacci_direction(i, 1000)).collect();
+    let north = directions.iter().filter(|d| d.y > 0.0).count();
+    assert_eq!(north, 500);
+    assert!(directions.iter().all(|d| (d.length() - 1.0).abs() < 1e-5));
+}
+
+fn any_direction() -> impl Strategy<Value = Vec3> {
+    prop_oneof![
+        (-1e3f32..1e3, -1e3f32..1e3, -1e3f32..1e3).prop_map(|(x, y, z)| Vec3::new(x, y, z)),
+        Just(Vec3::ZERO),
+        Just(Vec3::splat(f32::NAN)),
+        Just(Vec3::new(f32::INFINITY, 0.0, 0.0)),
+        Just(Vec3::splat(1e-30)),
+        Just(Vec3::splat(1e30)),
+    ]
+}
+
+proptest! {
+    #[test]
+    fn outputs_are_finite_and_albedo_lies_in_0_1(
+        d in any_direction(),
+        footprint in prop_oneof![Just(0.0f32), 0.0f32..1e7, Just(f32::INFINITY)],
+        which in 0usize..4,
+    ) {
+        let generator = all_generators()[which];
+        let albedo = generator.albedo_at(d, EARTH_RADIUS_M, footprint);
+        prop_assert!(albedo.is_finite() && albedo.cmpge(Vec3::ZERO).all() && albedo.cmple(Vec3::ONE).all(), "{albedo}");
+        prop_assert!(generator.height_at(d, EARTH_RADIUS_M, footprint).is_finite());
+        let scaled = generator.albedo_at(d * 3.0, EARTH_RADIUS_M, footprint);
+        if d.length() > 1e-3 && d.length() < 1e3 {
+            prop_assert!((scaled - albedo).abs().max_element() < 1e-5, "length changes the colour");
+        }
+    }
+}
