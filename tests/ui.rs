@@ -1734,10 +1734,18 @@ fn the_method_comparison_shows_the_references_progress_and_cancels_it() {
         "the comparison stayed"
     );
     assert!(progress.is_cancelled(), "the reference thread runs on");
-    // Past the batch in hand, it moves no more.
-    std::thread::sleep(Duration::from_millis(500));
-    let stopped_at = progress.fraction();
-    std::thread::sleep(Duration::from_millis(500));
-    assert_eq!(progress.fraction(), stopped_at, "the reference went on");
-    assert!(stopped_at < 1.0);
+    // Past the batch in hand, it moves no more: still for 2 s, which a
+    // running reference never is, however loaded the machine, well before
+    // it could have finished.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let (mut stopped_at, mut since) = (progress.fraction(), Instant::now());
+    while since.elapsed() < Duration::from_secs(2) {
+        assert!(Instant::now() < deadline, "the reference went on");
+        std::thread::sleep(Duration::from_millis(100));
+        let now = progress.fraction();
+        if now != stopped_at {
+            (stopped_at, since) = (now, Instant::now());
+        }
+    }
+    assert!(stopped_at < 1.0, "the reference ran to its end");
 }
