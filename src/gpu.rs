@@ -10,6 +10,18 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
 }
 
+/// GPU objects alive on a device, and the memory of its buffers and
+/// textures, bytes. (wgpu's Vulkan backend does not count the textures it
+/// makes, only those it frees, so textures are counted by their bytes.)
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GpuObjects {
+    pub buffers: isize,
+    pub texture_views: isize,
+    pub bind_groups: isize,
+    pub buffer_bytes: isize,
+    pub texture_bytes: isize,
+}
+
 /// Why no device could be had.
 #[derive(Debug)]
 pub enum GpuError {
@@ -105,6 +117,19 @@ impl Gpu {
             device,
             queue,
         })
+    }
+
+    /// The GPU objects alive on the device, for finding leaks; zero where
+    /// the backend does not count them (GL counts no memory).
+    pub fn objects(&self) -> GpuObjects {
+        let hal = self.device.get_internal_counters().hal;
+        GpuObjects {
+            buffers: hal.buffers.read(),
+            texture_views: hal.texture_views.read(),
+            bind_groups: hal.bind_groups.read(),
+            buffer_bytes: hal.buffer_memory.read(),
+            texture_bytes: hal.texture_memory.read(),
+        }
     }
 
     /// The adapter's name and backend, for messages and reports.

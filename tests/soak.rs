@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use bevy_ecs::prelude::*;
 use glam::DVec3;
 use orrery::compare::split::{self, SplitViews};
-use orrery::gpu::{self, Gpu};
+use orrery::gpu::{self, Gpu, GpuObjects};
 use orrery::offscreen::{self, FORMAT, Headless};
 use orrery_systems::body::{Radius, WorldPosition};
 use orrery_systems::camera::{BodyView, CameraRig, fly_to};
@@ -58,20 +58,6 @@ fn resident_bytes() -> u64 {
         .and_then(|v| v.parse().ok())
         .expect("VmRSS in kB");
     kib * 1024
-}
-
-/// The GPU objects alive on `gpu`'s device: buffers, texture views and
-/// bind groups, and the bytes of buffers and textures. (wgpu's Vulkan
-/// backend does not count textures it makes, only those it frees.)
-fn gpu_objects(gpu: &Gpu) -> [isize; 5] {
-    let hal = gpu.device.get_internal_counters().hal;
-    [
-        hal.buffers.read(),
-        hal.texture_views.read(),
-        hal.bind_groups.read(),
-        hal.buffer_memory.read(),
-        hal.texture_memory.read(),
-    ]
 }
 
 /// The 1-2-5 ladder from 1x to the fastest rate and back down, one rung
@@ -298,7 +284,7 @@ impl Soak {
 
     /// The same few frames of the first body from orbit, by day, after
     /// which memory and GPU objects are compared.
-    fn checkpoint(&mut self) -> (u64, [isize; 5]) {
+    fn checkpoint(&mut self) -> (u64, GpuObjects) {
         let first = self.sim.system().bodies[0];
         let stars = self.sim.system().stars.clone();
         self.sim
@@ -310,7 +296,7 @@ impl Soak {
         for _ in 0..5 {
             self.frame();
         }
-        (resident_bytes(), gpu_objects(self.headless.gpu()))
+        (resident_bytes(), self.headless.gpu().objects())
     }
 }
 
@@ -370,7 +356,7 @@ fn a_tour_of_every_body_at_every_rate_runs_clean() {
         "soak: {:.0} s, {} frames, {tours} tours, {:.1} simulated years; \
          frame median {:.1} ms, 99th percentile {:.1} ms, worst {:.1} ms; \
          resident {:.1} MiB at the start, {:.1} MiB at the end; \
-         GPU buffers, views, bind groups, buffer and texture bytes {start_objects:?} then {end_objects:?}",
+         GPU {start_objects:?} then {end_objects:?}",
         ran.as_secs_f64(),
         times.len(),
         (end_s - start_s) / (365.25 * 86_400.0),

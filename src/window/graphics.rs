@@ -18,7 +18,7 @@ use crate::compare::CompareState;
 use crate::compare::method::MethodViews;
 use crate::compare::split::{self, SplitViews};
 use crate::exposure::{self, ExposureControl, ExposureMode};
-use crate::gpu::Gpu;
+use crate::gpu::{Gpu, GpuObjects};
 use crate::offscreen::{self, Image, Readback};
 use crate::render::{Pipelines, PixelRect, View, texture_2d};
 
@@ -223,18 +223,6 @@ impl Graphics {
             &self.alarm,
             AppError::DeviceLost(format!("destroyed by {}", super::hooks::VARIABLE)),
         );
-    }
-
-    /// The GPU objects alive on the device, for finding leaks.
-    pub(super) fn gpu_objects(&self) -> GpuObjects {
-        let hal = self.gpu.device.get_internal_counters().hal;
-        GpuObjects {
-            buffers: hal.buffers.read(),
-            texture_views: hal.texture_views.read(),
-            bind_groups: hal.bind_groups.read(),
-            buffer_bytes: hal.buffer_memory.read(),
-            texture_bytes: hal.texture_memory.read(),
-        }
     }
 
     /// Applies the configuration, unless the window is minimised: a
@@ -502,18 +490,6 @@ impl Graphics {
     pub(super) fn take_alarm(&self) -> Option<AppError> {
         self.alarm.lock().ok()?.take()
     }
-}
-
-/// GPU objects alive on a device, and the memory of its buffers and
-/// textures, bytes. (wgpu's Vulkan backend does not count the textures it
-/// makes, only those it frees, so textures are counted by their bytes.)
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub(super) struct GpuObjects {
-    pub buffers: isize,
-    pub texture_views: isize,
-    pub bind_groups: isize,
-    pub buffer_bytes: isize,
-    pub texture_bytes: isize,
 }
 
 /// `--gpu-report`: a line a frame of the frame count, the surface's size

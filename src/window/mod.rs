@@ -427,7 +427,7 @@ impl<U: FnMut(&egui::Context, &mut World)> App<U> {
                 }
                 let recorded = match (&mut self.gpu_report, &self.graphics) {
                     (Some(report), Some(graphics)) => {
-                        report.record(self.frames_drawn, graphics.size(), graphics.gpu_objects())
+                        report.record(self.frames_drawn, graphics.size(), graphics.gpu.objects())
                     }
                     _ => Ok(()),
                 };
