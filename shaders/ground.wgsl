@@ -1,6 +1,35 @@
 // Ground spheres (src/render/ground.rs): a depth pass that also paints the
 // disc black, then one additive pass per light.
 
+// `SurfaceUniform` in systems/src/frame.rs: the generator, and the camera's
+// place over the ground for the detail finer than the bake.
+struct Surface {
+    generator: Generator,
+    // The camera's nadir, unit, body frame; its distance from the centre
+    // (m) in w.
+    nadir: vec4<f32>,
+    // Per octave of the hills, the lattice cell of the nadir and where in
+    // it the nadir lies.
+    anchor_cell: array<vec4<u32>, 24>,
+    anchor_fraction: array<vec4<f32>, 24>,
+}
+
+@group(3) @binding(0) var<uniform> surface: Surface;
+// The bake: albedo (rgb), and the height's surface gradient (xyz, body
+// frame) with the height (w, m).
+@group(3) @binding(1) var surface_albedo: texture_cube<f32>;
+@group(3) @binding(2) var surface_relief: texture_cube<f32>;
+@group(3) @binding(3) var surface_sampler: sampler;
+
+// Octaves of detail evaluated per pixel past the bake: the finest that
+// the pixel resolves and this many coarser, which fade as the next finer
+// ones come in.
+const DETAIL_WINDOW: u32 = 2u;
+// The open sea's roughness, GGX alpha, after Cox and Munk's slopes for a
+// breeze of a few metres a second, and water's reflectance head on.
+const SEA_ROUGHNESS: f32 = 0.2;
+const WATER_F0: f32 = 0.02;
+
 struct GroundIn {
     // Body frame, metres.
     @location(0) position: vec3<f32>,
@@ -30,6 +59,8 @@ struct GroundOut {
     @location(6) vertex_distance: f32,
     @location(7) multiple: vec3<f32>,
     @location(8) skylight: vec3<f32>,
+    // Body-frame position, metres: the direction the ground is painted by.
+    @location(9) local: vec3<f32>,
 }
 
 struct DepthOut {
@@ -62,6 +93,7 @@ fn vs_lit(in: GroundIn) -> GroundOut {
     out.multiple = in.multiple;
     out.skylight = in.skylight;
     out.vertex_distance = length(world);
+    out.local = in.position;
     return out;
 }
 
@@ -89,18 +121,110 @@ fn shorten(in: GroundOut) -> Shortened {
     return Shortened(in.rayleigh * fraction, in.mie * fraction, in.multiple * fraction, t_r);
 }
 
+// The ground under a pixel: albedo, the normal bent by the relief, and
+// how much of it is open water.
+struct Ground {
+    albedo: vec3<f32>,
+    normal: vec3<f32>,
+    water: f32,
+}
+
+fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
+    let g = surface.generator;
+    let distance = length(in.world);
+    let view = in.world / max(distance, 1e-30);
+    // The ground a pixel covers, stretched where it is seen edge on.
+    let footprint = distance * globals.pixel.x / max(abs(dot(sphere_normal, view)), 0.1);
+    let radius = g.colour.w;
+    let texel = 2.0 * radius / f32(max(g.kind.z, 1u));
+    let lod = clamp(log2(max(footprint / texel, 1e-30)), 0.0, f32(g.kind.w) - 1.0);
+    let d = normalize(in.local);
+    let albedo = textureSampleLevel(surface_albedo, surface_sampler, d, lod);
+    let relief = textureSampleLevel(surface_relief, surface_sampler, d, lod);
+    // The octaves finer than the bake, in lattice coordinates relative to
+    // the camera's nadir, which f32 resolves at a millimetre.
+    let r = (transpose(body.world_from_body) * vec4<f32>(in.world, 0.0)).xyz;
+    let nadir = surface.nadir.xyz;
+    let camera_distance = surface.nadir.w;
+    let l = length(nadir * camera_distance + r);
+    let delta = (r - nadir * ((2.0 * camera_distance * dot(nadir, r) + dot(r, r)) / (camera_distance + l))) / l;
+    let baked_footprint = texel * exp2(lod);
+    let finest = i32(ceil(log2(max(radius / (2.0 * footprint * BASE_FREQUENCY), 1e-30)))) - 1;
+    var detail = 0.0;
+    let first = max(finest - i32(DETAIL_WINDOW), 0);
+    let last = min(finest, i32(RELIEF_OCTAVES) - 1);
+    if (g.kind.x != 0u) {
+        for (var k = first; k <= last; k++) {
+            let frequency = BASE_FREQUENCY * exp2(f32(k));
+            let wavelength = radius / frequency;
+            let weight = octave_weight(wavelength, footprint)
+                * (1.0 - octave_weight(wavelength, baked_footprint))
+                * (1.0 - octave_weight(wavelength / exp2(f32(DETAIL_WINDOW)), footprint));
+            if (weight > 0.0) {
+                let q = surface.anchor_fraction[k].xyz + delta * frequency;
+                let floor_q = floor(q);
+                let cell = surface.anchor_cell[k].xyz + bitcast<vec3<u32>>(vec3<i32>(floor_q));
+                detail += weight * hill_m(wavelength, g.params.w)
+                    * lattice_noise(cell, q - floor_q, octave_offset(hills_seed(g), u32(k)));
+            }
+        }
+    }
+    // The sea stays flat, as in the reference's hills.
+    let land = select(1.0, smoothstep(0.0, 160.0, relief.w), g.kind.x == 1u);
+    detail *= land;
+    // Mikkelsen's surface gradient of the detail, from its screen-space
+    // differences; the bake's comes from the texture.
+    let sx = dpdx(in.world);
+    let sy = dpdy(in.world);
+    let r1 = cross(sy, sphere_normal);
+    let r2 = cross(sphere_normal, sx);
+    let det = dot(sx, r1);
+    let detail_slope = (dpdx(detail) * r1 + dpdy(detail) * r2) / select(1.0, det, abs(det) > 1e-30);
+    let baked_slope = (body.world_from_body * vec4<f32>(relief.xyz, 0.0)).xyz;
+    if (g.kind.x == 0u) {
+        return Ground(body.albedo.rgb, sphere_normal, 0.0);
+    }
+    let water = select(0.0, 1.0 - smoothstep(-30.0, 0.0, relief.w), g.kind.x == 1u);
+    let bent = normalize(sphere_normal - baked_slope - detail_slope);
+    return Ground(albedo.rgb, normalize(mix(bent, sphere_normal, water)), water);
+}
+
+// The sun's glint on open water: GGX with height-correlated Smith
+// visibility and Schlick's Fresnel; BRDF times the cosine, 1/sr.
+fn glint(n: vec3<f32>, to_camera: vec3<f32>, to_light: vec3<f32>) -> f32 {
+    let n_l = dot(n, to_light);
+    let n_v = dot(n, to_camera);
+    if (n_l <= 0.0 || n_v <= 0.0) {
+        return 0.0;
+    }
+    let h = normalize(to_camera + to_light);
+    let n_h = max(dot(n, h), 0.0);
+    let a2 = SEA_ROUGHNESS * SEA_ROUGHNESS;
+    let lobe = n_h * n_h * (a2 - 1.0) + 1.0;
+    let distribution = a2 / (PI * lobe * lobe);
+    let visibility = 0.5 / (n_l * sqrt(n_v * n_v * (1.0 - a2) + a2) + n_v * sqrt(n_l * n_l * (1.0 - a2) + a2));
+    let fresnel = WATER_F0 + (1.0 - WATER_F0) * pow(1.0 - max(dot(to_camera, h), 0.0), 5.0);
+    return distribution * visibility * fresnel * n_l;
+}
+
 @fragment
 fn fs_lit(in: GroundOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
+    let ground = ground_at(in, n);
     let irradiance = light.irradiance.rgb;
-    let cosine = max(dot(n, light.to_light.xyz), 0.0);
+    let to_light = light.to_light.xyz;
+    // The relief tilts the ground toward the light, but no hill lights up
+    // past the terminator of the sphere the air's tables assume.
+    let cosine = max(dot(ground.normal, to_light), 0.0) * smoothstep(-0.02, 0.02, dot(n, to_light));
     // Lambertian surface: radiance albedo / pi times the irradiance that
     // gets through the air, from the light and from the sky, dimmed again
-    // on the way to the camera.
+    // on the way to the camera; open water adds the sun's glint.
     let air = shorten(in);
     // The eclipse per pixel: an umbra may be narrower than a triangle.
-    let received = in.sunlight * (cosine * star_seen(in.world)) + in.skylight;
-    let reflected = body.albedo.rgb / PI * irradiance * received * air.transmittance;
+    let sun = in.sunlight * star_seen(in.world);
+    let received = sun * cosine + in.skylight;
+    let specular = ground.water * glint(n, -normalize(in.world), to_light);
+    let reflected = (ground.albedo / PI * received + sun * specular) * irradiance * air.transmittance;
     let scattered = in_scattered(air.rayleigh, air.mie, air.multiple, in.world);
     return vec4<f32>(reflected + scattered, 0.0);
 }

@@ -17,7 +17,7 @@ use orrery_systems::camera::{Camera, CameraRig, Viewport, look_rotation};
 use orrery_systems::clock::Clock;
 use orrery_systems::frame::{
     BodyDraw, BodyLight, BodyUniform, CameraData, FrameData, LightUniform, MAX_OCCLUDERS,
-    ShellMesh, StarDraw,
+    ShellMesh, StarDraw, SurfaceUniform,
 };
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
@@ -159,6 +159,9 @@ fn scene(placement: &Placement, revision: u64) -> FrameData {
                     1.0,
                 ],
             ),
+            // The flat albedo above: the procedural ground has tests of
+            // its own.
+            surface: SurfaceUniform::new(None, atmosphere.planet_radius, DVec3::ZERO, 16),
             ground: Arc::new(ground.clone()),
             sky: Some(Arc::new(sky.clone())),
             lights: vec![BodyLight {

@@ -12,6 +12,7 @@ use orrery_systems::atmosphere::Scattering;
 use orrery_systems::frame::{BodyDraw, BodyLight, BodyUniform, LightUniform, ShellMesh};
 use wgpu::util::DeviceExt;
 
+use super::surface::{Baker, SurfaceGpu};
 use super::{ColourKind, FrameError, FrameProblem, Layouts, Uniform};
 
 /// Vertex buffer 0 of the ground and the sky: body-frame position, metres.
@@ -93,6 +94,7 @@ pub(crate) struct LightGpu {
 
 pub(crate) struct BodyGpu {
     pub uniform: Uniform<BodyUniform>,
+    pub surface: SurfaceGpu,
     pub ground: Mesh,
     pub sky: Option<Mesh>,
     pub lights: Vec<LightGpu>,
@@ -116,6 +118,7 @@ impl BodyCache {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         layouts: &Layouts,
+        baker: &Baker,
         draws: &[BodyDraw],
     ) -> Result<(), FrameError> {
         self.frame += 1;
@@ -132,6 +135,7 @@ impl BodyCache {
                 std::collections::hash_map::Entry::Occupied(entry) => entry.into_mut(),
                 std::collections::hash_map::Entry::Vacant(entry) => entry.insert(BodyGpu {
                     uniform: Uniform::new(device, &layouts.body, "body", draw.uniform),
+                    surface: SurfaceGpu::new(device, queue, layouts, baker, &draw.surface),
                     ground: Mesh::new(device, draw.body, &draw.ground)?,
                     sky: match &draw.sky {
                         Some(sky) => Some(Mesh::new(device, draw.body, sky)?),
@@ -143,6 +147,8 @@ impl BodyCache {
             };
             gpu.frame = self.frame;
             gpu.uniform.set(queue, draw.uniform);
+            gpu.surface
+                .update(device, queue, layouts, baker, &draw.surface);
             gpu.lights.truncate(draw.lights.len());
             for (index, light) in draw.lights.iter().enumerate() {
                 match gpu.lights.get_mut(index) {

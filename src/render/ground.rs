@@ -54,7 +54,12 @@ impl Ground {
                 &PipelineSpec {
                     label: "ground lit",
                     module: &module,
-                    layouts: &[&layouts.globals, &layouts.body, &layouts.light],
+                    layouts: &[
+                        &layouts.globals,
+                        &layouts.body,
+                        &layouts.light,
+                        &layouts.surface,
+                    ],
                     vertex: "vs_lit",
                     fragment: "fs_lit",
                     buffers: &[
@@ -83,6 +88,7 @@ impl Ground {
     pub fn draw_lit(&self, pass: &mut wgpu::RenderPass<'_>, body: &BodyGpu) {
         pass.set_pipeline(&self.lit);
         pass.set_bind_group(1, &body.uniform.bind_group, &[]);
+        pass.set_bind_group(3, &body.surface.bind_group, &[]);
         pass.set_vertex_buffer(0, body.ground.positions.slice(..));
         pass.set_index_buffer(body.ground.indices.slice(..), wgpu::IndexFormat::Uint32);
         for light in &body.lights {

@@ -4,10 +4,14 @@
 
 use std::mem::{offset_of, size_of};
 
-use orrery_systems::frame::{BodyUniform, LightUniform, StarDraw};
+use orrery_systems::frame::{BodyUniform, LightUniform, StarDraw, SurfaceUniform};
+use orrery_systems::surface::{
+    BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_HILL_M, MAX_OCTAVES, RELIEF_OCTAVES,
+};
 
 use super::Globals;
 use super::shader::{self, Shader};
+use super::surface::BakeTarget;
 use super::tonemap::TonemapUniform;
 
 /// A struct's size and its fields' names and offsets, bytes.
@@ -106,6 +110,52 @@ fn uniforms_match_their_wgsl_twins() {
             "StarIn",
         ),
         (
+            "SurfaceUniform",
+            // WGSL's `Surface` opens with its first three fields as one
+            // `Generator`, which the bake reads alone.
+            Layout {
+                size: size_of::<SurfaceUniform>(),
+                fields: vec![
+                    ("generator".to_owned(), offset_of!(SurfaceUniform, kind)),
+                    ("nadir".to_owned(), offset_of!(SurfaceUniform, nadir)),
+                    (
+                        "anchor_cell".to_owned(),
+                        offset_of!(SurfaceUniform, anchor_cell),
+                    ),
+                    (
+                        "anchor_fraction".to_owned(),
+                        offset_of!(SurfaceUniform, anchor_fraction),
+                    ),
+                ],
+            },
+            shader::GROUND,
+            "Surface",
+        ),
+        (
+            "SurfaceUniform's generator",
+            Layout {
+                size: offset_of!(SurfaceUniform, nadir),
+                fields: vec![
+                    ("kind".to_owned(), offset_of!(SurfaceUniform, kind)),
+                    ("params".to_owned(), offset_of!(SurfaceUniform, params)),
+                    ("colour".to_owned(), offset_of!(SurfaceUniform, colour)),
+                ],
+            },
+            shader::SURFACE_BAKE,
+            "Generator",
+        ),
+        (
+            "BakeTarget",
+            rust_layout!(BakeTarget {
+                face,
+                texels,
+                footprint_m,
+                unused
+            }),
+            shader::SURFACE_BAKE,
+            "BakeTarget",
+        ),
+        (
             "TonemapUniform",
             rust_layout!(TonemapUniform {
                 exposure,
@@ -171,6 +221,23 @@ fn constants_match_their_wgsl_twins() {
             shader::TONEMAP,
             "MAX_INPUT",
             f64::from(super::tonemap::MAX_INPUT),
+        ),
+        (
+            shader::SURFACE_BAKE,
+            "BASE_FREQUENCY",
+            f64::from(BASE_FREQUENCY),
+        ),
+        (shader::SURFACE_BAKE, "MAX_OCTAVES", f64::from(MAX_OCTAVES)),
+        (
+            shader::SURFACE_BAKE,
+            "RELIEF_OCTAVES",
+            RELIEF_OCTAVES as f64,
+        ),
+        (shader::SURFACE_BAKE, "MAX_HILL_M", f64::from(MAX_HILL_M)),
+        (
+            shader::SURFACE_BAKE,
+            "ICE_EDGE_JITTER",
+            f64::from(ICE_EDGE_JITTER),
         ),
     ];
     for (shader, name, rust) in twins {

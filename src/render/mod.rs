@@ -28,6 +28,7 @@ pub mod shader;
 mod sky;
 mod star;
 mod starfield;
+pub mod surface;
 pub mod tonemap;
 
 use std::fmt;
@@ -302,6 +303,8 @@ pub(crate) struct Layouts {
     pub body: wgpu::BindGroupLayout,
     /// Group 2, `LightUniform`.
     pub light: wgpu::BindGroupLayout,
+    /// Group 3 of the ground, `SurfaceUniform` and its bake.
+    pub surface: wgpu::BindGroupLayout,
 }
 
 impl Layouts {
@@ -325,6 +328,7 @@ impl Layouts {
             globals: uniform("globals"),
             body: uniform("body"),
             light: uniform("light"),
+            surface: surface::layout(device),
         }
     }
 }
@@ -475,6 +479,7 @@ pub struct Pipelines {
     stars: star::Stars,
     starfield: starfield::Starfield,
     tonemap: tonemap::Tonemap,
+    baker: surface::Baker,
     /// `None` where the device has no compute shaders.
     meter: Option<exposure::Meter>,
 }
@@ -498,6 +503,7 @@ impl Pipelines {
                 stars: star::Stars::new(device, &layouts),
                 starfield: starfield::Starfield::new(device, &layouts),
                 tonemap: tonemap::Tonemap::new(device, output_formats),
+                baker: surface::Baker::new(device),
                 meter: exposure::Meter::new(device),
                 layouts,
             }
@@ -737,7 +743,13 @@ impl View {
         self.tonemap
             .set(queue, frame.camera.exposure, [rect.x, rect.y]);
         self.bodies
-            .prepare(device, queue, &pipelines.layouts, &frame.bodies)
+            .prepare(
+                device,
+                queue,
+                &pipelines.layouts,
+                &pipelines.baker,
+                &frame.bodies,
+            )
             .map_err(RenderError::Frame)?;
         self.stars.prepare(device, queue, &frame.stars);
         Ok(())

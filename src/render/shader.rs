@@ -25,7 +25,14 @@ macro_rules! shader {
     };
 }
 
-pub const GROUND: Shader = shader!("ground.wgsl", "common.wgsl", "globals.wgsl", "body.wgsl");
+pub const GROUND: Shader = shader!(
+    "ground.wgsl",
+    "common.wgsl",
+    "globals.wgsl",
+    "body.wgsl",
+    "surface.wgsl"
+);
+pub const SURFACE_BAKE: Shader = shader!("surface_bake.wgsl", "surface.wgsl");
 pub const SKY: Shader = shader!("sky.wgsl", "common.wgsl", "globals.wgsl", "body.wgsl");
 pub const STAR: Shader = shader!("star.wgsl", "common.wgsl", "globals.wgsl");
 pub const STARFIELD: Shader = shader!("starfield.wgsl", "common.wgsl", "globals.wgsl");
@@ -34,10 +41,18 @@ pub const EXPOSURE: Shader = shader!("exposure.wgsl");
 
 /// Every module the renderer builds; `tests/shaders.rs` validates each and
 /// checks that every file in `shaders/` is used by one.
-pub const ALL: [Shader; 6] = [GROUND, SKY, STAR, STARFIELD, TONEMAP, EXPOSURE];
+pub const ALL: [Shader; 7] = [
+    GROUND,
+    SURFACE_BAKE,
+    SKY,
+    STAR,
+    STARFIELD,
+    TONEMAP,
+    EXPOSURE,
+];
 
 /// The files prepended to primitives rather than built on their own.
-pub const SHARED: [&str; 3] = ["common.wgsl", "globals.wgsl", "body.wgsl"];
+pub const SHARED: [&str; 4] = ["common.wgsl", "globals.wgsl", "body.wgsl", "surface.wgsl"];
 
 pub(crate) fn module(device: &wgpu::Device, shader: Shader) -> wgpu::ShaderModule {
     device.create_shader_module(wgpu::ShaderModuleDescriptor {

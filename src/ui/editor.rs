@@ -1,4 +1,5 @@
-//! The atmosphere editor for the focused body: a slider for every parameter
+//! The atmosphere editor for the focused body (below its Surface section,
+//! `surface_editor`): a slider for every parameter
 //! within its valid range, Reset to the scene's values, the lookup tables
 //! as images (the optical depths' four channels, the higher orders'
 //! radiance and irradiance), and Save into the scene file.
@@ -18,7 +19,7 @@ use orrery_systems::tables::{TableBuilds, TableError};
 
 use super::dock::{self, Side};
 use super::sliders::atmosphere_sliders;
-use super::{AppInfo, UiState, focus, name_of, progress};
+use super::{AppInfo, UiState, focus, name_of, progress, surface_editor};
 use crate::ui::table_image::{channel_strip, multiple_scattering_strip};
 
 /// Width of the table images, points.
@@ -65,6 +66,8 @@ pub(super) fn window(ctx: &egui::Context, world: &mut World, state: &mut UiState
                 ui.label("Click a body to edit its atmosphere.");
                 return;
             };
+            let name = name_of(world, body);
+            surface_editor::section(ui, world, &mut state.surface_editor, body, &name);
             let Some(current) = world.get::<Atmosphere>(body).copied() else {
                 ui.label(format!("{} has no atmosphere.", name_of(world, body)));
                 return;

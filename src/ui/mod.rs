@@ -15,6 +15,7 @@ pub mod overlay;
 pub(crate) mod progress;
 pub mod sliders;
 mod stats;
+mod surface_editor;
 pub mod table_image;
 mod time;
 
@@ -25,6 +26,7 @@ use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 
 pub use editor::EditorState;
+pub use surface_editor::SurfaceEditorState;
 pub use time::EclipseSearch;
 
 use crate::compare::{self, CompareState};
@@ -74,6 +76,7 @@ pub struct UiState {
     /// What the Time panel's last eclipse search found, and one under way.
     pub eclipse_status: EclipseSearch,
     pub editor: EditorState,
+    pub surface_editor: SurfaceEditorState,
     /// The saved views, kept in the settings.
     pub bookmarks: Vec<Bookmark>,
     /// The name being typed for the next bookmark.
@@ -103,6 +106,7 @@ impl Default for UiState {
             landing_note: None,
             eclipse_status: EclipseSearch::default(),
             editor: EditorState::default(),
+            surface_editor: SurfaceEditorState::default(),
             bookmarks: Vec::new(),
             bookmark_name: String::new(),
             panel_places: Vec::new(),

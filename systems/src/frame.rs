@@ -21,6 +21,7 @@ use crate::colours::{MIN_VISIBLE_PX, VertexColours, eclipse_candidates, occluder
 use crate::eclipse::{Occluder, visible_fraction};
 use crate::light::{CustomLight, LightSelection, incident_lights};
 use crate::mesh::{Shell, Shells};
+use crate::surface::{BASE_FREQUENCY, RELIEF_OCTAVES, SurfaceGenerator};
 use crate::system::SolarSystem;
 use crate::timings::Timings;
 
@@ -55,6 +56,14 @@ impl FrameData {
             let at = |what: String| Some(format!("body {index} ({:?}): {what}", body.body));
             if !all_finite(bytemuck::cast_slice(bytemuck::bytes_of(&body.uniform))) {
                 return at(format!("its uniform {:?}", body.uniform));
+            }
+            let surface = &body.surface;
+            if !all_finite(&surface.params)
+                || !all_finite(&surface.colour)
+                || !all_finite(&surface.nadir)
+                || !all_finite(bytemuck::cast_slice(&surface.anchor_fraction))
+            {
+                return at(format!("its surface {:?}", body.surface));
             }
             for (name, mesh) in [("ground", Some(&body.ground)), ("sky", body.sky.as_ref())] {
                 if let Some(mesh) = mesh
@@ -129,6 +138,8 @@ pub struct BodyDraw {
     /// Stable identity, for caching GPU buffers between frames.
     pub body: Entity,
     pub uniform: BodyUniform,
+    /// How the ground is painted, and where the camera is over it.
+    pub surface: SurfaceUniform,
     /// The ground sphere, vertex positions in the body frame, metres.
     pub ground: Arc<ShellMesh>,
     /// The sky shell at the top radius; `None` for airless bodies.
@@ -181,6 +192,127 @@ pub struct BodyUniform {
     /// Planet radius (m), top radius (m, equal to the planet radius when
     /// airless), Mie asymmetry g, and 1.0 if there is an atmosphere else 0.0.
     pub shape: [f32; 4],
+}
+
+/// Cube faces of a surface's bake, texels a side: about the body's radius
+/// on screen, so that a texel is about a pixel at the disc's centre, a power
+/// of two between these.
+pub const MIN_BAKE_TEXELS: u32 = 16;
+pub const MAX_BAKE_TEXELS: u32 = 256;
+/// The coarsest mip level of a bake, texels a side.
+const COARSEST_BAKE_TEXELS: u32 = 8;
+
+/// A body's procedural ground as `Surface` in shaders/surface.wgsl reads
+/// it: the generator for the bake, and the camera's place over the ground
+/// for the detail finer than the bake, which the ground shader adds per
+/// pixel. Kind 0 paints the flat `BodyUniform::albedo`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct SurfaceUniform {
+    /// The generator (0 none, then `SurfaceGenerator::kind`), its seed, the
+    /// bake's cube faces in texels a side, and the bake's mip levels.
+    pub kind: [u32; 4],
+    /// `SurfaceGenerator::threshold` and `ice_sine`, the share of cells
+    /// with craters (Cratered) or the contrast (Hazy), and the hills' slope.
+    pub params: [f32; 4],
+    /// Hazy's mean albedo, linear RGB; the body's radius, metres, in w.
+    pub colour: [f32; 4],
+    /// The camera's nadir, a unit vector in the body frame, and its
+    /// distance from the body's centre, metres, in w.
+    pub nadir: [f32; 4],
+    /// For each octave of the hills, the lattice cell that holds the nadir
+    /// (wrapping u32 as the CPU reference's `cell_of`; w unused) and where
+    /// in the cell it lies, in [0, 1]^3: worked out in f64 here, so that the
+    /// shader's f32 needs only the small offset from the nadir.
+    pub anchor_cell: [[u32; 4]; RELIEF_OCTAVES],
+    pub anchor_fraction: [[f32; 4]; RELIEF_OCTAVES],
+}
+
+impl SurfaceUniform {
+    /// The ground of a body of `radius_m` painted by `generator` (or its
+    /// flat albedo), baked `bake_texels` a side, with the camera at
+    /// `camera_in_body` (body frame, metres).
+    pub fn new(
+        generator: Option<&SurfaceGenerator>,
+        radius_m: f32,
+        camera_in_body: DVec3,
+        bake_texels: u32,
+    ) -> Self {
+        let Some(generator) = generator else {
+            return Self::zeroed();
+        };
+        let levels = (bake_texels / COARSEST_BAKE_TEXELS).max(1).ilog2() + 1;
+        let third = match generator.spec {
+            crate::surface::SurfaceSpec::Cratered { craters, .. } => craters,
+            crate::surface::SurfaceSpec::Hazy { contrast, .. } => contrast,
+            _ => 0.0,
+        };
+        let colour = match generator.spec {
+            crate::surface::SurfaceSpec::Hazy { colour, .. } => Vec3::from(colour),
+            _ => Vec3::ZERO,
+        };
+        let distance = camera_in_body.length();
+        let nadir = if distance > 0.0 && distance.is_finite() {
+            camera_in_body / distance
+        } else {
+            DVec3::Y
+        };
+        let mut anchor_cell = [[0; 4]; RELIEF_OCTAVES];
+        let mut anchor_fraction = [[0.0; 4]; RELIEF_OCTAVES];
+        for octave in 0..RELIEF_OCTAVES {
+            let q = nadir * f64::from(BASE_FREQUENCY) * 2f64.powi(octave as i32);
+            let floor = q.floor();
+            anchor_cell[octave] = [
+                floor.x as i32 as u32,
+                floor.y as i32 as u32,
+                floor.z as i32 as u32,
+                0,
+            ];
+            // Rounding to f32 can reach 1, which the noise takes as the
+            // next cell's 0: the same value.
+            anchor_fraction[octave] = (q - floor).as_vec3().extend(0.0).to_array();
+        }
+        Self {
+            kind: [generator.kind(), generator.seed(), bake_texels, levels],
+            params: [
+                generator.threshold,
+                generator.ice_sine,
+                third,
+                generator.slope(),
+            ],
+            colour: colour.extend(radius_m).to_array(),
+            nadir: nadir.as_vec3().extend(distance as f32).to_array(),
+            anchor_cell,
+            anchor_fraction,
+        }
+    }
+
+    /// Whether two uniforms bake the same textures: the same generator and
+    /// size, wherever the camera is.
+    pub fn bakes_like(&self, other: &SurfaceUniform) -> bool {
+        self.kind == other.kind && self.params == other.params && self.colour == other.colour
+    }
+}
+
+/// The bake's face size for a body that spans `radius_px` pixels on
+/// screen.
+pub fn bake_texels(radius_px: f64) -> u32 {
+    let texels = if radius_px.is_finite() && radius_px > 0.0 {
+        (radius_px.min(f64::from(MAX_BAKE_TEXELS)) as u32).next_power_of_two()
+    } else {
+        MIN_BAKE_TEXELS
+    };
+    texels.clamp(MIN_BAKE_TEXELS, MAX_BAKE_TEXELS)
+}
+
+/// The angular radius of a sphere of `radius_m` at `distance_m` from the
+/// camera, in pixels; infinite from inside it.
+fn radius_px(camera: &Camera, viewport: &Viewport, distance_m: f64, radius_m: f64) -> f64 {
+    if distance_m <= radius_m {
+        return f64::INFINITY;
+    }
+    let pixel_rad = camera.fov_y_rad / f64::from(viewport.height_px.max(1));
+    (radius_m / distance_m).asin() / pixel_rad
 }
 
 impl BodyUniform {
@@ -262,6 +394,7 @@ type DrawnBody<'a> = (
     &'a Surface,
     &'a Shells,
     Option<&'a Atmosphere>,
+    Option<&'a SurfaceGenerator>,
 );
 
 /// Writes [`FrameData`] from the world: every visible body relative to the
@@ -298,7 +431,7 @@ pub fn extract_frame(
     let no_sunlight: Arc<Vec<Vec3>> = Arc::default();
     let occluders = occluders(&system, &spheres);
     for &body in &system.bodies {
-        let Ok((position, orientation, radius, surface, body_shells, atmosphere)) =
+        let Ok((position, orientation, radius, surface, body_shells, atmosphere, generator)) =
             bodies.get(body)
         else {
             continue;
@@ -378,6 +511,17 @@ pub fn extract_frame(
                 camera_in_body,
                 surface.albedo,
                 shape,
+            ),
+            surface: SurfaceUniform::new(
+                generator,
+                radius.0 as f32,
+                camera_in_body,
+                bake_texels(radius_px(
+                    &camera,
+                    &viewport,
+                    camera_in_body.length(),
+                    radius.0,
+                )),
             ),
             ground: ground.mesh.clone(),
             sky: sky.map(|(shell, _)| shell.mesh.clone()),

@@ -13,6 +13,7 @@
 //! linear reflectance, and [`SurfaceGenerator::mean_albedo`] says what it
 //! averages to, so a scene can match the two.
 
+use bevy_ecs::component::Component;
 use glam::{UVec3, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -141,26 +142,49 @@ pub mod palette {
     pub const MARIA: Vec3 = Vec3::new(0.07, 0.065, 0.06);
 }
 
-/// Relief, metres: sea floor to mountain tops on the Earth, crater depth on
-/// the Moon, the swell of low-contrast ground.
+/// Relief, metres: sea floor to mountain tops on the Earth, the swell of
+/// Mars's highlands and of low-contrast ground.
 const TERRAN_RELIEF_M: f32 = 8_000.0;
 const DESERT_RELIEF_M: f32 = 6_000.0;
-const CRATER_DEPTH_M: f32 = 3_000.0;
 const HAZY_RELIEF_M: f32 = 2_000.0;
+/// A crater's depth as a share of its lattice cell (fresh simple craters
+/// are about a fifth as deep as they are wide), and the most it may be:
+/// large basins are shallower.
+const CRATER_DEPTH_PER_CELL: f32 = 0.1;
+const MAX_CRATER_DEPTH_M: f32 = 4_000.0;
+
+/// The hills on every scale, as the height of an octave over its
+/// wavelength: about the slope the octave adds, so that each octave shades
+/// alike and relief shows from orbit and at a metre. No octave stands
+/// higher than `MAX_HILL_M`, so the long wavelengths swell gently instead
+/// of piling up continents of their own.
+pub const MAX_HILL_M: f32 = 300.0;
+const TERRAN_SLOPE: f32 = 0.12;
+const DESERT_SLOPE: f32 = 0.08;
+const CRATERED_SLOPE: f32 = 0.05;
+const HAZY_SLOPE: f32 = 0.05;
+
+/// Octaves of the hills, from `BASE_FREQUENCY` cycles per radius: 24 end
+/// at a wavelength of 2^-25 radii, 0.2 m on the Earth. Past about 2^16
+/// cycles per radius an f32 direction no longer resolves the lattice, so the
+/// ground shader anchors these octaves at the camera
+/// ([`SurfaceUniform::anchor_cell`]).
+pub const RELIEF_OCTAVES: usize = 24;
 
 /// Octaves of the large-scale fields (continents, maria, dark regions) and
 /// of the fine detail over them. 16 octaves from 2 cycles per radius end at
 /// a lattice of 2^16 cells per radius, where f32 still resolves a cell to
 /// 1/128; finer detail needs coordinates relative to the camera.
 pub const MAX_OCTAVES: u32 = 16;
-const BASE_FREQUENCY: f32 = 2.0;
+pub const BASE_FREQUENCY: f32 = 2.0;
 
 /// How many directions the share thresholds are measured over.
 const CALIBRATION_SAMPLES: u32 = 4096;
 
 /// A checked spec made ready to evaluate: the thresholds that give each
-/// share, measured once (the shader gets them as uniforms).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// share, measured once (the shader gets them as uniforms). A body's
+/// component when its scene gives it a `surface`.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct SurfaceGenerator {
     pub spec: SurfaceSpec,
     /// Value of the large-scale field below which lies the share asked for
@@ -277,17 +301,77 @@ impl SurfaceGenerator {
                 // the share puts it.
                 let land = (c - self.threshold).max(0.0);
                 let roughness = smoothstep(0.0, 0.05, land) * 0.05 * detail(seed ^ 0x6d6f_756e);
-                (c - self.threshold + roughness.max(-land)) * TERRAN_RELIEF_M
+                let base = (c - self.threshold + roughness.max(-land)) * TERRAN_RELIEF_M;
+                // The sea stays flat, for the glint.
+                base + smoothstep(0.0, 0.02, land) * self.hills(d, radius_m, footprint_m)
             }
             SurfaceSpec::Desert { seed, .. } => {
                 (large_scale(d, seed) + 0.2 * detail(seed ^ 0x6475_7374)) * DESERT_RELIEF_M
+                    + self.hills(d, radius_m, footprint_m)
             }
             SurfaceSpec::Cratered { seed, craters, .. } => {
                 let (depth, _) = crater_field(d, seed, craters, radius_m, footprint_m);
-                depth * CRATER_DEPTH_M + 0.1 * detail(seed ^ 0x7265_676f) * CRATER_DEPTH_M
+                depth + self.hills(d, radius_m, footprint_m)
             }
-            SurfaceSpec::Hazy { seed, .. } => detail(seed ^ 0x6861_7a65) * HAZY_RELIEF_M,
+            SurfaceSpec::Hazy { seed, .. } => {
+                detail(seed ^ 0x6861_7a65) * HAZY_RELIEF_M + self.hills(d, radius_m, footprint_m)
+            }
         }
+    }
+
+    /// The hills' slope: the height of an octave over its wavelength.
+    pub fn slope(&self) -> f32 {
+        match self.spec {
+            SurfaceSpec::Terran { .. } => TERRAN_SLOPE,
+            SurfaceSpec::Desert { .. } => DESERT_SLOPE,
+            SurfaceSpec::Cratered { .. } => CRATERED_SLOPE,
+            SurfaceSpec::Hazy { .. } => HAZY_SLOPE,
+        }
+    }
+
+    /// The lattice offset of the hills' octaves.
+    pub fn hills_seed(&self) -> u32 {
+        self.seed() ^ 0x6869_6c6c
+    }
+
+    /// Which generator, as the ground shader numbers them (0 is a flat
+    /// albedo).
+    pub fn kind(&self) -> u32 {
+        match self.spec {
+            SurfaceSpec::Terran { .. } => 1,
+            SurfaceSpec::Desert { .. } => 2,
+            SurfaceSpec::Cratered { .. } => 3,
+            SurfaceSpec::Hazy { .. } => 4,
+        }
+    }
+
+    pub fn seed(&self) -> u32 {
+        match self.spec {
+            SurfaceSpec::Terran { seed, .. }
+            | SurfaceSpec::Desert { seed, .. }
+            | SurfaceSpec::Cratered { seed, .. }
+            | SurfaceSpec::Hazy { seed, .. } => seed,
+        }
+    }
+
+    /// The hills at `d`, metres: every octave of [`RELIEF_OCTAVES`] over
+    /// the footprint, each [`hill_m`] high.
+    fn hills(&self, d: Vec3, radius_m: f32, footprint_m: f32) -> f32 {
+        let seed = self.hills_seed();
+        let mut height = 0.0;
+        let mut frequency = BASE_FREQUENCY;
+        for octave in 0..RELIEF_OCTAVES as u32 {
+            let wavelength_m = radius_m / frequency;
+            let weight = octave_weight(wavelength_m, footprint_m);
+            if weight == 0.0 {
+                break;
+            }
+            height += weight
+                * hill_m(wavelength_m, self.slope())
+                * gradient_noise(d * frequency, octave_offset(seed, octave));
+            frequency *= 2.0;
+        }
+        height
     }
 
     /// Mean albedo over the sphere at continental scale, from a fixed set
@@ -316,6 +400,12 @@ impl SurfaceGenerator {
             d.y.abs() + jitter,
         )
     }
+}
+
+/// The amplitude of an octave of the hills of `wavelength_m`, metres: a
+/// quarter of its wavelength times `slope`, at most [`MAX_HILL_M`].
+pub fn hill_m(wavelength_m: f32, slope: f32) -> f32 {
+    (0.25 * wavelength_m * slope).min(MAX_HILL_M)
 }
 
 /// Largest shift of the ice edge, in sine of latitude.
@@ -419,6 +509,13 @@ fn cell_of(p: Vec3) -> (UVec3, Vec3) {
 /// in [-1, 1].
 pub fn gradient_noise(p: Vec3, offset: UVec3) -> f32 {
     let (cell, f) = cell_of(p);
+    lattice_noise(cell, f, offset)
+}
+
+/// Gradient noise in lattice cell `cell` (wrapping u32 coordinates) at
+/// fraction `f` in [0, 1)^3 of it: how the ground shader evaluates octaves
+/// whose cell it knows relative to the camera's.
+pub fn lattice_noise(cell: UVec3, f: Vec3, offset: UVec3) -> f32 {
     let fade = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
     let corner = |dx: u32, dy: u32, dz: u32| {
         let h = pcg3d(
@@ -465,11 +562,13 @@ fn gradient(hash: u32) -> Vec3 {
 /// Crater scales: lattice cells per radius, coarsest first.
 const CRATER_FREQUENCIES: [f32; 5] = [8.0, 32.0, 128.0, 512.0, 2048.0];
 
-/// Craters at every scale around `d`: (height in units of a crater's
-/// depth, albedo brightening of fresh rims and ejecta). In each lattice
-/// cell a share `craters` of cells hold one crater, its centre jittered in
-/// the cell and its radius a quarter to 0.45 of the cell; the sphere cuts
-/// these balls into craters of many sizes.
+/// Craters at every scale around `d`: (height in metres, albedo
+/// brightening of fresh rims and ejecta). In each lattice cell a share
+/// `craters` of cells hold one crater, its centre jittered in the middle
+/// half of the cell and its radius a quarter to 0.45 of the cell; the
+/// sphere cuts these balls into craters of many sizes. A crater reaches
+/// 0.675 of a cell from its centre (its rim ends at 1.5 radii), so only the
+/// 2 × 2 × 2 cells nearest `d` can touch it.
 fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f32) -> (f32, f32) {
     let mut height = 0.0;
     let mut brightening = 0.0;
@@ -479,15 +578,19 @@ fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f3
             continue;
         }
         let p = d * frequency;
-        let (cell, _) = cell_of(p);
+        let (cell, f) = cell_of(p);
+        let first = cell.wrapping_sub(UVec3::select(
+            f.cmplt(Vec3::splat(0.5)),
+            UVec3::ONE,
+            UVec3::ZERO,
+        ));
         let offset = octave_offset(seed ^ 0x6372_6174, level as u32);
+        let depth_m = (CRATER_DEPTH_PER_CELL * radius_m / frequency).min(MAX_CRATER_DEPTH_M);
         let scale = 1.0 / (level as f32 + 1.0);
-        for dz in 0..3u32 {
-            for dy in 0..3u32 {
-                for dx in 0..3u32 {
-                    let neighbour = cell
-                        .wrapping_add(UVec3::new(dx, dy, dz))
-                        .wrapping_sub(UVec3::ONE);
+        for dz in 0..2u32 {
+            for dy in 0..2u32 {
+                for dx in 0..2u32 {
+                    let neighbour = first.wrapping_add(UVec3::new(dx, dy, dz));
                     let h = pcg3d(neighbour.wrapping_add(offset));
                     if unit_float(h.x) >= craters {
                         continue;
@@ -504,7 +607,7 @@ fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f3
                     let bowl = (r * r - 1.0).min(0.0);
                     let rim = (1.0 - ((r - 1.0) * 2.0) * ((r - 1.0) * 2.0)).max(0.0);
                     let rim = rim * rim;
-                    height += weight * scale * (bowl + 0.3 * rim);
+                    height += weight * depth_m * (bowl + 0.3 * rim);
                     brightening += weight * scale * 0.25 * rim;
                 }
             }
@@ -516,4 +619,20 @@ fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f3
 /// A u32 hash as a float in [0, 1).
 fn unit_float(h: u32) -> f32 {
     (h >> 8) as f32 / (1u32 << 24) as f32
+}
+
+/// The unit direction through texel coordinates `u`, `v` (each in [-1, 1],
+/// `v` growing downward) of cube face `face` (0 to 5: +x, -x, +y, -y, +z,
+/// -z), in the layout WebGPU samples cube textures with; as
+/// `cube_direction` in shaders/surface_bake.wgsl.
+pub fn cube_direction(face: u32, u: f32, v: f32) -> Vec3 {
+    let d = match face {
+        0 => Vec3::new(1.0, -v, -u),
+        1 => Vec3::new(-1.0, -v, u),
+        2 => Vec3::new(u, 1.0, v),
+        3 => Vec3::new(u, -1.0, -v),
+        4 => Vec3::new(u, -v, 1.0),
+        _ => Vec3::new(-u, -v, -1.0),
+    };
+    d.normalize()
 }

@@ -20,7 +20,8 @@ use std::fmt;
 use std::path::Path;
 
 pub use save::{
-    SAVE_HOLD_VARIABLE, SAVE_STEPS, SaveError, save_atmosphere, with_atmosphere, write_atomically,
+    SAVE_HOLD_VARIABLE, SAVE_STEPS, SaveError, save_atmosphere, save_surface, with_atmosphere,
+    with_surface, write_atomically,
 };
 pub use schema::{AtmosphereSpec, BodySpec, OrbitSpec, Scene, SpinSpec, StarSpec};
 pub use spawn::spawn_scene;

@@ -1,13 +1,15 @@
-//! Saving an edited atmosphere into its scene file: the body's entry is
-//! rewritten in place, comments and all, and the file replaced atomically.
+//! Saving an edited atmosphere or surface into its scene file: the body's
+//! entry is rewritten in place, comments and all, and the file replaced
+//! atomically.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
 use super::SceneError;
-use super::schema::Scene;
+use super::schema::{BodySpec, Scene};
 use super::text::{body_span, find_word};
 use crate::atmosphere::{Atmosphere, Channels, Offered, PARAMETERS};
+use crate::surface::SurfaceSpec;
 
 #[derive(Debug)]
 pub enum SaveError {
@@ -56,6 +58,70 @@ pub fn with_atmosphere(
     body: &str,
     atmosphere: &Atmosphere,
 ) -> Result<String, SceneError> {
+    with_field(
+        source,
+        file,
+        body,
+        "atmosphere",
+        &atmosphere_text(atmosphere),
+        &|saved| {
+            saved
+                .atmosphere
+                .map(|s| s.atmosphere(atmosphere.planet_radius))
+                == Some(*atmosphere)
+        },
+    )
+}
+
+/// Writes `surface` as the ground generator of the body named `body` in
+/// the scene file at `path`, as [`save_atmosphere`] does the atmosphere.
+pub fn save_surface(path: &Path, body: &str, surface: &SurfaceSpec) -> Result<(), SaveError> {
+    let file = path.display().to_string();
+    let io = |error| SaveError::Io {
+        path: file.clone(),
+        error,
+    };
+    let source = std::fs::read_to_string(path).map_err(io)?;
+    let text = with_surface(&source, &file, body, surface).map_err(SaveError::Scene)?;
+    write_atomically(path, &text, &mut |_| Ok(())).map_err(io)
+}
+
+/// The scene text `source` with the surface of `body` replaced (or added),
+/// checked by parsing it back.
+pub fn with_surface(
+    source: &str,
+    file: &str,
+    body: &str,
+    surface: &SurfaceSpec,
+) -> Result<String, SceneError> {
+    // Floats in their shortest exact form, as for the atmosphere.
+    let value = ron::to_string(surface).map_err(|e| SceneError {
+        file: file.to_string(),
+        line: 0,
+        column: 0,
+        message: format!("cannot write {body}'s surface: {e}"),
+    })?;
+    with_field(
+        source,
+        file,
+        body,
+        "surface",
+        &format!("Some({value})"),
+        &|saved| saved.surface == Some(*surface),
+    )
+}
+
+/// `source` with the field `key` of `body`'s entry set to the RON `value`
+/// (replaced, or added after the name's line), accepted only when the body
+/// parsed back from the new text passes `survived`.
+fn with_field(
+    source: &str,
+    file: &str,
+    body: &str,
+    key: &str,
+    value: &str,
+    survived: &dyn Fn(&BodySpec) -> bool,
+) -> Result<String, SceneError> {
     let scene = Scene::parse(source, file)?;
     let not_found = |message: String| SceneError {
         file: file.to_string(),
@@ -71,13 +137,12 @@ pub fn with_atmosphere(
     let (start, end) = body_span(source, &scene, index)
         .ok_or_else(|| not_found(format!("cannot find \"{body}\" in the text")))?;
     let entry = &source[start..end];
-    let value = atmosphere_text(atmosphere);
-    let replaced = match find_word(entry, "atmosphere") {
+    let replaced = match find_word(entry, key) {
         Some(at) => {
             // Replace from the value's start to its matching bracket.
             let value_start = at + entry[at..].find(':').map_or(0, |i| i + 1);
             let value_end = matching_end(entry, value_start)
-                .ok_or_else(|| not_found(format!("{body}'s atmosphere is not balanced")))?;
+                .ok_or_else(|| not_found(format!("{body}'s {key} is not balanced")))?;
             format!(
                 "{}{} {value}{}",
                 &source[..start],
@@ -91,7 +156,7 @@ pub fn with_atmosphere(
             let line = source[..start].rsplit('\n').next().unwrap_or("");
             let indent: String = line.chars().take_while(|c| c.is_whitespace()).collect();
             format!(
-                "{}{}\n{indent}atmosphere: {value},{}",
+                "{}{}\n{indent}{key}: {value},{}",
                 &source[..start],
                 &entry[..line_end],
                 &entry[line_end..]
@@ -99,10 +164,9 @@ pub fn with_atmosphere(
         }
     };
     let saved = Scene::parse(&replaced, file)?;
-    let spec = saved.bodies[index].atmosphere;
-    if spec.map(|s| s.atmosphere(atmosphere.planet_radius)) != Some(*atmosphere) {
+    if !survived(&saved.bodies[index]) {
         return Err(not_found(format!(
-            "{body}'s atmosphere did not survive the round trip"
+            "{body}'s {key} did not survive the round trip"
         )));
     }
     Ok(replaced)

@@ -15,6 +15,7 @@ use crate::body::{
 use crate::colours::VertexColours;
 use crate::mesh::{Shell, ShellKind, Shells, icosphere, scaled};
 use crate::orbit::Orbit;
+use crate::surface::SurfaceGenerator;
 use crate::system::SolarSystem;
 
 const SECONDS_PER_DAY: f64 = 86_400.0;
@@ -54,6 +55,9 @@ pub fn spawn_scene(world: &mut World, scene: &Scene, subdivisions: u32) -> Solar
             commands.insert(Surface {
                 albedo: Vec3::from(body.albedo),
             });
+            if let Some(spec) = body.surface {
+                commands.insert(SurfaceGenerator::new(spec));
+            }
         }
         if let (Some(parent), Some(orbit)) = (&body.parent, &body.orbit) {
             let parent_spec = scene.bodies.iter().find(|b| &b.name == parent);

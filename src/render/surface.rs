@@ -1,0 +1,373 @@
+//! The procedural ground on the GPU: each body's generator baked by
+//! `shaders/surface_bake.wgsl` into two cube textures (albedo; slope and
+//! height), one prefiltered picture per mip level, which the ground shader
+//! samples per pixel and refines with the octaves finer than a texel.
+//!
+//! A bake is redone only when the generator changes or the body's size on
+//! screen outgrows it (or shrinks to a quarter of it), so a flight toward a
+//! world bakes it a few times and a frame that changes nothing bakes none.
+
+use std::mem::size_of;
+
+use bytemuck::{Pod, Zeroable};
+use orrery_systems::frame::SurfaceUniform;
+
+use super::shader;
+use super::{Layouts, UniformBuffer};
+
+/// What the bake stores per texel: linear albedo, and slope and height.
+pub const BAKE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+/// One face and level of a bake, as `BakeTarget` in
+/// shaders/surface_bake.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub(crate) struct BakeTarget {
+    pub face: u32,
+    pub texels: u32,
+    pub footprint_m: f32,
+    pub unused: f32,
+}
+
+/// The bake's pipeline and the layout of its group 0 (the generator and
+/// the face).
+pub struct Baker {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+}
+
+impl Baker {
+    pub fn new(device: &wgpu::Device) -> Self {
+        let uniform = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("surface bake"),
+            entries: &[uniform(0), uniform(1)],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("surface bake"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let module = shader::module(device, shader::SURFACE_BAKE);
+        let target = Some(wgpu::ColorTargetState {
+            format: BAKE_FORMAT,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("surface bake"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_bake"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_bake"),
+                compilation_options: Default::default(),
+                targets: &[target.clone(), target],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("surface"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        Self {
+            pipeline,
+            layout,
+            sampler,
+        }
+    }
+}
+
+/// A bake's two cube textures, `texels` a side with `levels` mip levels.
+pub struct Bake {
+    pub albedo: wgpu::Texture,
+    pub relief: wgpu::Texture,
+    pub texels: u32,
+    pub levels: u32,
+}
+
+impl Bake {
+    /// Textures for a bake; call [`Bake::record`] to fill them.
+    pub fn new(device: &wgpu::Device, texels: u32, levels: u32) -> Self {
+        let texture = |label| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: texels,
+                    height: texels,
+                    depth_or_array_layers: 6,
+                },
+                mip_level_count: levels,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: BAKE_FORMAT,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING
+                    | wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            })
+        };
+        Self {
+            albedo: texture("surface albedo"),
+            relief: texture("surface relief"),
+            texels,
+            levels,
+        }
+    }
+
+    /// Records the passes that paint every face and level with
+    /// `generator` (whose own texel count and levels are ignored).
+    pub fn record(
+        &self,
+        device: &wgpu::Device,
+        baker: &Baker,
+        encoder: &mut wgpu::CommandEncoder,
+        generator: &SurfaceUniform,
+    ) {
+        let generator_buffer = UniformBuffer::new(device, "surface generator", *generator);
+        let radius_m = generator.colour[3];
+        for level in 0..self.levels {
+            let texels = (self.texels >> level).max(1);
+            for face in 0..6 {
+                let target = UniformBuffer::new(
+                    device,
+                    "surface bake target",
+                    BakeTarget {
+                        face,
+                        texels,
+                        // As the ground shader's texel: a face spans two
+                        // radii at its centre.
+                        footprint_m: 2.0 * radius_m / texels as f32,
+                        unused: 0.0,
+                    },
+                );
+                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("surface bake"),
+                    layout: &baker.layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: generator_buffer.buffer.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: target.buffer.as_entire_binding(),
+                        },
+                    ],
+                });
+                let view = |texture: &wgpu::Texture| {
+                    texture.create_view(&wgpu::TextureViewDescriptor {
+                        label: Some("surface bake face"),
+                        dimension: Some(wgpu::TextureViewDimension::D2),
+                        base_mip_level: level,
+                        mip_level_count: Some(1),
+                        base_array_layer: face,
+                        array_layer_count: Some(1),
+                        ..Default::default()
+                    })
+                };
+                let (albedo, relief) = (view(&self.albedo), view(&self.relief));
+                let attachment = |view| {
+                    Some(wgpu::RenderPassColorAttachment {
+                        view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })
+                };
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("surface bake"),
+                    color_attachments: &[attachment(&albedo), attachment(&relief)],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(&baker.pipeline);
+                pass.set_bind_group(0, &bind_group, &[]);
+                pass.draw(0..3, 0..1);
+            }
+        }
+    }
+}
+
+/// A body's ground on the GPU: the uniform and bake the ground shader's
+/// group 3 binds.
+pub(crate) struct SurfaceGpu {
+    uniform: UniformBuffer<SurfaceUniform>,
+    bake: Bake,
+    pub bind_group: wgpu::BindGroup,
+}
+
+impl SurfaceGpu {
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        layouts: &Layouts,
+        baker: &Baker,
+        surface: &SurfaceUniform,
+    ) -> Self {
+        let bake = Self::bake(device, queue, baker, surface);
+        let uniform = UniformBuffer::new(device, "surface", baked(surface, &bake));
+        let bind_group = bind_group(device, layouts, baker, &uniform, &bake);
+        Self {
+            uniform,
+            bake,
+            bind_group,
+        }
+    }
+
+    /// Takes this frame's uniform, baking again when the generator changed
+    /// or the requested size moved far enough from the baked one.
+    pub fn update(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        layouts: &Layouts,
+        baker: &Baker,
+        surface: &SurfaceUniform,
+    ) {
+        let requested = if surface.kind[0] == 0 {
+            1
+        } else {
+            surface.kind[2]
+        };
+        let outgrown = requested > self.bake.texels || requested * 4 <= self.bake.texels;
+        if outgrown || !baked(surface, &self.bake).bakes_like(&self.uniform.value()) {
+            self.bake = Self::bake(device, queue, baker, surface);
+            self.uniform = UniformBuffer::new(device, "surface", baked(surface, &self.bake));
+            self.bind_group = bind_group(device, layouts, baker, &self.uniform, &self.bake);
+        } else {
+            self.uniform.set(queue, baked(surface, &self.bake));
+        }
+    }
+
+    /// Bakes `surface` now, in a submission of its own; a flat ground gets
+    /// a texel a face, unpainted, which the shader never reads.
+    fn bake(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        baker: &Baker,
+        surface: &SurfaceUniform,
+    ) -> Bake {
+        if surface.kind[0] == 0 {
+            return Bake::new(device, 1, 1);
+        }
+        let bake = Bake::new(device, surface.kind[2].max(1), surface.kind[3].max(1));
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("surface bake"),
+        });
+        bake.record(device, baker, &mut encoder, surface);
+        queue.submit([encoder.finish()]);
+        bake
+    }
+}
+
+/// `surface` with the size of the bake that stands for it.
+fn baked(surface: &SurfaceUniform, bake: &Bake) -> SurfaceUniform {
+    let mut surface = *surface;
+    surface.kind[2] = bake.texels;
+    surface.kind[3] = bake.levels;
+    surface
+}
+
+fn bind_group(
+    device: &wgpu::Device,
+    layouts: &Layouts,
+    baker: &Baker,
+    uniform: &UniformBuffer<SurfaceUniform>,
+    bake: &Bake,
+) -> wgpu::BindGroup {
+    let cube = |texture: &wgpu::Texture| {
+        texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("surface"),
+            dimension: Some(wgpu::TextureViewDimension::Cube),
+            ..Default::default()
+        })
+    };
+    let (albedo, relief) = (cube(&bake.albedo), cube(&bake.relief));
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("surface"),
+        layout: &layouts.surface,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniform.buffer.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&albedo),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::TextureView(&relief),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: wgpu::BindingResource::Sampler(&baker.sampler),
+            },
+        ],
+    })
+}
+
+/// The layout of the ground shader's group 3.
+pub(crate) fn layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    let cube = |binding| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::Cube,
+            multisampled: false,
+        },
+        count: None,
+    };
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("surface"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(size_of::<SurfaceUniform>() as u64),
+                },
+                count: None,
+            },
+            cube(1),
+            cube(2),
+            wgpu::BindGroupLayoutEntry {
+                binding: 3,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                count: None,
+            },
+        ],
+    })
+}
