@@ -15,8 +15,8 @@ struct Surface {
 }
 
 @group(3) @binding(0) var<uniform> surface: Surface;
-// The bake: albedo (rgb), and the height's surface gradient (xyz, body
-// frame) with the height (w, m).
+// The bake: albedo (rgb) with the height (a, m), and the height's surface
+// gradient (xyz, body frame) with the height again (w).
 @group(3) @binding(1) var surface_albedo: texture_cube<f32>;
 @group(3) @binding(2) var surface_relief: texture_cube<f32>;
 @group(3) @binding(3) var surface_sampler: sampler;
@@ -24,7 +24,7 @@ struct Surface {
 // Octaves of detail evaluated per pixel past the bake: the finest that
 // the pixel resolves and this many coarser, which fade as the next finer
 // ones come in.
-const DETAIL_WINDOW: u32 = 2u;
+const DETAIL_WINDOW: u32 = 5u;
 // The open sea's roughness, GGX alpha, after Cox and Munk's slopes for a
 // breeze of a few metres a second, and water's reflectance head on.
 const SEA_ROUGHNESS: f32 = 0.2;
@@ -170,7 +170,7 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
         }
     }
     // The sea stays flat, as in the reference's hills.
-    let land = select(1.0, smoothstep(0.0, 160.0, relief.w), g.kind.x == 1u);
+    let land = select(1.0, smoothstep(0.0, 160.0, albedo.a), g.kind.x == 1u);
     detail *= land;
     // Mikkelsen's surface gradient of the detail, from its screen-space
     // differences; the bake's comes from the texture.
@@ -184,7 +184,7 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
     if (g.kind.x == 0u) {
         return Ground(body.albedo.rgb, sphere_normal, 0.0);
     }
-    let water = select(0.0, 1.0 - smoothstep(-30.0, 0.0, relief.w), g.kind.x == 1u);
+    let water = select(0.0, 1.0 - smoothstep(-30.0, 0.0, albedo.a), g.kind.x == 1u);
     let bent = normalize(sphere_normal - baked_slope - detail_slope);
     return Ground(albedo.rgb, normalize(mix(bent, sphere_normal, water)), water);
 }

@@ -169,7 +169,7 @@ fn crater_field(d: vec3<f32>, seed: u32, craters: f32, radius_m: f32, footprint_
             let first = bitcast<vec3<u32>>(vec3<i32>(floor_p)) - select(vec3<u32>(0u), vec3<u32>(1u), f < vec3<f32>(0.5));
             let offset = octave_offset(seed ^ 0x63726174u, level);
             let depth_m = min(CRATER_DEPTH_PER_CELL * radius_m / frequency, MAX_CRATER_DEPTH_M);
-            let scale = 1.0 / (f32(level) + 1.0);
+            let freshness = f32(level + 1u) / 5.0;
             for (var i = 0u; i < 8u; i++) {
                 let neighbour = first + vec3<u32>(i & 1u, (i >> 1u) & 1u, i >> 2u);
                 let h = pcg3d(neighbour + offset);
@@ -183,7 +183,7 @@ fn crater_field(d: vec3<f32>, seed: u32, craters: f32, radius_m: f32, footprint_
                     let rim_root = max(1.0 - edge * edge, 0.0);
                     let rim = rim_root * rim_root;
                     height += weight * depth_m * (bowl + 0.3 * rim);
-                    brightening += weight * scale * 0.25 * rim;
+                    brightening += weight * freshness * 0.25 * rim;
                 }
             }
         }

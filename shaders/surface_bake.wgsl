@@ -1,7 +1,9 @@
 // The bake of a procedural ground (src/render/surface.rs): one fullscreen
 // triangle per cube face and mip level, each texel the generator at its
 // direction with the octaves under a texel faded, so every level is its own
-// prefiltered picture and the ground shader needs only a lookup.
+// prefiltered picture and the ground shader needs only a lookup. A second
+// pass per face and level takes the height's slope from the neighbouring
+// texels, across the faces' edges too.
 
 struct BakeTarget {
     // Cube face (0 to 5: +x, -x, +y, -y, +z, -z), texels a side at this
@@ -14,14 +16,9 @@ struct BakeTarget {
 
 @group(0) @binding(0) var<uniform> generator: Generator;
 @group(0) @binding(1) var<uniform> bake: BakeTarget;
-
-struct Baked {
-    // Albedo, linear RGB; a unused.
-    @location(0) albedo: vec4<f32>,
-    // The height's surface gradient in the body frame (dimensionless: the
-    // normal tilts by minus it) and the height (m) in w.
-    @location(1) relief: vec4<f32>,
-}
+// The slope pass's input: this level of the first pass.
+@group(0) @binding(2) var baked: texture_cube<f32>;
+@group(0) @binding(3) var baked_sampler: sampler;
 
 @vertex
 fn vs_bake(@builtin(vertex_index) index: u32) -> @builtin(position) vec4<f32> {
@@ -44,20 +41,41 @@ fn cube_direction(face: u32, u: f32, v: f32) -> vec3<f32> {
     return normalize(d);
 }
 
+// Albedo, linear RGB, and the height (m) in a.
 @fragment
-fn fs_bake(@builtin(position) pixel: vec4<f32>) -> Baked {
-    let uv = pixel.xy / f32(bake.texels) * 2.0 - 1.0;
-    let d = cube_direction(bake.face, uv.x, uv.y);
-    let sample = surface_at(generator, d, bake.footprint_m);
-    // The height's slope from its differences to the neighbouring texels
-    // (Mikkelsen's surface gradient), stored so that the ground shader
-    // filters slopes rather than differentiating filtered heights.
-    let p = d * generator.colour.w;
-    let sx = dpdx(p);
-    let sy = dpdy(p);
+fn fs_bake(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
+    return surface_at(generator, texel_direction(pixel.xy, vec2<f32>(0.0)), bake.footprint_m);
+}
+
+// The height's surface gradient in the body frame (dimensionless: the
+// normal tilts by minus it) from central differences a texel either side,
+// after Mikkelsen's surface gradient; the height (m) in w.
+@fragment
+fn fs_slope(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
+    let d = texel_direction(pixel.xy, vec2<f32>(0.0));
+    let east = texel_direction(pixel.xy, vec2<f32>(1.0, 0.0));
+    let west = texel_direction(pixel.xy, vec2<f32>(-1.0, 0.0));
+    let south = texel_direction(pixel.xy, vec2<f32>(0.0, 1.0));
+    let north = texel_direction(pixel.xy, vec2<f32>(0.0, -1.0));
+    let radius = generator.colour.w;
+    let sx = (east - west) * radius;
+    let sy = (south - north) * radius;
+    let dhx = height_at(east) - height_at(west);
+    let dhy = height_at(south) - height_at(north);
     let r1 = cross(sy, d);
     let r2 = cross(d, sx);
     let det = dot(sx, r1);
-    let slope = (dpdx(sample.w) * r1 + dpdy(sample.w) * r2) / select(1.0, det, abs(det) > 0.0);
-    return Baked(vec4<f32>(sample.rgb, 1.0), vec4<f32>(slope, sample.w));
+    let slope = (dhx * r1 + dhy * r2) / select(1.0, det, abs(det) > 0.0);
+    return vec4<f32>(slope, height_at(d));
+}
+
+fn height_at(d: vec3<f32>) -> f32 {
+    return textureSampleLevel(baked, baked_sampler, d, 0.0).a;
+}
+
+// The direction through the centre of the texel at `pixel` (a fragment's
+// position), moved by `step` texels, which may leave the face.
+fn texel_direction(pixel: vec2<f32>, step: vec2<f32>) -> vec3<f32> {
+    let uv = (pixel + step) / f32(bake.texels) * 2.0 - 1.0;
+    return cube_direction(bake.face, uv.x, uv.y);
 }

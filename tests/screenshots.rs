@@ -102,8 +102,14 @@ fn compare(actual: &Image, expected: &Image) -> (f64, Image) {
     (mean, image)
 }
 
-const VIEWS: [&str; 13] = [
+const VIEWS: [&str; 19] = [
     "earth_orbit",
+    "earth_day",
+    "earth_low",
+    "moon_orbit",
+    "moon_ground",
+    "mars_orbit",
+    "mars_low",
     "earth_sunset",
     "earth_noon",
     "mars_noon",

@@ -142,7 +142,7 @@ fn the_bake_matches_the_cpu_reference_on_every_face() {
                         worst_albedo.max((Vec3::new(r, g, b) - expected).abs().max_element());
                     let height = generator.height_at(d, RADIUS_M, footprint_m);
                     // A half float keeps 11 bits.
-                    let error = (relief[index][3] - height).abs() / (height.abs() / 1024.0 + 2.0);
+                    let error = (albedo[index][3] - height).abs() / (height.abs() / 1024.0 + 2.0);
                     worst_height = worst_height.max(error);
                     // The baked slope (differences across the GPU's 2 x 2
                     // texel quads) follows the reference's central
@@ -178,7 +178,7 @@ fn the_bake_matches_the_cpu_reference_on_every_face() {
             "{spec:?}: height off by {worst_height}"
         );
         assert!(
-            correlation > 0.8,
+            correlation > 0.9,
             "{spec:?}: the baked slopes correlate with the reference's by {correlation}"
         );
     }

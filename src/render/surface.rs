@@ -1,6 +1,6 @@
 //! The procedural ground on the GPU: each body's generator baked by
-//! `shaders/surface_bake.wgsl` into two cube textures (albedo; slope and
-//! height), one prefiltered picture per mip level, which the ground shader
+//! `shaders/surface_bake.wgsl` into two cube textures (albedo and height;
+//! slope and height), one prefiltered picture per mip level, which the ground shader
 //! samples per pixel and refines with the octaves finer than a texel.
 //!
 //! A bake is redone only when the generator changes or the body's size on
@@ -29,11 +29,13 @@ pub(crate) struct BakeTarget {
     pub unused: f32,
 }
 
-/// The bake's pipeline and the layout of its group 0 (the generator and
-/// the face).
+/// The bake's two pipelines (the generator, then the slopes from its
+/// heights) and the layouts of their group 0.
 pub struct Baker {
-    pipeline: wgpu::RenderPipeline,
-    layout: wgpu::BindGroupLayout,
+    paint: wgpu::RenderPipeline,
+    slope: wgpu::RenderPipeline,
+    paint_layout: wgpu::BindGroupLayout,
+    slope_layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
 }
 
@@ -49,42 +51,47 @@ impl Baker {
             },
             count: None,
         };
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let paint_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("surface bake"),
             entries: &[uniform(0), uniform(1)],
         });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("surface bake"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
+        let slope_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("surface slope"),
+            entries: &[uniform(0), uniform(1), cube_entry(2), sampler_entry(3)],
         });
         let module = shader::module(device, shader::SURFACE_BAKE);
-        let target = Some(wgpu::ColorTargetState {
-            format: BAKE_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("surface bake"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_bake"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_bake"),
-                compilation_options: Default::default(),
-                targets: &[target.clone(), target],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = |label, layout: &wgpu::BindGroupLayout, fragment| {
+            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: &[Some(layout)],
+                immediate_size: 0,
+            });
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_bake"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some(fragment),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: BAKE_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("surface"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -93,10 +100,34 @@ impl Baker {
             ..Default::default()
         });
         Self {
-            pipeline,
-            layout,
+            paint: pipeline("surface bake", &paint_layout, "fs_bake"),
+            slope: pipeline("surface slope", &slope_layout, "fs_slope"),
+            paint_layout,
+            slope_layout,
             sampler,
         }
+    }
+}
+
+fn cube_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::Cube,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+fn sampler_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+        count: None,
     }
 }
 
@@ -138,7 +169,9 @@ impl Bake {
     }
 
     /// Records the passes that paint every face and level with
-    /// `generator` (whose own texel count and levels are ignored).
+    /// `generator` (whose own texel count and levels are ignored): the
+    /// albedo and height of every level first, then the slopes, which read
+    /// across the faces' edges.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -148,72 +181,122 @@ impl Bake {
     ) {
         let generator_buffer = UniformBuffer::new(device, "surface generator", *generator);
         let radius_m = generator.colour[3];
-        for level in 0..self.levels {
-            let texels = (self.texels >> level).max(1);
-            for face in 0..6 {
-                let target = UniformBuffer::new(
-                    device,
-                    "surface bake target",
-                    BakeTarget {
-                        face,
-                        texels,
-                        // As the ground shader's texel: a face spans two
-                        // radii at its centre.
-                        footprint_m: 2.0 * radius_m / texels as f32,
-                        unused: 0.0,
+        let passes: Vec<(u32, u32, UniformBuffer<BakeTarget>)> = (0..self.levels)
+            .flat_map(|level| (0..6).map(move |face| (level, face)))
+            .map(|(level, face)| {
+                let texels = (self.texels >> level).max(1);
+                let target = BakeTarget {
+                    face,
+                    texels,
+                    // As the ground shader's texel: a face spans two radii
+                    // at its centre.
+                    footprint_m: 2.0 * radius_m / texels as f32,
+                    unused: 0.0,
+                };
+                (
+                    level,
+                    face,
+                    UniformBuffer::new(device, "surface bake target", target),
+                )
+            })
+            .collect();
+        for (level, face, target) in &passes {
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("surface bake"),
+                layout: &baker.paint_layout,
+                entries: &uniform_entries(&generator_buffer.buffer, &target.buffer),
+            });
+            let view = face_view(&self.albedo, *level, *face);
+            draw(encoder, &baker.paint, &bind_group, &view);
+        }
+        for (level, face, target) in &passes {
+            let painted = self.albedo.create_view(&wgpu::TextureViewDescriptor {
+                label: Some("surface bake level"),
+                dimension: Some(wgpu::TextureViewDimension::Cube),
+                base_mip_level: *level,
+                mip_level_count: Some(1),
+                ..Default::default()
+            });
+            let [generator_entry, target_entry] =
+                uniform_entries(&generator_buffer.buffer, &target.buffer);
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("surface slope"),
+                layout: &baker.slope_layout,
+                entries: &[
+                    generator_entry,
+                    target_entry,
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::TextureView(&painted),
                     },
-                );
-                let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("surface bake"),
-                    layout: &baker.layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: generator_buffer.buffer.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: target.buffer.as_entire_binding(),
-                        },
-                    ],
-                });
-                let view = |texture: &wgpu::Texture| {
-                    texture.create_view(&wgpu::TextureViewDescriptor {
-                        label: Some("surface bake face"),
-                        dimension: Some(wgpu::TextureViewDimension::D2),
-                        base_mip_level: level,
-                        mip_level_count: Some(1),
-                        base_array_layer: face,
-                        array_layer_count: Some(1),
-                        ..Default::default()
-                    })
-                };
-                let (albedo, relief) = (view(&self.albedo), view(&self.relief));
-                let attachment = |view| {
-                    Some(wgpu::RenderPassColorAttachment {
-                        view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })
-                };
-                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("surface bake"),
-                    color_attachments: &[attachment(&albedo), attachment(&relief)],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
-                pass.set_pipeline(&baker.pipeline);
-                pass.set_bind_group(0, &bind_group, &[]);
-                pass.draw(0..3, 0..1);
-            }
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::Sampler(&baker.sampler),
+                    },
+                ],
+            });
+            let view = face_view(&self.relief, *level, *face);
+            draw(encoder, &baker.slope, &bind_group, &view);
         }
     }
+}
+
+/// Bindings 0 and 1 of both bake passes: the generator and the face.
+fn uniform_entries<'a>(
+    generator: &'a wgpu::Buffer,
+    target: &'a wgpu::Buffer,
+) -> [wgpu::BindGroupEntry<'a>; 2] {
+    [
+        wgpu::BindGroupEntry {
+            binding: 0,
+            resource: generator.as_entire_binding(),
+        },
+        wgpu::BindGroupEntry {
+            binding: 1,
+            resource: target.as_entire_binding(),
+        },
+    ]
+}
+
+/// One face of one level of a cube texture, to render into.
+fn face_view(texture: &wgpu::Texture, level: u32, face: u32) -> wgpu::TextureView {
+    texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("surface bake face"),
+        dimension: Some(wgpu::TextureViewDimension::D2),
+        base_mip_level: level,
+        mip_level_count: Some(1),
+        base_array_layer: face,
+        array_layer_count: Some(1),
+        ..Default::default()
+    })
+}
+
+/// A fullscreen triangle of `pipeline` into `view`.
+fn draw(
+    encoder: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::RenderPipeline,
+    bind_group: &wgpu::BindGroup,
+    view: &wgpu::TextureView,
+) {
+    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("surface bake"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, bind_group, &[]);
+    pass.draw(0..3, 0..1);
 }
 
 /// A body's ground on the GPU: the uniform and bake the ground shader's
@@ -337,16 +420,6 @@ fn bind_group(
 
 /// The layout of the ground shader's group 3.
 pub(crate) fn layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    let cube = |binding| wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::FRAGMENT,
-        ty: wgpu::BindingType::Texture {
-            sample_type: wgpu::TextureSampleType::Float { filterable: true },
-            view_dimension: wgpu::TextureViewDimension::Cube,
-            multisampled: false,
-        },
-        count: None,
-    };
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("surface"),
         entries: &[
@@ -360,14 +433,9 @@ pub(crate) fn layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
                 },
                 count: None,
             },
-            cube(1),
-            cube(2),
-            wgpu::BindGroupLayoutEntry {
-                binding: 3,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                count: None,
-            },
+            cube_entry(1),
+            cube_entry(2),
+            sampler_entry(3),
         ],
     })
 }

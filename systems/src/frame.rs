@@ -297,7 +297,9 @@ impl SurfaceUniform {
 /// The bake's face size for a body that spans `radius_px` pixels on
 /// screen.
 pub fn bake_texels(radius_px: f64) -> u32 {
-    let texels = if radius_px.is_finite() && radius_px > 0.0 {
+    // NaN and negative sizes read as nothing, an infinite one (from inside
+    // the sphere) as the largest.
+    let texels = if radius_px > 0.0 {
         (radius_px.min(f64::from(MAX_BAKE_TEXELS)) as u32).next_power_of_two()
     } else {
         MIN_BAKE_TEXELS

@@ -586,7 +586,8 @@ fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f3
         ));
         let offset = octave_offset(seed ^ 0x6372_6174, level as u32);
         let depth_m = (CRATER_DEPTH_PER_CELL * radius_m / frequency).min(MAX_CRATER_DEPTH_M);
-        let scale = 1.0 / (level as f32 + 1.0);
+        // Small craters are the young ones, whose ejecta are still bright.
+        let freshness = (level + 1) as f32 / CRATER_FREQUENCIES.len() as f32;
         for dz in 0..2u32 {
             for dy in 0..2u32 {
                 for dx in 0..2u32 {
@@ -608,7 +609,7 @@ fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f3
                     let rim = (1.0 - ((r - 1.0) * 2.0) * ((r - 1.0) * 2.0)).max(0.0);
                     let rim = rim * rim;
                     height += weight * depth_m * (bowl + 0.3 * rim);
-                    brightening += weight * scale * 0.25 * rim;
+                    brightening += weight * freshness * 0.25 * rim;
                 }
             }
         }

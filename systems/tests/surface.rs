@@ -2,9 +2,11 @@
 //! poles and the date line, the shares the scene asks for, octaves that fade
 //! under a pixel, and finite colours in [0, 1] for any input.
 
-use glam::Vec3;
+use glam::{DVec3, Vec3};
+use orrery_systems::frame::{MAX_BAKE_TEXELS, MIN_BAKE_TEXELS, SurfaceUniform, bake_texels};
 use orrery_systems::surface::{
-    ICE_EDGE_JITTER, MAX_OCTAVES, SurfaceGenerator, SurfaceSpec, fbm, fibonacci_direction, palette,
+    BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_OCTAVES, RELIEF_OCTAVES, SurfaceGenerator, SurfaceSpec,
+    cube_direction, fbm, fibonacci_direction, palette,
 };
 use proptest::prelude::*;
 
@@ -315,6 +317,122 @@ fn shares_are_measured_on_an_even_spiral() {
     let north = directions.iter().filter(|d| d.y > 0.0).count();
     assert_eq!(north, 500);
     assert!(directions.iter().all(|d| (d.length() - 1.0).abs() < 1e-5));
+}
+
+/// Cube face and texel coordinates of `d` by the major-axis table of the
+/// Vulkan and WebGPU specifications (sc, tc over |ma|), which the bake's
+/// faces must follow for the sampler to find them.
+fn cube_coordinates(d: Vec3) -> (u32, f32, f32) {
+    let a = d.abs();
+    let (face, sc, tc, ma) = if a.x >= a.y && a.x >= a.z {
+        if d.x > 0.0 {
+            (0, -d.z, -d.y, a.x)
+        } else {
+            (1, d.z, -d.y, a.x)
+        }
+    } else if a.y >= a.z {
+        if d.y > 0.0 {
+            (2, d.x, d.z, a.y)
+        } else {
+            (3, d.x, -d.z, a.y)
+        }
+    } else if d.z > 0.0 {
+        (4, d.x, -d.y, a.z)
+    } else {
+        (5, -d.x, -d.y, a.z)
+    };
+    (face, sc / ma, tc / ma)
+}
+
+#[test]
+fn cube_faces_follow_the_samplers_layout() {
+    for d in random_directions(5000, 8) {
+        let (face, u, v) = cube_coordinates(d);
+        let back = cube_direction(face, u, v);
+        assert!(
+            (back - d).length() < 1e-5,
+            "{d} -> face {face} ({u}, {v}) -> {back}"
+        );
+    }
+}
+
+#[test]
+fn anchors_place_the_nadir_in_every_octave() {
+    let generator = terran(0.7);
+    let camera = DVec3::new(0.3, 0.8, -0.52).normalize() * (f64::from(EARTH_RADIUS_M) + 2.0);
+    let uniform = SurfaceUniform::new(Some(&generator), EARTH_RADIUS_M, camera, 64);
+    assert_eq!(uniform.kind[..2], [1, 7]);
+    assert_eq!(uniform.kind[2], 64);
+    // 64, 32, 16, 8 texels a side.
+    assert_eq!(uniform.kind[3], 4);
+    let nadir = camera.normalize();
+    assert!((f64::from(uniform.nadir[3]) - camera.length()).abs() < 1.0);
+    for octave in 0..RELIEF_OCTAVES {
+        let frequency = f64::from(BASE_FREQUENCY) * 2f64.powi(octave as i32);
+        for axis in 0..3 {
+            let fraction = f64::from(uniform.anchor_fraction[octave][axis]);
+            assert!((0.0..=1.0).contains(&fraction));
+            let lattice = f64::from(uniform.anchor_cell[octave][axis] as i32) + fraction;
+            let expected = nadir[axis] * frequency;
+            assert!(
+                (lattice - expected).abs() < 1e-6,
+                "octave {octave} axis {axis}: {lattice} vs {expected}"
+            );
+        }
+    }
+    assert_eq!(
+        SurfaceUniform::new(None, EARTH_RADIUS_M, camera, 64).kind[0],
+        0,
+        "no generator paints the flat albedo"
+    );
+}
+
+#[test]
+fn the_bake_follows_the_size_on_screen() {
+    assert_eq!(bake_texels(0.0), MIN_BAKE_TEXELS);
+    assert_eq!(bake_texels(f64::NAN), MIN_BAKE_TEXELS);
+    assert_eq!(bake_texels(f64::INFINITY), MAX_BAKE_TEXELS);
+    assert_eq!(bake_texels(100.0), 128);
+    assert_eq!(bake_texels(1e5), MAX_BAKE_TEXELS);
+    let mut previous = 0;
+    for radius_px in (0..400).map(f64::from) {
+        let texels = bake_texels(radius_px);
+        assert!(texels.is_power_of_two() && texels >= previous);
+        previous = texels;
+    }
+}
+
+#[test]
+fn detail_rises_as_the_footprint_shrinks() {
+    // Each quartering of the footprint from continents to a metre brings in
+    // relief in proportion to it: the hills' slope times the new octaves'
+    // wavelengths.
+    for generator in all_generators() {
+        let directions = random_directions(400, 9);
+        let mut footprint = 1e5f32;
+        while footprint >= 1.0 {
+            let change: f32 = directions
+                .iter()
+                .map(|&d| {
+                    let coarse = generator.height_at(d, EARTH_RADIUS_M, footprint);
+                    let fine = generator.height_at(d, EARTH_RADIUS_M, footprint / 4.0);
+                    (fine - coarse).powi(2)
+                })
+                .sum::<f32>()
+                / directions.len() as f32;
+            let rms = change.sqrt();
+            // Past about ten kilometres the hills stop growing with their
+            // wavelength (`MAX_HILL_M`), and the large-scale fields are
+            // gentle.
+            let share = if footprint <= 1e4 { 3e-3 } else { 3e-4 };
+            assert!(
+                rms > share * footprint,
+                "{:?}: {rms} m more relief from {footprint} m to a quarter of it",
+                generator.spec
+            );
+            footprint /= 4.0;
+        }
+    }
 }
 
 fn any_direction() -> impl Strategy<Value = Vec3> {
