@@ -26,6 +26,7 @@ use orrery_systems::light::{LightSelection, LightSource};
 use orrery_systems::mesh::Shells;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
+use orrery_systems::surface::{SurfaceGenerator, SurfaceSpec};
 use orrery_systems::tables::{Orders, ScatterSettings, TableBuilds};
 use orrery_systems::timings::Timings;
 
@@ -445,6 +446,55 @@ fn saving_writes_the_scene_file_that_loads_back_the_same() {
     h.set_value("Mie asymmetry g (> 0 scatters forward)", 0.1);
     h.click("Reset");
     assert_eq!(h.atmosphere(venus), edited);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_surface_section_edits_the_ground_live_and_saves_it() {
+    let dir = std::env::temp_dir().join(format!("orrery-ui-surface-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path: PathBuf = dir.join("solar_system.ron");
+    std::fs::copy(SCENE, &path).unwrap();
+
+    let mut h = Harness::new(&path);
+    let venus = h.focus().unwrap();
+    let spec = |h: &Harness| h.sim.world.get::<SurfaceGenerator>(venus).unwrap().spec;
+    let scene_spec = spec(&h);
+    h.open("Atmosphere");
+    h.sim.world.insert_resource(AppInfo {
+        scene_path: Some(path.clone()),
+        ..Default::default()
+    });
+    let header = centre(h.node("Surface").1);
+    h.click_at(header);
+    h.frames(2);
+    h.set_value("contrast", 0.6);
+    h.frames(1);
+    let edited = spec(&h);
+    let SurfaceSpec::Hazy { contrast, .. } = edited else {
+        panic!("Venus's ground is {edited:?}");
+    };
+    assert_eq!(contrast, 0.6, "the edit reaches the component at once");
+    assert_ne!(edited, scene_spec);
+    h.click("Save surface");
+    let saved = Scene::load(&path).unwrap();
+    let spec_saved = saved.bodies.iter().find(|b| b.name == "Venus").unwrap();
+    assert_eq!(spec_saved.surface, Some(edited));
+    // The atmosphere is untouched by the surface's save.
+    assert_eq!(
+        spec_saved.atmosphere,
+        Scene::load(Path::new(SCENE))
+            .unwrap()
+            .bodies
+            .iter()
+            .find(|b| b.name == "Venus")
+            .unwrap()
+            .atmosphere
+    );
+    h.set_value("contrast", 0.1);
+    h.frames(1);
+    h.click("Reset surface");
+    assert_eq!(spec(&h), edited, "Reset goes back to what was saved");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -1577,6 +1627,10 @@ fn a_panel_dragged_out_of_the_dock_stays_where_it_is_put() {
     assert_eq!(rect_of(&h, "Time").top(), before.top());
 }
 
+/// Enough rocks that finding the first eclipse takes the search several
+/// frames even on a fast machine: 200 were found within one.
+const ROCKS: usize = 1000;
+
 /// Longer than any of these jobs takes on a loaded machine.
 const PATIENCE: Duration = Duration::from_secs(300);
 
@@ -1615,7 +1669,7 @@ fn is_bar(text: &str, what: &str) -> bool {
 
 #[test]
 fn an_eclipse_search_shows_its_progress_and_cancel_leaves_the_clock_alone() {
-    let mut screen = Harness::of_scene(&rocky_scene(200));
+    let mut screen = Harness::of_scene(&rocky_scene(ROCKS));
     screen.focus_paused("Focus");
     let before = *screen.sim.world.resource::<Clock>();
     screen.click("Next eclipse");
@@ -1638,7 +1692,7 @@ fn an_eclipse_search_shows_its_progress_and_cancel_leaves_the_clock_alone() {
 
 #[test]
 fn an_eclipse_search_in_the_background_jumps_to_what_it_found() {
-    let scene = rocky_scene(200);
+    let scene = rocky_scene(ROCKS);
     let mut screen = Harness::of_scene(&scene);
     let focus = screen.focus_paused("Focus");
     let from_s = screen.sim.world.resource::<Clock>().time_s;

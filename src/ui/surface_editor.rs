@@ -33,7 +33,7 @@ pub(super) fn section(
     };
     let loaded = *state.loaded.entry(body).or_insert(current);
     egui::CollapsingHeader::new("Surface")
-        .default_open(true)
+        .default_open(false)
         .show(ui, |ui| {
             let mut reset = false;
             ui.horizontal(|ui| {

@@ -299,6 +299,38 @@ mod save {
         );
     }
 
+    #[test]
+    fn a_surface_is_replaced_or_added_and_nothing_else_changes() {
+        use orrery_systems::scene::with_surface;
+        use orrery_systems::surface::SurfaceSpec;
+        let source = default_source();
+        let before = Scene::parse(&source, "x").unwrap();
+        let dunes = SurfaceSpec::Desert {
+            seed: 77,
+            dark_share: 0.123,
+            polar_caps_deg: 71.5,
+        };
+        let banded = SurfaceSpec::Hazy {
+            seed: 8,
+            colour: [0.5, 0.4, 0.3],
+            contrast: 0.05,
+        };
+        let text = with_surface(&source, "x", "Mars", &dunes).unwrap();
+        // Saturn has no surface line: one is added.
+        let text = with_surface(&text, "x", "Saturn", &banded).unwrap();
+        let after = Scene::parse(&text, "x").unwrap();
+        for (a, b) in before.bodies.iter().zip(&after.bodies) {
+            match a.name.as_str() {
+                "Mars" => assert_eq!(b.surface, Some(dunes)),
+                "Saturn" => assert_eq!(b.surface, Some(banded)),
+                _ => assert_eq!(a, b),
+            }
+            assert_eq!(a.atmosphere, b.atmosphere);
+        }
+        // The comments stay.
+        assert_eq!(source.matches("//").count(), text.matches("//").count());
+    }
+
     /// Up to the rename the file is the old one; after it, with only the
     /// folder's sync to go, it is the new one.
     #[test]
