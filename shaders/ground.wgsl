@@ -170,7 +170,7 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
         }
     }
     // The sea stays flat, as in the reference's hills.
-    let land = select(1.0, smoothstep(0.0, 160.0, albedo.a), g.kind.x == 1u);
+    let land = select(1.0, smoothstep(0.0, 160.0, albedo.a), (g.kind.x & 7u) == 1u);
     detail *= land;
     // Mikkelsen's surface gradient of the detail, from its screen-space
     // differences; the bake's comes from the texture.
@@ -184,7 +184,7 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
     if (g.kind.x == 0u) {
         return Ground(body.albedo.rgb, sphere_normal, 0.0);
     }
-    let water = select(0.0, 1.0 - smoothstep(-30.0, 0.0, albedo.a), g.kind.x == 1u);
+    let water = select(0.0, 1.0 - smoothstep(-30.0, 0.0, albedo.a), (g.kind.x & 7u) == 1u);
     let bent = normalize(sphere_normal - baked_slope - detail_slope);
     return Ground(albedo.rgb, normalize(mix(bent, sphere_normal, water)), water);
 }

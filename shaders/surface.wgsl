@@ -6,8 +6,9 @@
 // A body's generator: `SurfaceUniform`'s first three fields in
 // systems/src/frame.rs.
 struct Generator {
-    // The generator (0 none, 1 Terran, 2 Desert, 3 Cratered, 4 Hazy), its
-    // seed, the bake's cube faces in texels a side, the bake's mip levels.
+    // The generator (0 none, 1 Terran, 2 Desert, 3 Cratered, 4 Hazy; plus 8
+    // where a picture paints the albedo), its seed, the bake's cube faces in
+    // texels a side, the bake's mip levels.
     kind: vec4<u32>,
     // Threshold of the large-scale field, sine of the ice's latitude,
     // craters or contrast, the hills' slope.
@@ -202,7 +203,7 @@ fn surface_at(g: Generator, d: vec3<f32>, footprint_m: f32) -> vec4<f32> {
     let radius_m = g.colour.w;
     var albedo = g.colour.rgb;
     var height = 0.0;
-    switch g.kind.x {
+    switch g.kind.x & 7u {
         case 1u: {
             let c = large_scale(d, seed);
             let sea = smoothstep(threshold - 0.1, threshold, c);

@@ -19,6 +19,12 @@ struct BakeTarget {
 // The slope pass's input: this level of the first pass.
 @group(0) @binding(2) var baked: texture_cube<f32>;
 @group(0) @binding(3) var baked_sampler: sampler;
+// The first pass's picture, where one paints the albedo: equirectangular,
+// sRGB, mipmapped, repeating across the date line.
+@group(0) @binding(4) var albedo_map: texture_2d<f32>;
+@group(0) @binding(5) var albedo_map_sampler: sampler;
+
+const ALBEDO_MAP_KIND: u32 = 8u;
 
 @vertex
 fn vs_bake(@builtin(vertex_index) index: u32) -> @builtin(position) vec4<f32> {
@@ -44,7 +50,24 @@ fn cube_direction(face: u32, u: f32, v: f32) -> vec3<f32> {
 // Albedo, linear RGB, and the height (m) in a.
 @fragment
 fn fs_bake(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
-    return surface_at(generator, texel_direction(pixel.xy, vec2<f32>(0.0)), bake.footprint_m);
+    let d = texel_direction(pixel.xy, vec2<f32>(0.0));
+    let sample = surface_at(generator, d, bake.footprint_m);
+    if ((generator.kind.x & ALBEDO_MAP_KIND) == 0u) {
+        return sample;
+    }
+    // The picture's level whose rows are about a texel of the bake apart.
+    let rows = f32(textureDimensions(albedo_map).y);
+    let lod = max(log2(rows * 2.0 / (f32(bake.texels) * PI)), 0.0);
+    let picture = textureSampleLevel(albedo_map, albedo_map_sampler, equirectangular(d), lod);
+    return vec4<f32>(picture.rgb, sample.a);
+}
+
+// As `albedo_map::equirectangular`: longitude 0 at +z, east toward +x,
+// -180 degrees at the left edge, north at the top.
+fn equirectangular(d: vec3<f32>) -> vec2<f32> {
+    let longitude = atan2(d.x, d.z);
+    let latitude = asin(clamp(d.y, -1.0, 1.0));
+    return vec2<f32>(longitude / (2.0 * PI) + 0.5, 0.5 - latitude / PI);
 }
 
 // The height's surface gradient in the body frame (dimensionless: the

@@ -161,7 +161,8 @@ fn scene(placement: &Placement, revision: u64) -> FrameData {
             ),
             // The flat albedo above: the procedural ground has tests of
             // its own.
-            surface: SurfaceUniform::new(None, atmosphere.planet_radius, DVec3::ZERO, 16),
+            surface: SurfaceUniform::new(None, false, atmosphere.planet_radius, DVec3::ZERO, 16),
+            albedo_map: None,
             ground: Arc::new(ground.clone()),
             sky: Some(Arc::new(sky.clone())),
             lights: vec![BodyLight {

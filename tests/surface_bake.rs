@@ -7,7 +7,8 @@ use std::sync::mpsc;
 
 use glam::{DVec3, Vec3};
 use orrery::gpu::{self, Gpu};
-use orrery::render::surface::{BAKE_FORMAT, Bake, Baker};
+use orrery::render::surface::{BAKE_FORMAT, Bake, Baker, Picture};
+use orrery_systems::albedo_map::AlbedoMap;
 use orrery_systems::frame::SurfaceUniform;
 use orrery_systems::surface::{SurfaceGenerator, SurfaceSpec, cube_direction};
 
@@ -82,6 +83,28 @@ fn read_faces(gpu: &Gpu, texture: &wgpu::Texture) -> Vec<[f32; 4]> {
         .collect()
 }
 
+/// Bakes `uniform` with `picture` at one level of `TEXELS` and reads back
+/// the albedo and relief textures.
+fn bake(
+    gpu: &Gpu,
+    baker: &Baker,
+    uniform: &SurfaceUniform,
+    picture: &Picture,
+) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
+    let bake = Bake::new(&gpu.device, TEXELS, 1);
+    let mut encoder = gpu
+        .device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+    bake.record(&gpu.device, baker, &mut encoder, uniform, &picture.view);
+    gpu.queue.submit([encoder.finish()]);
+    (read_faces(gpu, &bake.albedo), read_faces(gpu, &bake.relief))
+}
+
+/// The centre of texel `i` of a face, in [-1, 1].
+fn centre(i: u32) -> f32 {
+    (i as f32 + 0.5) / TEXELS as f32 * 2.0 - 1.0
+}
+
 fn generators() -> Vec<SurfaceGenerator> {
     [
         SurfaceSpec::Terran {
@@ -116,24 +139,18 @@ fn the_bake_matches_the_cpu_reference_on_every_face() {
     let gpu = Gpu::new(gpu::instance(), None).unwrap_or_else(|e| panic!("{e}"));
     eprintln!("adapter: {}", gpu.describe());
     let baker = Baker::new(&gpu.device);
+    let no_picture = Picture::new(&gpu.device, &gpu.queue, None);
     let footprint_m = 2.0 * RADIUS_M / TEXELS as f32;
     for generator in generators() {
-        let uniform = SurfaceUniform::new(Some(&generator), RADIUS_M, DVec3::Y * 1e7, TEXELS);
-        let bake = Bake::new(&gpu.device, TEXELS, 1);
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-        bake.record(&gpu.device, &baker, &mut encoder, &uniform);
-        gpu.queue.submit([encoder.finish()]);
-        let albedo = read_faces(&gpu, &bake.albedo);
-        let relief = read_faces(&gpu, &bake.relief);
+        let uniform =
+            SurfaceUniform::new(Some(&generator), false, RADIUS_M, DVec3::Y * 1e7, TEXELS);
+        let (albedo, relief) = bake(&gpu, &baker, &uniform, &no_picture);
         let (mut worst_albedo, mut worst_height) = (0f32, 0f32);
         // Sums of baked . reference, |baked|^2 and |reference|^2.
         let mut slopes = [0f64; 3];
         for face in 0..6 {
             for row in 0..TEXELS {
                 for column in 0..TEXELS {
-                    let centre = |i: u32| (i as f32 + 0.5) / TEXELS as f32 * 2.0 - 1.0;
                     let d = cube_direction(face, centre(column), centre(row));
                     let index = ((face * TEXELS + row) * TEXELS + column) as usize;
                     let [r, g, b, _] = albedo[index];
@@ -180,6 +197,71 @@ fn the_bake_matches_the_cpu_reference_on_every_face() {
         assert!(
             correlation > 0.9,
             "{spec:?}: the baked slopes correlate with the reference's by {correlation}"
+        );
+    }
+}
+
+/// A smooth picture whose colours change across the date line and toward
+/// the poles: red with longitude, green with latitude, blue with both.
+fn test_picture() -> AlbedoMap {
+    let (width, height) = (128u32, 64u32);
+    let mut rgba = Vec::new();
+    for row in 0..height {
+        for column in 0..width {
+            let longitude = (column as f32 + 0.5) / width as f32 * std::f32::consts::TAU;
+            let latitude = ((row as f32 + 0.5) / height as f32 - 0.5) * std::f32::consts::PI;
+            let level = |x: f32| (127.5 + 100.0 * x).round() as u8;
+            rgba.extend([
+                level(longitude.sin()),
+                level(latitude.cos() - 0.5),
+                level((longitude + latitude).cos() * 0.5),
+                255,
+            ]);
+        }
+    }
+    AlbedoMap {
+        width,
+        height,
+        rgba: std::sync::Arc::new(rgba),
+    }
+}
+
+#[test]
+fn a_picture_paints_the_albedo_and_the_generator_keeps_the_relief() {
+    let gpu = Gpu::new(gpu::instance(), None).unwrap_or_else(|e| panic!("{e}"));
+    let baker = Baker::new(&gpu.device);
+    let map = test_picture();
+    let picture = Picture::new(&gpu.device, &gpu.queue, Some(&map));
+    let generator = generators()[1];
+    let footprint_m = 2.0 * RADIUS_M / TEXELS as f32;
+    for with_generator in [Some(&generator), None] {
+        let uniform = SurfaceUniform::new(with_generator, true, RADIUS_M, DVec3::Y * 1e7, TEXELS);
+        let (albedo, _) = bake(&gpu, &baker, &uniform, &picture);
+        let mut worst = 0f32;
+        let mut worst_height = 0f32;
+        for face in 0..6 {
+            for row in 0..TEXELS {
+                for column in 0..TEXELS {
+                    let d = cube_direction(face, centre(column), centre(row));
+                    let [r, g, b, height] =
+                        albedo[((face * TEXELS + row) * TEXELS + column) as usize];
+                    worst = worst.max((Vec3::new(r, g, b) - map.albedo_at(d)).abs().max_element());
+                    let expected =
+                        with_generator.map_or(0.0, |g| g.height_at(d, RADIUS_M, footprint_m));
+                    worst_height = worst_height
+                        .max((height - expected).abs() / (expected.abs() / 1024.0 + 2.0));
+                }
+            }
+        }
+        eprintln!(
+            "picture with {with_generator:?}: albedo off by {worst}, height by {worst_height}"
+        );
+        // The bake reads a level a little coarser than the picture, and a
+        // texel is 8 bits.
+        assert!(worst < 0.01, "albedo off by {worst}");
+        assert!(
+            worst_height <= 1.0,
+            "height off by {worst_height} of its tolerance"
         );
     }
 }

@@ -135,7 +135,14 @@ impl BodyCache {
                 std::collections::hash_map::Entry::Occupied(entry) => entry.into_mut(),
                 std::collections::hash_map::Entry::Vacant(entry) => entry.insert(BodyGpu {
                     uniform: Uniform::new(device, &layouts.body, "body", draw.uniform),
-                    surface: SurfaceGpu::new(device, queue, layouts, baker, &draw.surface),
+                    surface: SurfaceGpu::new(
+                        device,
+                        queue,
+                        layouts,
+                        baker,
+                        &draw.surface,
+                        draw.albedo_map.as_ref(),
+                    ),
                     ground: Mesh::new(device, draw.body, &draw.ground)?,
                     sky: match &draw.sky {
                         Some(sky) => Some(Mesh::new(device, draw.body, sky)?),
@@ -147,8 +154,14 @@ impl BodyCache {
             };
             gpu.frame = self.frame;
             gpu.uniform.set(queue, draw.uniform);
-            gpu.surface
-                .update(device, queue, layouts, baker, &draw.surface);
+            gpu.surface.update(
+                device,
+                queue,
+                layouts,
+                baker,
+                &draw.surface,
+                draw.albedo_map.as_ref(),
+            );
             gpu.lights.truncate(draw.lights.len());
             for (index, light) in draw.lights.iter().enumerate() {
                 match gpu.lights.get_mut(index) {

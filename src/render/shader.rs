@@ -32,7 +32,7 @@ pub const GROUND: Shader = shader!(
     "body.wgsl",
     "surface.wgsl"
 );
-pub const SURFACE_BAKE: Shader = shader!("surface_bake.wgsl", "surface.wgsl");
+pub const SURFACE_BAKE: Shader = shader!("surface_bake.wgsl", "common.wgsl", "surface.wgsl");
 pub const SKY: Shader = shader!("sky.wgsl", "common.wgsl", "globals.wgsl", "body.wgsl");
 pub const STAR: Shader = shader!("star.wgsl", "common.wgsl", "globals.wgsl");
 pub const STARFIELD: Shader = shader!("starfield.wgsl", "common.wgsl", "globals.wgsl");

@@ -9,7 +9,10 @@
 
 use std::mem::size_of;
 
+use std::sync::Arc;
+
 use bytemuck::{Pod, Zeroable};
+use orrery_systems::albedo_map::{AlbedoMap, srgb_to_linear};
 use orrery_systems::frame::SurfaceUniform;
 
 use super::shader;
@@ -37,6 +40,8 @@ pub struct Baker {
     paint_layout: wgpu::BindGroupLayout,
     slope_layout: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
+    /// Repeats across the date line.
+    picture_sampler: wgpu::Sampler,
 }
 
 impl Baker {
@@ -53,7 +58,7 @@ impl Baker {
         };
         let paint_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("surface bake"),
-            entries: &[uniform(0), uniform(1)],
+            entries: &[uniform(0), uniform(1), texture_entry(4), sampler_entry(5)],
         });
         let slope_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("surface slope"),
@@ -99,12 +104,21 @@ impl Baker {
             mipmap_filter: wgpu::MipmapFilterMode::Linear,
             ..Default::default()
         });
+        let picture_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("albedo map"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
         Self {
             paint: pipeline("surface bake", &paint_layout, "fs_bake"),
             slope: pipeline("surface slope", &slope_layout, "fs_slope"),
             paint_layout,
             slope_layout,
             sampler,
+            picture_sampler,
         }
     }
 }
@@ -116,6 +130,19 @@ fn cube_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
         ty: wgpu::BindingType::Texture {
             sample_type: wgpu::TextureSampleType::Float { filterable: true },
             view_dimension: wgpu::TextureViewDimension::Cube,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+fn texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::D2,
             multisampled: false,
         },
         count: None,
@@ -178,6 +205,7 @@ impl Bake {
         baker: &Baker,
         encoder: &mut wgpu::CommandEncoder,
         generator: &SurfaceUniform,
+        albedo_map: &wgpu::TextureView,
     ) {
         let generator_buffer = UniformBuffer::new(device, "surface generator", *generator);
         let radius_m = generator.colour[3];
@@ -201,10 +229,23 @@ impl Bake {
             })
             .collect();
         for (level, face, target) in &passes {
+            let [generator_entry, target_entry] =
+                uniform_entries(&generator_buffer.buffer, &target.buffer);
             let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("surface bake"),
                 layout: &baker.paint_layout,
-                entries: &uniform_entries(&generator_buffer.buffer, &target.buffer),
+                entries: &[
+                    generator_entry,
+                    target_entry,
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: wgpu::BindingResource::TextureView(albedo_map),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: wgpu::BindingResource::Sampler(&baker.picture_sampler),
+                    },
+                ],
             });
             let view = face_view(&self.albedo, *level, *face);
             draw(encoder, &baker.paint, &bind_group, &view);
@@ -300,10 +341,11 @@ fn draw(
 }
 
 /// A body's ground on the GPU: the uniform and bake the ground shader's
-/// group 3 binds.
+/// group 3 binds, and the picture the bake painted from.
 pub(crate) struct SurfaceGpu {
     uniform: UniformBuffer<SurfaceUniform>,
     bake: Bake,
+    picture: Picture,
     pub bind_group: wgpu::BindGroup,
 }
 
@@ -314,19 +356,23 @@ impl SurfaceGpu {
         layouts: &Layouts,
         baker: &Baker,
         surface: &SurfaceUniform,
+        albedo_map: Option<&AlbedoMap>,
     ) -> Self {
-        let bake = Self::bake(device, queue, baker, surface);
+        let picture = Picture::new(device, queue, albedo_map);
+        let bake = Self::bake(device, queue, baker, surface, &picture);
         let uniform = UniformBuffer::new(device, "surface", baked(surface, &bake));
         let bind_group = bind_group(device, layouts, baker, &uniform, &bake);
         Self {
             uniform,
             bake,
+            picture,
             bind_group,
         }
     }
 
-    /// Takes this frame's uniform, baking again when the generator changed
-    /// or the requested size moved far enough from the baked one.
+    /// Takes this frame's uniform, baking again when the generator or the
+    /// picture changed or the requested size moved far enough from the
+    /// baked one.
     pub fn update(
         &mut self,
         device: &wgpu::Device,
@@ -334,6 +380,7 @@ impl SurfaceGpu {
         layouts: &Layouts,
         baker: &Baker,
         surface: &SurfaceUniform,
+        albedo_map: Option<&AlbedoMap>,
     ) {
         let requested = if surface.kind[0] == 0 {
             1
@@ -341,8 +388,12 @@ impl SurfaceGpu {
             surface.kind[2]
         };
         let outgrown = requested > self.bake.texels || requested * 4 <= self.bake.texels;
-        if outgrown || !baked(surface, &self.bake).bakes_like(&self.uniform.value()) {
-            self.bake = Self::bake(device, queue, baker, surface);
+        let repainted = !self.picture.shows(albedo_map);
+        if repainted {
+            self.picture = Picture::new(device, queue, albedo_map);
+        }
+        if outgrown || repainted || !baked(surface, &self.bake).bakes_like(&self.uniform.value()) {
+            self.bake = Self::bake(device, queue, baker, surface, &self.picture);
             self.uniform = UniformBuffer::new(device, "surface", baked(surface, &self.bake));
             self.bind_group = bind_group(device, layouts, baker, &self.uniform, &self.bake);
         } else {
@@ -357,6 +408,7 @@ impl SurfaceGpu {
         queue: &wgpu::Queue,
         baker: &Baker,
         surface: &SurfaceUniform,
+        picture: &Picture,
     ) -> Bake {
         if surface.kind[0] == 0 {
             return Bake::new(device, 1, 1);
@@ -365,9 +417,120 @@ impl SurfaceGpu {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("surface bake"),
         });
-        bake.record(device, baker, &mut encoder, surface);
+        bake.record(device, baker, &mut encoder, surface, &picture.view);
         queue.submit([encoder.finish()]);
         bake
+    }
+}
+
+/// A body's picture on the GPU, sRGB with its mip levels, or a white texel
+/// where it has none.
+pub struct Picture {
+    source: Option<Arc<Vec<u8>>>,
+    pub view: wgpu::TextureView,
+}
+
+impl Picture {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, map: Option<&AlbedoMap>) -> Picture {
+        let white = [255u8; 4];
+        let (width, height, texels) = match map {
+            Some(map) => (map.width, map.height, map.rgba.as_slice()),
+            None => (1, 1, white.as_slice()),
+        };
+        let levels = mip_levels(width, height, texels);
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("albedo map"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: levels.len() as u32,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        for (level, (size, data)) in levels.iter().enumerate() {
+            queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: level as u32,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                data,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(size.0 * 4),
+                    rows_per_image: Some(size.1),
+                },
+                wgpu::Extent3d {
+                    width: size.0,
+                    height: size.1,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        Picture {
+            source: map.map(|m| Arc::clone(&m.rgba)),
+            view: texture.create_view(&Default::default()),
+        }
+    }
+
+    /// Whether this is the picture of `map` (or of none).
+    fn shows(&self, map: Option<&AlbedoMap>) -> bool {
+        match (&self.source, map) {
+            (None, None) => true,
+            (Some(source), Some(map)) => Arc::ptr_eq(source, &map.rgba),
+            _ => false,
+        }
+    }
+}
+
+/// Every mip level of an sRGB picture, its own first: each the mean of
+/// four texels of the one before, averaged as light (in linear values).
+fn mip_levels(width: u32, height: u32, texels: &[u8]) -> Vec<((u32, u32), Vec<u8>)> {
+    let mut levels = vec![((width, height), texels.to_vec())];
+    while let Some(((w, h), previous)) = levels.last().filter(|((w, h), _)| *w > 1 || *h > 1) {
+        let (w, h) = (*w, *h);
+        let (next_w, next_h) = ((w / 2).max(1), (h / 2).max(1));
+        let mut next = Vec::with_capacity((next_w * next_h * 4) as usize);
+        for y in 0..next_h {
+            for x in 0..next_w {
+                for channel in 0..4 {
+                    let mut sum = 0.0;
+                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        let (sx, sy) = ((2 * x + dx).min(w - 1), (2 * y + dy).min(h - 1));
+                        let value = previous[((sy * w + sx) * 4 + channel) as usize];
+                        sum += if channel == 3 {
+                            f32::from(value) / 255.0
+                        } else {
+                            srgb_to_linear(value)
+                        };
+                    }
+                    let mean = sum / 4.0;
+                    let encoded = if channel == 3 {
+                        mean
+                    } else {
+                        linear_to_srgb(mean)
+                    };
+                    next.push((encoded * 255.0).round().clamp(0.0, 255.0) as u8);
+                }
+            }
+        }
+        levels.push(((next_w, next_h), next));
+    }
+    levels
+}
+
+/// The sRGB transfer function, linear [0, 1] to encoded [0, 1].
+fn linear_to_srgb(c: f32) -> f32 {
+    if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
     }
 }
 

@@ -6,6 +6,7 @@
 use std::collections::HashMap;
 
 use bevy_ecs::prelude::*;
+use orrery_systems::albedo_map::AlbedoMap;
 use orrery_systems::scene::save_surface;
 use orrery_systems::surface::{SurfaceGenerator, SurfaceSpec};
 
@@ -21,6 +22,7 @@ pub struct SurfaceEditorState {
 }
 
 /// The section for `body`, or nothing when its ground is one flat colour.
+/// A picture in the scene is named; it is edited outside Orrery.
 pub(super) fn section(
     ui: &mut egui::Ui,
     world: &mut World,
@@ -28,13 +30,23 @@ pub(super) fn section(
     body: Entity,
     name: &str,
 ) {
-    let Some(current) = world.get::<SurfaceGenerator>(body).map(|g| g.spec) else {
+    let generator = world.get::<SurfaceGenerator>(body).map(|g| g.spec);
+    let picture = world.get::<AlbedoMap>(body).map(|m| (m.width, m.height));
+    if generator.is_none() && picture.is_none() {
         return;
-    };
-    let loaded = *state.loaded.entry(body).or_insert(current);
+    }
     egui::CollapsingHeader::new("Surface")
         .default_open(false)
         .show(ui, |ui| {
+            if let Some((width, height)) = picture {
+                ui.label(format!(
+                    "Albedo from the scene's picture ({width}×{height}), relief from the generator"
+                ));
+            }
+            let Some(current) = generator else {
+                return;
+            };
+            let loaded = *state.loaded.entry(body).or_insert(current);
             let mut reset = false;
             ui.horizontal(|ui| {
                 reset = ui

@@ -14,6 +14,7 @@ use bevy_ecs::prelude::*;
 use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Mat4, Quat, Vec3, Vec4};
 
+use crate::albedo_map::AlbedoMap;
 use crate::atmosphere::{Atmosphere, Scattering};
 use crate::body::{Light, Orientation, Radius, Surface, WorldPosition};
 use crate::camera::{Camera, Viewport, sphere_visible};
@@ -140,6 +141,8 @@ pub struct BodyDraw {
     pub uniform: BodyUniform,
     /// How the ground is painted, and where the camera is over it.
     pub surface: SurfaceUniform,
+    /// The picture that paints the albedo, if the scene gives one.
+    pub albedo_map: Option<AlbedoMap>,
     /// The ground sphere, vertex positions in the body frame, metres.
     pub ground: Arc<ShellMesh>,
     /// The sky shell at the top radius; `None` for airless bodies.
@@ -202,6 +205,10 @@ pub const MAX_BAKE_TEXELS: u32 = 256;
 /// The coarsest mip level of a bake, texels a side.
 const COARSEST_BAKE_TEXELS: u32 = 8;
 
+/// The bit of `SurfaceUniform::kind[0]` that says the albedo comes from
+/// the body's `AlbedoMap`.
+pub const ALBEDO_MAP_KIND: u32 = 8;
+
 /// A body's procedural ground as `Surface` in shaders/surface.wgsl reads
 /// it: the generator for the bake, and the camera's place over the ground
 /// for the detail finer than the bake, which the ground shader adds per
@@ -209,8 +216,9 @@ const COARSEST_BAKE_TEXELS: u32 = 8;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct SurfaceUniform {
-    /// The generator (0 none, then `SurfaceGenerator::kind`), its seed, the
-    /// bake's cube faces in texels a side, and the bake's mip levels.
+    /// The generator (0 none, then `SurfaceGenerator::kind`, plus
+    /// [`ALBEDO_MAP_KIND`] where a picture paints the albedo), its seed,
+    /// the bake's cube faces in texels a side, and the bake's mip levels.
     pub kind: [u32; 4],
     /// `SurfaceGenerator::threshold` and `ice_sine`, the share of cells
     /// with craters (Cratered) or the contrast (Hazy), and the hills' slope.
@@ -229,19 +237,28 @@ pub struct SurfaceUniform {
 }
 
 impl SurfaceUniform {
-    /// The ground of a body of `radius_m` painted by `generator` (or its
-    /// flat albedo), baked `bake_texels` a side, with the camera at
-    /// `camera_in_body` (body frame, metres).
+    /// The ground of a body of `radius_m` shaped by `generator` and
+    /// painted by it or, with `albedo_map`, by the body's picture (with
+    /// neither, its flat albedo), baked `bake_texels` a side, with the
+    /// camera at `camera_in_body` (body frame, metres).
     pub fn new(
         generator: Option<&SurfaceGenerator>,
+        albedo_map: bool,
         radius_m: f32,
         camera_in_body: DVec3,
         bake_texels: u32,
     ) -> Self {
+        let map_flag = if albedo_map { ALBEDO_MAP_KIND } else { 0 };
         let Some(generator) = generator else {
-            return Self::zeroed();
+            if !albedo_map {
+                return Self::zeroed();
+            }
+            // A picture on a smooth sphere.
+            let mut uniform = Self::new(None, false, radius_m, camera_in_body, bake_texels);
+            uniform.kind = [map_flag, 0, bake_texels, bake_levels(bake_texels)];
+            uniform.colour[3] = radius_m;
+            return uniform;
         };
-        let levels = (bake_texels / COARSEST_BAKE_TEXELS).max(1).ilog2() + 1;
         let third = match generator.spec {
             crate::surface::SurfaceSpec::Cratered { craters, .. } => craters,
             crate::surface::SurfaceSpec::Hazy { contrast, .. } => contrast,
@@ -273,7 +290,12 @@ impl SurfaceUniform {
             anchor_fraction[octave] = (q - floor).as_vec3().extend(0.0).to_array();
         }
         Self {
-            kind: [generator.kind(), generator.seed(), bake_texels, levels],
+            kind: [
+                generator.kind() | map_flag,
+                generator.seed(),
+                bake_texels,
+                bake_levels(bake_texels),
+            ],
             params: [
                 generator.threshold,
                 generator.ice_sine,
@@ -292,6 +314,11 @@ impl SurfaceUniform {
     pub fn bakes_like(&self, other: &SurfaceUniform) -> bool {
         self.kind == other.kind && self.params == other.params && self.colour == other.colour
     }
+}
+
+/// Mip levels of a bake of faces `texels` a side, down to the coarsest.
+fn bake_levels(texels: u32) -> u32 {
+    (texels / COARSEST_BAKE_TEXELS).max(1).ilog2() + 1
 }
 
 /// The bake's face size for a body that spans `radius_px` pixels on
@@ -397,6 +424,7 @@ type DrawnBody<'a> = (
     &'a Shells,
     Option<&'a Atmosphere>,
     Option<&'a SurfaceGenerator>,
+    Option<&'a AlbedoMap>,
 );
 
 /// Writes [`FrameData`] from the world: every visible body relative to the
@@ -433,8 +461,16 @@ pub fn extract_frame(
     let no_sunlight: Arc<Vec<Vec3>> = Arc::default();
     let occluders = occluders(&system, &spheres);
     for &body in &system.bodies {
-        let Ok((position, orientation, radius, surface, body_shells, atmosphere, generator)) =
-            bodies.get(body)
+        let Ok((
+            position,
+            orientation,
+            radius,
+            surface,
+            body_shells,
+            atmosphere,
+            generator,
+            albedo_map,
+        )) = bodies.get(body)
         else {
             continue;
         };
@@ -516,6 +552,7 @@ pub fn extract_frame(
             ),
             surface: SurfaceUniform::new(
                 generator,
+                albedo_map.is_some(),
                 radius.0 as f32,
                 camera_in_body,
                 bake_texels(radius_px(
@@ -525,6 +562,7 @@ pub fn extract_frame(
                     radius.0,
                 )),
             ),
+            albedo_map: albedo_map.cloned(),
             ground: ground.mesh.clone(),
             sky: sky.map(|(shell, _)| shell.mesh.clone()),
             lights,

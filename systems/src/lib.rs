@@ -2,6 +2,7 @@
 //! a solar system, and the ECS systems that advance it and colour its
 //! atmospheres. Nothing here needs a GPU or a window.
 
+pub mod albedo_map;
 pub mod atmosphere;
 pub mod body;
 pub mod camera;

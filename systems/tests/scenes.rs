@@ -437,3 +437,73 @@ fn the_presets_mirror_the_default_scene() {
     assert_eq!(of("Venus"), Atmosphere::venus_like());
     assert_eq!(of("Titan"), Atmosphere::titan_like());
 }
+
+mod albedo_maps {
+    use super::*;
+    use orrery_systems::albedo_map::AlbedoMap;
+    use orrery_systems::simulation::Simulation;
+
+    const SCENE: &str = r#"(
+    bodies: [
+        (name: "Star", radius_m: 7.0e8, star: Some((temperature_k: 5772.0, luminosity_suns: 1.0))),
+        (
+            name: "Rock",
+            parent: Some("Star"),
+            radius_m: 1.0e6,
+            orbit: Some((semi_major_axis_m: 1.5e11, period_days: 365.25)),
+            albedo_map: Some("MAP"),
+        ),
+    ],
+)"#;
+
+    /// A folder holding a 4 x 2 RGB picture and the scene naming `map`.
+    fn folder(name: &str, map: &str) -> PathBuf {
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = std::fs::File::create(dir.join("ground.png")).unwrap();
+        let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), 4, 2);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let pixels: Vec<u8> = (0..24).map(|i| (i * 10) as u8).collect();
+        encoder
+            .write_header()
+            .unwrap()
+            .write_image_data(&pixels)
+            .unwrap();
+        std::fs::write(dir.join("not_a_picture.png"), "plain text").unwrap();
+        std::fs::write(dir.join("scene.ron"), SCENE.replace("MAP", map)).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_picture_is_read_beside_the_scene_and_given_to_its_body() {
+        let dir = folder("albedo-map-read", "ground.png");
+        let scene = Scene::load(&dir.join("scene.ron")).unwrap();
+        let map = &scene.albedo_maps["Rock"];
+        assert_eq!((map.width, map.height), (4, 2));
+        // RGB gains an opaque alpha.
+        assert_eq!(map.rgba[..8], [0, 10, 20, 255, 30, 40, 50, 255]);
+        let sim = Simulation::new(&scene, 2);
+        let mut maps = sim.world.try_query::<&AlbedoMap>().unwrap();
+        assert_eq!(maps.iter(&sim.world).count(), 1);
+    }
+
+    #[test]
+    fn a_missing_or_broken_picture_is_an_error_at_its_line() {
+        for (map, says) in [
+            ("nothing.png", "nothing.png"),
+            ("not_a_picture.png", "not_a_picture.png"),
+        ] {
+            let dir = folder("albedo-map-errors", map);
+            let path = dir.join("scene.ron");
+            let error = Scene::load(&path).expect_err("the scene should be refused");
+            let source = std::fs::read_to_string(&path).unwrap();
+            assert_eq!(error.line, line_of(&source, "albedo_map"), "{error}");
+            assert!(error.column > 1, "{error}");
+            assert!(
+                error.message.contains(says) && error.message.starts_with("Rock: "),
+                "{error}"
+            );
+        }
+    }
+}

@@ -360,7 +360,7 @@ fn cube_faces_follow_the_samplers_layout() {
 fn anchors_place_the_nadir_in_every_octave() {
     let generator = terran(0.7);
     let camera = DVec3::new(0.3, 0.8, -0.52).normalize() * (f64::from(EARTH_RADIUS_M) + 2.0);
-    let uniform = SurfaceUniform::new(Some(&generator), EARTH_RADIUS_M, camera, 64);
+    let uniform = SurfaceUniform::new(Some(&generator), false, EARTH_RADIUS_M, camera, 64);
     assert_eq!(uniform.kind[..2], [1, 7]);
     assert_eq!(uniform.kind[2], 64);
     // 64, 32, 16, 8 texels a side.
@@ -381,7 +381,7 @@ fn anchors_place_the_nadir_in_every_octave() {
         }
     }
     assert_eq!(
-        SurfaceUniform::new(None, EARTH_RADIUS_M, camera, 64).kind[0],
+        SurfaceUniform::new(None, false, EARTH_RADIUS_M, camera, 64).kind[0],
         0,
         "no generator paints the flat albedo"
     );

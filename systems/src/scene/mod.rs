@@ -19,6 +19,8 @@ mod validate;
 use std::fmt;
 use std::path::Path;
 
+use crate::albedo_map::AlbedoMap;
+
 pub use save::{
     SAVE_HOLD_VARIABLE, SAVE_STEPS, SaveError, save_atmosphere, save_surface, with_atmosphere,
     with_surface, write_atomically,
@@ -88,17 +90,35 @@ impl Scene {
     }
 
     /// Parses and checks scene text; `file` names it in errors.
+    /// An `albedo_map` is read relative to the folder of `file`.
     pub fn parse(source: &str, file: &str) -> Result<Scene, SceneError> {
-        let scene: Scene = ron::from_str(source).map_err(|e| SceneError::from_ron(file, e))?;
-        scene.check().map_err(|problem| {
-            let (line, column) = problem.locate(source, &scene);
+        let mut scene: Scene = ron::from_str(source).map_err(|e| SceneError::from_ron(file, e))?;
+        let located = |scene: &Scene, problem: validate::Problem| {
+            let (line, column) = problem.locate(source, scene);
             SceneError {
                 file: file.to_string(),
                 line,
                 column,
                 message: problem.message,
             }
-        })?;
+        };
+        scene.check().map_err(|problem| located(&scene, problem))?;
+        let folder = Path::new(file).parent().unwrap_or(Path::new(""));
+        for (index, body) in scene.bodies.iter().enumerate() {
+            let Some(name) = &body.albedo_map else {
+                continue;
+            };
+            let path = folder.join(name);
+            let map = AlbedoMap::load(&path).map_err(|why| {
+                let message = format!(
+                    "{}: cannot use the albedo map {}: {why}",
+                    body.name,
+                    path.display()
+                );
+                located(&scene, validate::Problem::new(index, "albedo_map", message))
+            })?;
+            scene.albedo_maps.insert(body.name.clone(), map);
+        }
         Ok(scene)
     }
 }

@@ -1,8 +1,11 @@
 //! The scene file's schema: what a file may say, as serde reads it.
 
+use std::collections::BTreeMap;
+
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
+use crate::albedo_map::AlbedoMap;
 use crate::atmosphere::Atmosphere;
 use crate::surface::SurfaceSpec;
 
@@ -17,6 +20,10 @@ pub struct Scene {
     #[serde(default = "true_scale")]
     pub distance_scale: f64,
     pub bodies: Vec<BodySpec>,
+    /// The decoded `albedo_map` pictures, by body name, read when the
+    /// scene is parsed.
+    #[serde(skip)]
+    pub albedo_maps: BTreeMap<String, AlbedoMap>,
 }
 
 /// One star, planet or moon.
@@ -43,6 +50,11 @@ pub struct BodySpec {
     /// stays the ground albedo of the lookup tables either way.
     #[serde(default)]
     pub surface: Option<SurfaceSpec>,
+    /// An equirectangular PNG (longitude -180 to 180 left to right, north
+    /// at the top) whose sRGB colours paint the ground's albedo instead of
+    /// the generator's palette; a path relative to the scene file.
+    #[serde(default)]
+    pub albedo_map: Option<String>,
 }
 
 fn true_scale() -> f64 {

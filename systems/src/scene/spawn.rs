@@ -58,6 +58,9 @@ pub fn spawn_scene(world: &mut World, scene: &Scene, subdivisions: u32) -> Solar
             if let Some(spec) = body.surface {
                 commands.insert(SurfaceGenerator::new(spec));
             }
+            if let Some(map) = scene.albedo_maps.get(&body.name) {
+                commands.insert(map.clone());
+            }
         }
         if let (Some(parent), Some(orbit)) = (&body.parent, &body.orbit) {
             let parent_spec = scene.bodies.iter().find(|b| &b.name == parent);

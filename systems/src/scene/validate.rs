@@ -131,6 +131,13 @@ impl Scene {
                 );
                 return Err(problem(i, field, message));
             }
+            if body.albedo_map.is_some() && body.star.is_some() {
+                return Err(problem(
+                    i,
+                    "albedo_map",
+                    format!("{name}: a star cannot have an albedo map"),
+                ));
+            }
             if let Some(spec) = &body.surface {
                 if body.star.is_some() {
                     return Err(problem(
@@ -208,6 +215,14 @@ pub(super) struct Problem {
 }
 
 impl Problem {
+    pub(super) fn new(body: usize, field: &str, message: String) -> Problem {
+        Problem {
+            body,
+            field: field.to_string(),
+            message,
+        }
+    }
+
     /// 1-based line and column of the problem's field in `source`: the first
     /// occurrence of the field name inside the body's entry, else the
     /// body's name, else the start of the file.
