@@ -97,15 +97,7 @@ fn edit(
             .clicked();
         save_button(ui, world, state, &name, current);
     });
-    match &state.message {
-        Some(Ok(text)) => {
-            ui.label(text);
-        }
-        Some(Err(text)) => {
-            ui.colored_label(ui.visuals().error_fg_color, text);
-        }
-        None => {}
-    }
+    show_outcome(ui, &state.message);
     // The old tables stay in use until the new ones are ready.
     if let Some(rebuild) = world
         .get_resource::<TableBuilds>()
@@ -134,6 +126,42 @@ fn edit(
     table_view(ui, world, state, body);
 }
 
+/// The outcome of the latest edit or save: `Ok` says what happened, `Err`
+/// why not.
+pub(super) fn show_outcome(ui: &mut egui::Ui, outcome: &Option<Result<String, String>>) {
+    match outcome {
+        Some(Ok(text)) => {
+            ui.label(text);
+        }
+        Some(Err(text)) => {
+            ui.colored_label(ui.visuals().error_fg_color, text);
+        }
+        None => {}
+    }
+}
+
+/// A button `label` that saves into the scene file, disabled (saying why)
+/// when the scene is the built-in default; the file's path when clicked.
+pub(super) fn scene_save_button(
+    ui: &mut egui::Ui,
+    world: &World,
+    label: &str,
+) -> Option<std::path::PathBuf> {
+    let path = world
+        .get_resource::<AppInfo>()
+        .and_then(|i| i.scene_path.clone());
+    let button = ui
+        .add_enabled(path.is_some(), egui::Button::new(label))
+        .on_disabled_hover_text(
+            "the scene is the built-in default, with no file to save into; \
+             start Orrery with a scene file",
+        );
+    if path.is_none() {
+        ui.small("(no scene file to save into)");
+    }
+    path.filter(|_| button.clicked())
+}
+
 /// Save into the scene file, or why that cannot be done.
 fn save_button(
     ui: &mut egui::Ui,
@@ -142,20 +170,7 @@ fn save_button(
     name: &str,
     current: Atmosphere,
 ) {
-    let path = world
-        .get_resource::<AppInfo>()
-        .and_then(|i| i.scene_path.clone());
-    let button = ui
-        .add_enabled(path.is_some(), egui::Button::new("Save"))
-        .on_disabled_hover_text(
-            "the scene is the built-in default, with no file to save into; \
-             start Orrery with a scene file",
-        );
-    let Some(path) = path else {
-        ui.small("(no scene file to save into)");
-        return;
-    };
-    if button.clicked() {
+    if let Some(path) = scene_save_button(ui, world, "Save") {
         state.message = Some(match save_atmosphere(&path, name, &current) {
             Ok(()) => {
                 if let Some(entity) = focus(world) {

@@ -10,7 +10,7 @@ use orrery_systems::albedo_map::AlbedoMap;
 use orrery_systems::scene::save_surface;
 use orrery_systems::surface::{SurfaceGenerator, SurfaceSpec};
 
-use super::AppInfo;
+use super::editor::{scene_save_button, show_outcome};
 
 /// The section's memory between frames.
 #[derive(Default)]
@@ -55,15 +55,7 @@ pub(super) fn section(
                     .clicked();
                 save_button(ui, world, state, body, name, current);
             });
-            match &state.message {
-                Some(Ok(text)) => {
-                    ui.label(text);
-                }
-                Some(Err(text)) => {
-                    ui.colored_label(ui.visuals().error_fg_color, text);
-                }
-                None => {}
-            }
+            show_outcome(ui, &state.message);
             let edited = if reset { loaded } else { controls(ui, current) };
             // The controls keep every value in range, so an edit always
             // validates; the check stays for what a slider may round to.
@@ -84,18 +76,7 @@ fn save_button(
     name: &str,
     current: SurfaceSpec,
 ) {
-    let path = world
-        .get_resource::<AppInfo>()
-        .and_then(|i| i.scene_path.clone());
-    let button = ui
-        .add_enabled(path.is_some(), egui::Button::new("Save surface"))
-        .on_disabled_hover_text(
-            "the scene is the built-in default, with no file to save into; \
-             start Orrery with a scene file",
-        );
-    if let Some(path) = path
-        && button.clicked()
-    {
+    if let Some(path) = scene_save_button(ui, world, "Save surface") {
         state.message = Some(match save_surface(&path, name, &current) {
             Ok(()) => {
                 state.loaded.insert(body, current);
