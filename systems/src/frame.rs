@@ -202,8 +202,10 @@ pub struct BodyUniform {
 /// of two between these.
 pub const MIN_BAKE_TEXELS: u32 = 16;
 pub const MAX_BAKE_TEXELS: u32 = 256;
-/// The coarsest mip level of a bake, texels a side.
-const COARSEST_BAKE_TEXELS: u32 = 8;
+/// Mip levels of every bake, whatever its size: wgpu keeps a view of each
+/// level of each face of a texture it may render into, so a fixed count
+/// keeps a body's GPU objects the same as its bake grows and shrinks.
+pub const BAKE_LEVELS: u32 = 4;
 
 /// The bit of `SurfaceUniform::kind[0]` that says the albedo comes from
 /// the body's `AlbedoMap`.
@@ -255,7 +257,7 @@ impl SurfaceUniform {
             }
             // A picture on a smooth sphere.
             let mut uniform = Self::new(None, false, radius_m, camera_in_body, bake_texels);
-            uniform.kind = [map_flag, 0, bake_texels, bake_levels(bake_texels)];
+            uniform.kind = [map_flag, 0, bake_texels, BAKE_LEVELS];
             uniform.colour[3] = radius_m;
             return uniform;
         };
@@ -294,7 +296,7 @@ impl SurfaceUniform {
                 generator.kind() | map_flag,
                 generator.seed(),
                 bake_texels,
-                bake_levels(bake_texels),
+                BAKE_LEVELS,
             ],
             params: [
                 generator.threshold,
@@ -314,11 +316,6 @@ impl SurfaceUniform {
     pub fn bakes_like(&self, other: &SurfaceUniform) -> bool {
         self.kind == other.kind && self.params == other.params && self.colour == other.colour
     }
-}
-
-/// Mip levels of a bake of faces `texels` a side, down to the coarsest.
-fn bake_levels(texels: u32) -> u32 {
-    (texels / COARSEST_BAKE_TEXELS).max(1).ilog2() + 1
 }
 
 /// The bake's face size for a body that spans `radius_px` pixels on

@@ -3,7 +3,9 @@
 //! under a pixel, and finite colours in [0, 1] for any input.
 
 use glam::{DVec3, Vec3};
-use orrery_systems::frame::{MAX_BAKE_TEXELS, MIN_BAKE_TEXELS, SurfaceUniform, bake_texels};
+use orrery_systems::frame::{
+    BAKE_LEVELS, MAX_BAKE_TEXELS, MIN_BAKE_TEXELS, SurfaceUniform, bake_texels,
+};
 use orrery_systems::surface::{
     BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_OCTAVES, RELIEF_OCTAVES, SurfaceGenerator, SurfaceSpec,
     cube_direction, fbm, fibonacci_direction, palette,
@@ -363,8 +365,8 @@ fn anchors_place_the_nadir_in_every_octave() {
     let uniform = SurfaceUniform::new(Some(&generator), false, EARTH_RADIUS_M, camera, 64);
     assert_eq!(uniform.kind[..2], [1, 7]);
     assert_eq!(uniform.kind[2], 64);
-    // 64, 32, 16, 8 texels a side.
-    assert_eq!(uniform.kind[3], 4);
+    // 64, 32, 16 and 8 texels a side: every bake has `BAKE_LEVELS`.
+    assert_eq!(uniform.kind[3], BAKE_LEVELS);
     let nadir = camera.normalize();
     assert!((f64::from(uniform.nadir[3]) - camera.length()).abs() < 1.0);
     for octave in 0..RELIEF_OCTAVES {
