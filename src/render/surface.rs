@@ -227,75 +227,62 @@ impl Bake {
                 )
             })
             .collect();
-        for (level, face, target) in &passes {
-            let [generator_entry, target_entry] =
-                uniform_entries(&generator_buffer.buffer, &target.buffer);
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("surface bake"),
-                layout: &baker.paint_layout,
+        let pass = |layout, label, (binding, texture, sampler), target: &UniformBuffer<_>| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(label),
+                layout,
                 entries: &[
-                    generator_entry,
-                    target_entry,
                     wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: wgpu::BindingResource::TextureView(albedo_map),
+                        binding: 0,
+                        resource: generator_buffer.buffer.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
-                        binding: 5,
-                        resource: wgpu::BindingResource::Sampler(&baker.picture_sampler),
+                        binding: 1,
+                        resource: target.buffer.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding,
+                        resource: wgpu::BindingResource::TextureView(texture),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding + 1,
+                        resource: wgpu::BindingResource::Sampler(sampler),
                     },
                 ],
-            });
-            let view = face_view(&self.albedo, *level, *face);
-            draw(encoder, &baker.paint, &bind_group, &view);
+            })
+        };
+        for (level, face, target) in &passes {
+            let picture = (4, albedo_map, &baker.picture_sampler);
+            let bind_group = pass(&baker.paint_layout, "surface bake", picture, target);
+            draw(
+                encoder,
+                &baker.paint,
+                &bind_group,
+                &face_view(&self.albedo, *level, *face),
+            );
         }
+        let painted: Vec<wgpu::TextureView> = (0..self.levels)
+            .map(|level| {
+                self.albedo.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("surface bake level"),
+                    dimension: Some(wgpu::TextureViewDimension::Cube),
+                    base_mip_level: level,
+                    mip_level_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
         for (level, face, target) in &passes {
-            let painted = self.albedo.create_view(&wgpu::TextureViewDescriptor {
-                label: Some("surface bake level"),
-                dimension: Some(wgpu::TextureViewDimension::Cube),
-                base_mip_level: *level,
-                mip_level_count: Some(1),
-                ..Default::default()
-            });
-            let [generator_entry, target_entry] =
-                uniform_entries(&generator_buffer.buffer, &target.buffer);
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("surface slope"),
-                layout: &baker.slope_layout,
-                entries: &[
-                    generator_entry,
-                    target_entry,
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::TextureView(&painted),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: wgpu::BindingResource::Sampler(&baker.sampler),
-                    },
-                ],
-            });
-            let view = face_view(&self.relief, *level, *face);
-            draw(encoder, &baker.slope, &bind_group, &view);
+            let heights = (2, &painted[*level as usize], &baker.sampler);
+            let bind_group = pass(&baker.slope_layout, "surface slope", heights, target);
+            draw(
+                encoder,
+                &baker.slope,
+                &bind_group,
+                &face_view(&self.relief, *level, *face),
+            );
         }
     }
-}
-
-/// Bindings 0 and 1 of both bake passes: the generator and the face.
-fn uniform_entries<'a>(
-    generator: &'a wgpu::Buffer,
-    target: &'a wgpu::Buffer,
-) -> [wgpu::BindGroupEntry<'a>; 2] {
-    [
-        wgpu::BindGroupEntry {
-            binding: 0,
-            resource: generator.as_entire_binding(),
-        },
-        wgpu::BindGroupEntry {
-            binding: 1,
-            resource: target.as_entire_binding(),
-        },
-    ]
 }
 
 /// One face of one level of a cube texture, to render into.

@@ -40,13 +40,24 @@ impl std::error::Error for SaveError {}
 /// and then renamed over it, so that a crash at any moment leaves either the
 /// old file or the new one; the old one is kept as `PATH.bak`.
 pub fn save_atmosphere(path: &Path, body: &str, atmosphere: &Atmosphere) -> Result<(), SaveError> {
+    save_with(path, &|source, file| {
+        with_atmosphere(source, file, body, atmosphere)
+    })
+}
+
+/// Reads the scene at `path`, rewrites its text with `edit` (given the
+/// text and the file's name) and writes the result atomically.
+fn save_with(
+    path: &Path,
+    edit: &dyn Fn(&str, &str) -> Result<String, SceneError>,
+) -> Result<(), SaveError> {
     let file = path.display().to_string();
     let io = |error| SaveError::Io {
         path: file.clone(),
         error,
     };
     let source = std::fs::read_to_string(path).map_err(io)?;
-    let text = with_atmosphere(&source, &file, body, atmosphere).map_err(SaveError::Scene)?;
+    let text = edit(&source, &file).map_err(SaveError::Scene)?;
     write_atomically(path, &text, &mut |_| Ok(())).map_err(io)
 }
 
@@ -76,14 +87,9 @@ pub fn with_atmosphere(
 /// Writes `surface` as the ground generator of the body named `body` in
 /// the scene file at `path`, as [`save_atmosphere`] does the atmosphere.
 pub fn save_surface(path: &Path, body: &str, surface: &SurfaceSpec) -> Result<(), SaveError> {
-    let file = path.display().to_string();
-    let io = |error| SaveError::Io {
-        path: file.clone(),
-        error,
-    };
-    let source = std::fs::read_to_string(path).map_err(io)?;
-    let text = with_surface(&source, &file, body, surface).map_err(SaveError::Scene)?;
-    write_atomically(path, &text, &mut |_| Ok(())).map_err(io)
+    save_with(path, &|source, file| {
+        with_surface(source, file, body, surface)
+    })
 }
 
 /// The scene text `source` with the surface of `body` replaced (or added),
