@@ -1765,41 +1765,55 @@ fn the_atmosphere_panel_shows_a_rebuild_while_the_old_tables_stay() {
 
 #[test]
 fn the_method_comparison_shows_the_references_progress_and_cancels_it() {
+    use orrery_systems::compare::REFERENCE_BATCH;
     let mut screen = Harness::new(Path::new(SCENE));
     screen.click("Compare");
     screen.frames(2);
     screen.click("Same view");
     screen.frames(2);
-    screen.click("Table vs reference (first viewport)");
-    screen.frame(Vec::new());
-    let (bar, _) = screen
-        .text("Brute-force reference")
-        .unwrap_or_else(|| panic!("no progress bar among {:?}", screen.texts))
-        .clone();
-    assert!(is_bar(&bar, "Brute-force reference"), "{bar}");
-    let progress = {
-        let state = screen.sim.world.resource::<CompareState>();
-        let method = state.method.as_ref().expect("a method comparison");
-        method.job.progress_handle().clone()
-    };
-    screen.click("Cancel");
-    assert!(
-        screen.sim.world.resource::<CompareState>().method.is_none(),
-        "the comparison stayed"
-    );
-    assert!(progress.is_cancelled(), "the reference thread runs on");
-    // Past the batch in hand, it moves no more: still for 2 s, which a
-    // running reference never is, however loaded the machine, well before
-    // it could have finished.
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let (mut stopped_at, mut since) = (progress.fraction(), Instant::now());
-    while since.elapsed() < Duration::from_secs(2) {
-        assert!(Instant::now() < deadline, "the reference went on");
-        std::thread::sleep(Duration::from_millis(100));
-        let now = progress.fraction();
-        if now != stopped_at {
-            (stopped_at, since) = (now, Instant::now());
+    // The whole reference takes under a second here, so on a loaded
+    // machine it may end before the click lands; then try again.
+    for _ in 0..5 {
+        screen.click("Table vs reference (first viewport)");
+        screen.frame(Vec::new());
+        let (bar, _) = screen
+            .text("Brute-force reference")
+            .unwrap_or_else(|| panic!("no progress bar among {:?}", screen.texts))
+            .clone();
+        assert!(is_bar(&bar, "Brute-force reference"), "{bar}");
+        let (progress, total) = {
+            let state = screen.sim.world.resource::<CompareState>();
+            let method = state.method.as_ref().expect("a method comparison");
+            (method.job.progress_handle().clone(), method.job.total())
+        };
+        screen.click("Cancel");
+        assert!(
+            screen.sim.world.resource::<CompareState>().method.is_none(),
+            "the comparison stayed"
+        );
+        assert!(progress.is_cancelled(), "the reference thread runs on");
+        let at_cancel = progress.fraction();
+        if at_cancel >= 1.0 {
+            continue;
         }
+        // Past the batch in hand, it moves no more: still for 2 s, which a
+        // running reference never is, however loaded the machine.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let (mut stopped_at, mut since) = (at_cancel, Instant::now());
+        while since.elapsed() < Duration::from_secs(2) {
+            assert!(Instant::now() < deadline, "the reference went on");
+            std::thread::sleep(Duration::from_millis(100));
+            let now = progress.fraction();
+            if now != stopped_at {
+                (stopped_at, since) = (now, Instant::now());
+            }
+        }
+        let after = ((stopped_at - at_cancel) * total as f64).round() as usize;
+        assert!(
+            after <= REFERENCE_BATCH,
+            "{after} vertices of {total} after the cancel, more than a batch"
+        );
+        return;
     }
-    assert!(stopped_at < 1.0, "the reference ran to its end");
+    panic!("the reference ended before each of 5 clicks on Cancel");
 }

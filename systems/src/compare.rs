@@ -673,8 +673,9 @@ pub struct ReferenceJob {
     colours: Arc<Mutex<[Arc<Vec<Scattering>>; 2]>>,
 }
 
-/// Vertices the reference thread computes between publishing its results.
-const BATCH: usize = 64;
+/// Vertices the reference thread computes between publishing its results,
+/// and so the most it computes after being cancelled.
+pub const REFERENCE_BATCH: usize = 64;
 
 impl ReferenceJob {
     /// Starts the reference for the focus body of `sim`, for its camera and
@@ -744,7 +745,7 @@ impl ReferenceJob {
         };
         std::thread::spawn(move || {
             for (shell, (positions, to_light)) in work.into_iter().enumerate() {
-                for batch in positions.chunks(BATCH) {
+                for batch in positions.chunks(REFERENCE_BATCH) {
                     if progress.is_cancelled() {
                         return;
                     }
@@ -786,6 +787,11 @@ impl ReferenceJob {
     /// where it is.
     pub fn progress_handle(&self) -> &Progress {
         &self.progress
+    }
+
+    /// Vertices the reference computes in all.
+    pub fn total(&self) -> usize {
+        self.total
     }
 
     pub fn finished(&self) -> bool {
