@@ -148,9 +148,9 @@ fn uniforms_match_their_wgsl_twins() {
             "BakeTarget",
             rust_layout!(BakeTarget {
                 face,
+                level,
                 texels,
-                footprint_m,
-                unused
+                row
             }),
             shader::SURFACE_BAKE,
             "BakeTarget",

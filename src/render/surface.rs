@@ -1,7 +1,8 @@
 //! The procedural ground on the GPU: each body's generator baked by
 //! `shaders/surface_bake.wgsl` into two cube textures (albedo and height;
-//! slope and height), one prefiltered picture per mip level, which the ground shader
-//! samples per pixel and refines with the octaves finer than a texel.
+//! slope and height), one prefiltered picture per mip level, which the
+//! ground shader samples per pixel and refines with the octaves finer than
+//! a texel.
 //!
 //! A bake is redone only when the generator changes or the body's size on
 //! screen outgrows it (or shrinks to a quarter of it), so a flight toward a
@@ -13,7 +14,8 @@ use std::sync::Arc;
 
 use bytemuck::{Pod, Zeroable};
 use orrery_systems::albedo_map::{AlbedoMap, srgb_to_linear};
-use orrery_systems::frame::SurfaceUniform;
+use orrery_systems::frame::{BAKE_LEVELS, SurfaceUniform};
+use wgpu::util::DeviceExt;
 
 use super::shader;
 use super::{Layouts, UniformBuffer};
@@ -21,15 +23,17 @@ use super::{Layouts, UniformBuffer};
 /// What the bake stores per texel: linear albedo, and slope and height.
 pub const BAKE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
-/// One face and level of a bake, as `BakeTarget` in
-/// shaders/surface_bake.wgsl.
+/// One face and level of a bake, and where it lies in the atlas the bake
+/// draws into, as `BakeTarget` in shaders/surface_bake.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub(crate) struct BakeTarget {
     pub face: u32,
+    pub level: u32,
     pub texels: u32,
-    pub footprint_m: f32,
-    pub unused: f32,
+    /// The atlas row where the level starts; its six faces lie side by
+    /// side from column 0.
+    pub row: u32,
 }
 
 /// The bake's two pipelines (the generator, then the slopes from its
@@ -46,9 +50,11 @@ pub struct Baker {
 
 impl Baker {
     pub fn new(device: &wgpu::Device) -> Self {
-        let uniform = |binding| wgpu::BindGroupLayoutEntry {
+        // The generator, then every face and level, which the vertex
+        // shader reads.
+        let uniform = |binding, visibility| wgpu::BindGroupLayoutEntry {
             binding,
-            visibility: wgpu::ShaderStages::FRAGMENT,
+            visibility,
             ty: wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Uniform,
                 has_dynamic_offset: false,
@@ -56,18 +62,22 @@ impl Baker {
             },
             count: None,
         };
+        let (generator, targets) = (
+            uniform(0, wgpu::ShaderStages::FRAGMENT),
+            uniform(1, wgpu::ShaderStages::VERTEX),
+        );
         let paint_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("surface bake"),
             entries: &[
-                uniform(0),
-                uniform(1),
+                generator,
+                targets,
                 texture_entry(4, wgpu::TextureViewDimension::D2),
                 sampler_entry(5),
             ],
         });
         let slope_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("surface slope"),
-            entries: &[uniform(0), uniform(1), cube_entry(2), sampler_entry(3)],
+            entries: &[generator, targets, cube_entry(2), sampler_entry(3)],
         });
         let module = shader::module(device, shader::SURFACE_BAKE);
         let pipeline = |label, layout: &wgpu::BindGroupLayout, fragment| {
@@ -181,7 +191,7 @@ impl Bake {
                 dimension: wgpu::TextureDimension::D2,
                 format: BAKE_FORMAT,
                 usage: wgpu::TextureUsages::TEXTURE_BINDING
-                    | wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_DST
                     | wgpu::TextureUsages::COPY_SRC,
                 view_formats: &[],
             })
@@ -197,7 +207,9 @@ impl Bake {
     /// Records the passes that paint every face and level with
     /// `generator` (whose own texel count and levels are ignored): the
     /// albedo and height of every level first, then the slopes, which read
-    /// across the faces' edges.
+    /// across the faces' edges. Each pass draws every face and level into
+    /// one atlas, copied into the cube after it: a software adapter spends
+    /// more on a pass than on the texels of a small one.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -207,29 +219,10 @@ impl Bake {
         albedo_map: &wgpu::TextureView,
     ) {
         let generator_buffer = UniformBuffer::new(device, "surface generator", *generator);
-        let radius_m = generator.colour[3];
-        let passes: Vec<(u32, u32, UniformBuffer<BakeTarget>)> = (0..self.levels)
-            .flat_map(|level| (0..6).map(move |face| (level, face)))
-            .map(|(level, face)| {
-                let texels = (self.texels >> level).max(1);
-                let target = BakeTarget {
-                    face,
-                    texels,
-                    // As the ground shader's texel: a face spans two radii
-                    // at its centre.
-                    footprint_m: 2.0 * radius_m / texels as f32,
-                    unused: 0.0,
-                };
-                (
-                    level,
-                    face,
-                    UniformBuffer::new(device, "surface bake target", target),
-                )
-            })
-            .collect();
-        let pass = |layout, label, (binding, texture, sampler), target: &UniformBuffer<_>| {
+        let atlas = Atlas::new(device, self.texels, self.levels);
+        let bind_group = |layout, (binding, texture, sampler)| {
             device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(label),
+                label: Some("surface bake"),
                 layout,
                 entries: &[
                     wgpu::BindGroupEntry {
@@ -238,7 +231,7 @@ impl Bake {
                     },
                     wgpu::BindGroupEntry {
                         binding: 1,
-                        resource: target.buffer.as_entire_binding(),
+                        resource: atlas.targets_buffer.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
                         binding,
@@ -251,79 +244,153 @@ impl Bake {
                 ],
             })
         };
-        for (level, face, target) in &passes {
-            let picture = (4, albedo_map, &baker.picture_sampler);
-            let bind_group = pass(&baker.paint_layout, "surface bake", picture, target);
-            draw(
-                encoder,
-                &baker.paint,
-                &bind_group,
-                &face_view(&self.albedo, *level, *face),
-            );
-        }
-        let painted: Vec<wgpu::TextureView> = (0..self.levels)
-            .map(|level| {
-                self.albedo.create_view(&wgpu::TextureViewDescriptor {
-                    label: Some("surface bake level"),
-                    dimension: Some(wgpu::TextureViewDimension::Cube),
-                    base_mip_level: level,
-                    mip_level_count: Some(1),
-                    ..Default::default()
-                })
-            })
-            .collect();
-        for (level, face, target) in &passes {
-            let heights = (2, &painted[*level as usize], &baker.sampler);
-            let bind_group = pass(&baker.slope_layout, "surface slope", heights, target);
-            draw(
-                encoder,
-                &baker.slope,
-                &bind_group,
-                &face_view(&self.relief, *level, *face),
-            );
-        }
+        let picture = (4, albedo_map, &baker.picture_sampler);
+        let paint = bind_group(&baker.paint_layout, picture);
+        atlas.draw(encoder, &baker.paint, &paint);
+        atlas.copy_into(encoder, &self.albedo);
+        let painted = self.albedo.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("surface bake"),
+            dimension: Some(wgpu::TextureViewDimension::Cube),
+            ..Default::default()
+        });
+        let slope = bind_group(&baker.slope_layout, (2, &painted, &baker.sampler));
+        atlas.draw(encoder, &baker.slope, &slope);
+        atlas.copy_into(encoder, &self.relief);
     }
 }
 
-/// One face of one level of a cube texture, to render into.
-fn face_view(texture: &wgpu::Texture, level: u32, face: u32) -> wgpu::TextureView {
-    texture.create_view(&wgpu::TextureViewDescriptor {
-        label: Some("surface bake face"),
-        dimension: Some(wgpu::TextureViewDimension::D2),
-        base_mip_level: level,
-        mip_level_count: Some(1),
-        base_array_layer: face,
-        array_layer_count: Some(1),
-        ..Default::default()
-    })
+/// Targets in the bake shader's uniform: six faces for each of the most
+/// levels a bake has.
+const BAKE_TARGETS: usize = 6 * BAKE_LEVELS as usize;
+
+/// Where a bake draws: a texture holding every face of every level, the
+/// levels one under the other from the top and each level's six faces side
+/// by side, and the [`BakeTarget`] of each, instance i drawing the i-th.
+struct Atlas {
+    texture: wgpu::Texture,
+    targets: Vec<BakeTarget>,
+    targets_buffer: wgpu::Buffer,
 }
 
-/// A fullscreen triangle of `pipeline` into `view`.
-fn draw(
-    encoder: &mut wgpu::CommandEncoder,
-    pipeline: &wgpu::RenderPipeline,
-    bind_group: &wgpu::BindGroup,
-    view: &wgpu::TextureView,
-) {
-    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-        label: Some("surface bake"),
-        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view,
-            depth_slice: None,
-            resolve_target: None,
-            ops: wgpu::Operations {
-                load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                store: wgpu::StoreOp::Store,
+impl Atlas {
+    /// The atlas of a bake `texels` a side with `levels` levels: `6 texels`
+    /// wide, so a bake may be at most a sixth of the widest texture, and it
+    /// has at most [`BAKE_LEVELS`] levels.
+    fn new(device: &wgpu::Device, texels: u32, levels: u32) -> Self {
+        let mut targets = Vec::new();
+        let mut row = 0;
+        for level in 0..levels {
+            let texels = (texels >> level).max(1);
+            targets.extend((0..6).map(|face| BakeTarget {
+                face,
+                level,
+                texels,
+                row,
+            }));
+            row += texels;
+        }
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("surface bake atlas"),
+            size: wgpu::Extent3d {
+                width: 6 * texels,
+                height: row,
+                depth_or_array_layers: 1,
             },
-        })],
-        depth_stencil_attachment: None,
-        timestamp_writes: None,
-        occlusion_query_set: None,
-        multiview_mask: None,
-    });
-    pass.set_pipeline(pipeline);
-    pass.set_bind_group(0, bind_group, &[]);
-    pass.draw(0..3, 0..1);
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: BAKE_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let mut uniform = [BakeTarget::zeroed(); BAKE_TARGETS];
+        uniform[..targets.len()].copy_from_slice(&targets);
+        let targets_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("surface bake targets"),
+            contents: bytemuck::cast_slice(&uniform),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        Self {
+            texture,
+            targets,
+            targets_buffer,
+        }
+    }
+
+    /// One pass of `pipeline` over the whole atlas, a triangle per target
+    /// clipped to its square.
+    fn draw(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        pipeline: &wgpu::RenderPipeline,
+        bind_group: &wgpu::BindGroup,
+    ) {
+        let view = self.texture.create_view(&Default::default());
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("surface bake"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bind_group, &[]);
+        for (i, target) in (0..).zip(&self.targets) {
+            let (x, size) = (target.face * target.texels, target.texels);
+            pass.set_viewport(
+                x as f32,
+                target.row as f32,
+                size as f32,
+                size as f32,
+                0.0,
+                1.0,
+            );
+            pass.set_scissor_rect(x, target.row, size, size);
+            pass.draw(0..3, i..i + 1);
+        }
+    }
+
+    /// Copies every target's square into its face and level of `cube`.
+    fn copy_into(&self, encoder: &mut wgpu::CommandEncoder, cube: &wgpu::Texture) {
+        for target in &self.targets {
+            encoder.copy_texture_to_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &self.texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d {
+                        x: target.face * target.texels,
+                        y: target.row,
+                        z: 0,
+                    },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyTextureInfo {
+                    texture: cube,
+                    mip_level: target.level,
+                    origin: wgpu::Origin3d {
+                        x: 0,
+                        y: 0,
+                        z: target.face,
+                    },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d {
+                    width: target.texels,
+                    height: target.texels,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+    }
 }
 
 /// A body's ground on the GPU: the uniform and bake the ground shader's
