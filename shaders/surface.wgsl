@@ -196,53 +196,70 @@ fn crater_field(d: vec3<f32>, seed: u32, craters: f32, radius_m: f32, footprint_
 // Albedo (rgb, linear, in [0, 1]) and height above the radius (a, metres)
 // of the ground in unit direction `d` seen with `footprint_m` metres a
 // pixel: `SurfaceGenerator::albedo_at` and `height_at` at once, sharing the
-// fields both read.
-fn surface_at(g: Generator, d: vec3<f32>, footprint_m: f32) -> vec4<f32> {
+// fields both read. `kind` is `g.kind.x & 7`, a constant in each of the
+// bake's pipelines (`Baker` in src/render/surface.rs).
+fn surface_at(g: Generator, kind: u32, d: vec3<f32>, footprint_m: f32) -> vec4<f32> {
+    var sample = vec4<f32>(g.colour.rgb, 0.0);
+    switch kind {
+        case 1u: { sample = terran_at(g, d, footprint_m); }
+        case 2u: { sample = desert_at(g, d, footprint_m); }
+        case 3u: { sample = cratered_at(g, d, footprint_m); }
+        case 4u: { sample = hazy_at(g, d, footprint_m); }
+        default: {}
+    }
+    return vec4<f32>(clamp(sample.rgb, vec3<f32>(0.0), vec3<f32>(1.0)), sample.a);
+}
+
+fn terran_at(g: Generator, d: vec3<f32>, footprint_m: f32) -> vec4<f32> {
     let seed = g.kind.y;
     let threshold = g.params.x;
     let radius_m = g.colour.w;
-    var albedo = g.colour.rgb;
-    var height = 0.0;
-    switch g.kind.x & 7u {
-        case 1u: {
-            let c = large_scale(d, seed);
-            let sea = smoothstep(threshold - 0.1, threshold, c);
-            let water = mix(DEEP_SEA, SHALLOW_SEA, sea);
-            let moisture = fbm(d, seed ^ 0x6d6f6973u, MAX_OCTAVES, radius_m, footprint_m);
-            let subtropic = 1.0 - smoothstep(0.1, 0.25, abs(abs(d.y) - 0.42));
-            let dry = smoothstep(-0.1, 0.2, subtropic * 0.6 - moisture - 0.2);
-            let green = mix(FOREST, GRASSLAND, smoothstep(-0.2, 0.3, moisture));
-            let land_colour = mix(green, SAND, dry);
-            let coast = smoothstep(threshold, threshold + 0.01, c);
-            albedo = mix(mix(water, land_colour, coast), ICE, ice(d, seed, g.params.y));
-            let land = max(c - threshold, 0.0);
-            let roughness = smoothstep(0.0, 0.05, land) * 0.05
-                * fbm(d, seed ^ 0x6d6f756eu, MAX_OCTAVES, radius_m, footprint_m);
-            height = (c - threshold + max(roughness, -land)) * TERRAN_RELIEF_M
-                + smoothstep(0.0, 0.02, land) * hills(g, d, footprint_m);
-        }
-        case 2u: {
-            let c = large_scale(d, seed);
-            let detail = fbm(d, seed ^ 0x64757374u, MAX_OCTAVES, radius_m, footprint_m);
-            let bright = smoothstep(threshold - 0.03, threshold + 0.03, c);
-            let ground = mix(MARS_DARK, MARS_BRIGHT, bright) * (1.0 + 0.15 * detail);
-            albedo = mix(ground, MARS_CAP, ice(d, seed, g.params.y));
-            height = (c + 0.2 * detail) * DESERT_RELIEF_M + hills(g, d, footprint_m);
-        }
-        case 3u: {
-            let c = large_scale(d, seed);
-            let highland = smoothstep(threshold - 0.03, threshold + 0.03, c);
-            let craters = crater_field(d, seed, g.params.z, radius_m, footprint_m);
-            let detail = fbm(d, seed ^ 0x7265676fu, MAX_OCTAVES, radius_m, footprint_m);
-            albedo = mix(MARIA, HIGHLANDS, highland) * (1.0 + 0.1 * detail + craters.y);
-            height = craters.x + hills(g, d, footprint_m);
-        }
-        case 4u: {
-            albedo = g.colour.rgb * (1.0 + g.params.z * fbm(d, seed, MAX_OCTAVES, radius_m, footprint_m));
-            height = fbm(d, seed ^ 0x68617a65u, MAX_OCTAVES, radius_m, footprint_m) * HAZY_RELIEF_M
-                + hills(g, d, footprint_m);
-        }
-        default: {}
-    }
-    return vec4<f32>(clamp(albedo, vec3<f32>(0.0), vec3<f32>(1.0)), height);
+    let c = large_scale(d, seed);
+    let sea = smoothstep(threshold - 0.1, threshold, c);
+    let water = mix(DEEP_SEA, SHALLOW_SEA, sea);
+    let moisture = fbm(d, seed ^ 0x6d6f6973u, MAX_OCTAVES, radius_m, footprint_m);
+    let subtropic = 1.0 - smoothstep(0.1, 0.25, abs(abs(d.y) - 0.42));
+    let dry = smoothstep(-0.1, 0.2, subtropic * 0.6 - moisture - 0.2);
+    let green = mix(FOREST, GRASSLAND, smoothstep(-0.2, 0.3, moisture));
+    let land_colour = mix(green, SAND, dry);
+    let coast = smoothstep(threshold, threshold + 0.01, c);
+    let albedo = mix(mix(water, land_colour, coast), ICE, ice(d, seed, g.params.y));
+    let land = max(c - threshold, 0.0);
+    let roughness = smoothstep(0.0, 0.05, land) * 0.05
+        * fbm(d, seed ^ 0x6d6f756eu, MAX_OCTAVES, radius_m, footprint_m);
+    let height = (c - threshold + max(roughness, -land)) * TERRAN_RELIEF_M
+        + smoothstep(0.0, 0.02, land) * hills(g, d, footprint_m);
+    return vec4<f32>(albedo, height);
+}
+
+fn desert_at(g: Generator, d: vec3<f32>, footprint_m: f32) -> vec4<f32> {
+    let seed = g.kind.y;
+    let threshold = g.params.x;
+    let c = large_scale(d, seed);
+    let detail = fbm(d, seed ^ 0x64757374u, MAX_OCTAVES, g.colour.w, footprint_m);
+    let bright = smoothstep(threshold - 0.03, threshold + 0.03, c);
+    let ground = mix(MARS_DARK, MARS_BRIGHT, bright) * (1.0 + 0.15 * detail);
+    let albedo = mix(ground, MARS_CAP, ice(d, seed, g.params.y));
+    return vec4<f32>(albedo, (c + 0.2 * detail) * DESERT_RELIEF_M + hills(g, d, footprint_m));
+}
+
+fn cratered_at(g: Generator, d: vec3<f32>, footprint_m: f32) -> vec4<f32> {
+    let seed = g.kind.y;
+    let threshold = g.params.x;
+    let radius_m = g.colour.w;
+    let c = large_scale(d, seed);
+    let highland = smoothstep(threshold - 0.03, threshold + 0.03, c);
+    let craters = crater_field(d, seed, g.params.z, radius_m, footprint_m);
+    let detail = fbm(d, seed ^ 0x7265676fu, MAX_OCTAVES, radius_m, footprint_m);
+    let albedo = mix(MARIA, HIGHLANDS, highland) * (1.0 + 0.1 * detail + craters.y);
+    return vec4<f32>(albedo, craters.x + hills(g, d, footprint_m));
+}
+
+fn hazy_at(g: Generator, d: vec3<f32>, footprint_m: f32) -> vec4<f32> {
+    let seed = g.kind.y;
+    let radius_m = g.colour.w;
+    let albedo = g.colour.rgb * (1.0 + g.params.z * fbm(d, seed, MAX_OCTAVES, radius_m, footprint_m));
+    let height = fbm(d, seed ^ 0x68617a65u, MAX_OCTAVES, radius_m, footprint_m) * HAZY_RELIEF_M
+        + hills(g, d, footprint_m);
+    return vec4<f32>(albedo, height);
 }

@@ -35,6 +35,9 @@ const BAKE_TARGETS: u32 = 24u;
 
 const ALBEDO_MAP_KIND: u32 = 8u;
 
+// The generator this pipeline paints, `generator.kind.x & 7`.
+override GENERATOR: u32 = 0u;
+
 struct Texel {
     @builtin(position) pixel: vec4<f32>,
     // The target's face, level, texels and row.
@@ -71,7 +74,7 @@ fn fs_bake(texel: Texel) -> @location(0) vec4<f32> {
     let texels = f32(texel.place.z);
     // As the ground shader's texel: a face spans two radii at its centre.
     let footprint_m = 2.0 * generator.colour.w / texels;
-    let sample = surface_at(generator, d, footprint_m);
+    let sample = surface_at(generator, GENERATOR, d, footprint_m);
     if ((generator.kind.x & ALBEDO_MAP_KIND) == 0u) {
         return sample;
     }

@@ -239,6 +239,16 @@ fn constants_match_their_wgsl_twins() {
             "ICE_EDGE_JITTER",
             f64::from(ICE_EDGE_JITTER),
         ),
+        (
+            shader::SURFACE_BAKE,
+            "BAKE_TARGETS",
+            super::surface::BAKE_TARGETS as f64,
+        ),
+        (
+            shader::SURFACE_BAKE,
+            "ALBEDO_MAP_KIND",
+            f64::from(orrery_systems::frame::ALBEDO_MAP_KIND),
+        ),
     ];
     for (shader, name, rust) in twins {
         assert_eq!(

@@ -10,7 +10,7 @@
 
 use std::mem::size_of;
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use bytemuck::{Pod, Zeroable};
 use orrery_systems::albedo_map::{AlbedoMap, srgb_to_linear};
@@ -36,13 +36,22 @@ pub(crate) struct BakeTarget {
     pub row: u32,
 }
 
-/// The bake's two pipelines (the generator, then the slopes from its
-/// heights) and the layouts of their group 0.
+/// Paint pipelines, one for each value of `SurfaceUniform::kind[0] & 7`:
+/// a picture alone (0), then `SurfaceGenerator::kind`.
+const PAINTERS: usize = 5;
+
+/// The bake's pipelines (a generator's, then the slopes from its heights)
+/// and the layouts of their group 0.
 pub struct Baker {
-    paint: wgpu::RenderPipeline,
+    /// Each specialised on its generator and made when a bake first needs
+    /// it: llvmpipe's GL compiles one shader holding every generator far
+    /// more slowly than one for each.
+    paint: [OnceLock<wgpu::RenderPipeline>; PAINTERS],
     slope: wgpu::RenderPipeline,
-    paint_layout: wgpu::BindGroupLayout,
-    slope_layout: wgpu::BindGroupLayout,
+    module: wgpu::ShaderModule,
+    paint_layout: wgpu::PipelineLayout,
+    paint_group: wgpu::BindGroupLayout,
+    slope_group: wgpu::BindGroupLayout,
     sampler: wgpu::Sampler,
     /// Repeats across the date line.
     picture_sampler: wgpu::Sampler,
@@ -66,7 +75,7 @@ impl Baker {
             uniform(0, wgpu::ShaderStages::FRAGMENT),
             uniform(1, wgpu::ShaderStages::VERTEX),
         );
-        let paint_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let paint_group = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("surface bake"),
             entries: &[
                 generator,
@@ -75,43 +84,25 @@ impl Baker {
                 sampler_entry(5),
             ],
         });
-        let slope_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        let slope_group = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("surface slope"),
             entries: &[generator, targets, cube_entry(2), sampler_entry(3)],
         });
-        let module = shader::module(device, shader::SURFACE_BAKE);
-        let pipeline = |label, layout: &wgpu::BindGroupLayout, fragment| {
-            let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        let layout = |label, group: &wgpu::BindGroupLayout| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some(label),
-                bind_group_layouts: &[Some(layout)],
+                bind_group_layouts: &[Some(group)],
                 immediate_size: 0,
-            });
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_bake"),
-                    compilation_options: Default::default(),
-                    buffers: &[],
-                },
-                primitive: Default::default(),
-                depth_stencil: None,
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some(fragment),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: BAKE_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
             })
         };
+        let module = shader::module(device, shader::SURFACE_BAKE);
+        let slope = bake_pipeline(
+            device,
+            &module,
+            &layout("surface slope", &slope_group),
+            "fs_slope",
+            &[],
+        );
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("surface"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -128,14 +119,70 @@ impl Baker {
             ..Default::default()
         });
         Self {
-            paint: pipeline("surface bake", &paint_layout, "fs_bake"),
-            slope: pipeline("surface slope", &slope_layout, "fs_slope"),
-            paint_layout,
-            slope_layout,
+            paint: Default::default(),
+            slope,
+            paint_layout: layout("surface bake", &paint_group),
+            module,
+            paint_group,
+            slope_group,
             sampler,
             picture_sampler,
         }
     }
+
+    /// The paint pipeline of `generator`'s kind.
+    fn painter(&self, device: &wgpu::Device, generator: &SurfaceUniform) -> &wgpu::RenderPipeline {
+        let kind = (generator.kind[0] & 7) as usize;
+        self.paint[kind.min(PAINTERS - 1)].get_or_init(|| {
+            let constants = [("GENERATOR", kind as f64)];
+            bake_pipeline(
+                device,
+                &self.module,
+                &self.paint_layout,
+                "fs_bake",
+                &constants,
+            )
+        })
+    }
+}
+
+/// A pipeline of `fragment` in shaders/surface_bake.wgsl into a bake's
+/// atlas.
+fn bake_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    layout: &wgpu::PipelineLayout,
+    fragment: &str,
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(fragment),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_bake"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(fragment),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
+            targets: &[Some(wgpu::ColorTargetState {
+                format: BAKE_FORMAT,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
 }
 
 fn cube_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
@@ -245,15 +292,15 @@ impl Bake {
             })
         };
         let picture = (4, albedo_map, &baker.picture_sampler);
-        let paint = bind_group(&baker.paint_layout, picture);
-        atlas.draw(encoder, &baker.paint, &paint);
+        let paint = bind_group(&baker.paint_group, picture);
+        atlas.draw(encoder, baker.painter(device, generator), &paint);
         atlas.copy_into(encoder, &self.albedo);
         let painted = self.albedo.create_view(&wgpu::TextureViewDescriptor {
             label: Some("surface bake"),
             dimension: Some(wgpu::TextureViewDimension::Cube),
             ..Default::default()
         });
-        let slope = bind_group(&baker.slope_layout, (2, &painted, &baker.sampler));
+        let slope = bind_group(&baker.slope_group, (2, &painted, &baker.sampler));
         atlas.draw(encoder, &baker.slope, &slope);
         atlas.copy_into(encoder, &self.relief);
     }
@@ -261,7 +308,7 @@ impl Bake {
 
 /// Targets in the bake shader's uniform: six faces for each of the most
 /// levels a bake has.
-const BAKE_TARGETS: usize = 6 * BAKE_LEVELS as usize;
+pub(crate) const BAKE_TARGETS: usize = 6 * BAKE_LEVELS as usize;
 
 /// Where a bake draws: a texture holding every face of every level, the
 /// levels one under the other from the top and each level's six faces side

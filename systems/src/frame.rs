@@ -202,9 +202,8 @@ pub struct BodyUniform {
 /// of two between these.
 pub const MIN_BAKE_TEXELS: u32 = 16;
 pub const MAX_BAKE_TEXELS: u32 = 256;
-/// Mip levels of every bake, whatever its size: wgpu keeps a view of each
-/// level of each face of a texture it may render into, so a fixed count
-/// keeps a body's GPU objects the same as its bake grows and shrinks.
+/// Mip levels of every bake, whatever its size; the bake shader's targets
+/// (`BAKE_TARGETS` in shaders/surface_bake.wgsl) are six faces for each.
 pub const BAKE_LEVELS: u32 = 4;
 
 /// The bit of `SurfaceUniform::kind[0]` that says the albedo comes from
