@@ -151,6 +151,7 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
     let baked_footprint = texel * exp2(lod);
     let finest = i32(ceil(log2(max(radius / (2.0 * footprint * BASE_FREQUENCY), 1e-30)))) - 1;
     var detail = 0.0;
+    var tone = 0.0;
     let first = max(finest - i32(DETAIL_WINDOW), 0);
     let last = min(finest, i32(RELIEF_OCTAVES) - 1);
     if (g.kind.x != 0u) {
@@ -166,12 +167,17 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
                 let cell = surface.anchor_cell[k].xyz + bitcast<vec3<u32>>(vec3<i32>(floor_q));
                 detail += weight * hill_m(wavelength, g.params.w)
                     * lattice_noise(cell, q - floor_q, octave_offset(hills_seed(g), u32(k)));
+                if (u32(k) >= MAX_OCTAVES) {
+                    tone += weight * TONE_CONTRAST
+                        * lattice_noise(cell, q - floor_q, octave_offset(tone_seed(g), u32(k)));
+                }
             }
         }
     }
     // The sea stays flat, as in the reference's hills.
     let land = select(1.0, smoothstep(0.0, 160.0, albedo.a), (g.kind.x & 7u) == 1u);
     detail *= land;
+    tone *= land;
     // Mikkelsen's surface gradient of the detail, from its screen-space
     // differences; the bake's comes from the texture.
     let sx = dpdx(in.world);
@@ -186,7 +192,8 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
     }
     let water = select(0.0, 1.0 - smoothstep(-30.0, 0.0, albedo.a), (g.kind.x & 7u) == 1u);
     let bent = normalize(sphere_normal - baked_slope - detail_slope);
-    return Ground(albedo.rgb, normalize(mix(bent, sphere_normal, water)), water);
+    let toned = clamp(albedo.rgb * (1.0 + tone), vec3<f32>(0.0), vec3<f32>(1.0));
+    return Ground(toned, normalize(mix(bent, sphere_normal, water)), water);
 }
 
 // The sun's glint on open water: GGX with height-correlated Smith
@@ -222,7 +229,11 @@ fn fs_lit(in: GroundOut) -> @location(0) vec4<f32> {
     let air = shorten(in);
     // The eclipse per pixel: an umbra may be narrower than a triangle.
     let sun = in.sunlight * star_seen(in.world);
-    let received = sun * cosine + in.skylight;
+    // A slope tilted by b from the vertical sees (1 + cos b) / 2 of the
+    // sky, taken as even, and the lit ground round it with the rest.
+    let tilt = dot(ground.normal, n);
+    let surroundings = ground.albedo * (sun * max(dot(n, to_light), 0.0) + in.skylight);
+    let received = sun * cosine + mix(surroundings, in.skylight, 0.5 + 0.5 * tilt);
     let specular = ground.water * glint(n, -normalize(in.world), to_light);
     let reflected = (ground.albedo / PI * received + sun * specular) * irradiance * air.transmittance;
     let scattered = in_scattered(air.rayleigh, air.mie, air.multiple, in.world);

@@ -27,6 +27,7 @@ const HAZY_RELIEF_M: f32 = 2000.0;
 const CRATER_DEPTH_PER_CELL: f32 = 0.1;
 const MAX_CRATER_DEPTH_M: f32 = 4000.0;
 const MAX_HILL_M: f32 = 300.0;
+const TONE_CONTRAST: f32 = 0.25;
 
 const DEEP_SEA: vec3<f32> = vec3<f32>(0.02, 0.04, 0.09);
 const SHALLOW_SEA: vec3<f32> = vec3<f32>(0.04, 0.09, 0.14);
@@ -132,6 +133,12 @@ fn ice(d: vec3<f32>, seed: u32, ice_sine: f32) -> f32 {
 // The hills' seed, as `SurfaceGenerator::hills_seed`.
 fn hills_seed(g: Generator) -> u32 {
     return g.kind.y ^ 0x68696c6cu;
+}
+
+// The tone's seed, as `SurfaceGenerator::tone_seed`; the bake has none of
+// the tone's octaves, which are all finer than its texels.
+fn tone_seed(g: Generator) -> u32 {
+    return g.kind.y ^ 0x746f6e65u;
 }
 
 fn hills(g: Generator, d: vec3<f32>, footprint_m: f32) -> f32 {

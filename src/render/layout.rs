@@ -6,7 +6,7 @@ use std::mem::{offset_of, size_of};
 
 use orrery_systems::frame::{BodyUniform, LightUniform, StarDraw, SurfaceUniform};
 use orrery_systems::surface::{
-    BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_HILL_M, MAX_OCTAVES, RELIEF_OCTAVES,
+    BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_HILL_M, MAX_OCTAVES, RELIEF_OCTAVES, TONE_CONTRAST,
 };
 
 use super::Globals;
@@ -234,6 +234,11 @@ fn constants_match_their_wgsl_twins() {
             RELIEF_OCTAVES as f64,
         ),
         (shader::SURFACE_BAKE, "MAX_HILL_M", f64::from(MAX_HILL_M)),
+        (
+            shader::SURFACE_BAKE,
+            "TONE_CONTRAST",
+            f64::from(TONE_CONTRAST),
+        ),
         (
             shader::SURFACE_BAKE,
             "ICE_EDGE_JITTER",

@@ -164,6 +164,12 @@ const DESERT_SLOPE: f32 = 0.08;
 const CRATERED_SLOPE: f32 = 0.05;
 const HAZY_SLOPE: f32 = 0.05;
 
+/// The ground's tone: albedo mottling in the octaves finer than the
+/// generators' own detail, from [`MAX_OCTAVES`] to [`RELIEF_OCTAVES`],
+/// each adding this much relative contrast, so that the ground keeps
+/// varying in brightness as the camera comes down to it.
+pub const TONE_CONTRAST: f32 = 0.25;
+
 /// Octaves of the hills, from `BASE_FREQUENCY` cycles per radius: 24 end
 /// at a wavelength of 2^-25 radii, 0.2 m on the Earth. Past about 2^16
 /// cycles per radius an f32 direction no longer resolves the lattice, so the
@@ -262,7 +268,11 @@ impl SurfaceGenerator {
                 let land = green.lerp(palette::SAND, dry);
                 let coast = smoothstep(self.threshold, self.threshold + 0.01, c);
                 let ground = water.lerp(land, coast);
+                // The sea keeps its colour, as the ground shader's tone
+                // keeps to where the height is above it.
+                let toned = smoothstep(0.0, 0.02, c - self.threshold);
                 ground.lerp(palette::ICE, self.ice(d, seed))
+                    * (1.0 + toned * self.tone(d, radius_m, footprint_m))
             }
             SurfaceSpec::Desert { seed, .. } => {
                 let c = large_scale(d, seed);
@@ -270,6 +280,7 @@ impl SurfaceGenerator {
                 let ground = palette::MARS_DARK.lerp(palette::MARS_BRIGHT, bright)
                     * (1.0 + 0.15 * detail(seed ^ 0x6475_7374));
                 ground.lerp(palette::MARS_CAP, self.ice(d, seed))
+                    * (1.0 + self.tone(d, radius_m, footprint_m))
             }
             SurfaceSpec::Cratered { seed, craters, .. } => {
                 let c = large_scale(d, seed);
@@ -277,12 +288,17 @@ impl SurfaceGenerator {
                 let (_, brightening) = crater_field(d, seed, craters, radius_m, footprint_m);
                 palette::MARIA.lerp(palette::HIGHLANDS, highland)
                     * (1.0 + 0.1 * detail(seed ^ 0x7265_676f) + brightening)
+                    * (1.0 + self.tone(d, radius_m, footprint_m))
             }
             SurfaceSpec::Hazy {
                 seed,
                 colour,
                 contrast,
-            } => Vec3::from(colour) * (1.0 + contrast * detail(seed)),
+            } => {
+                Vec3::from(colour)
+                    * (1.0 + contrast * detail(seed))
+                    * (1.0 + self.tone(d, radius_m, footprint_m))
+            }
         };
         colour.clamp(Vec3::ZERO, Vec3::ONE)
     }
@@ -334,6 +350,11 @@ impl SurfaceGenerator {
         self.seed() ^ 0x6869_6c6c
     }
 
+    /// The lattice offset of the tone's octaves.
+    pub fn tone_seed(&self) -> u32 {
+        self.seed() ^ 0x746f_6e65
+    }
+
     /// Which generator, as the ground shader numbers them (0 is a flat
     /// albedo).
     pub fn kind(&self) -> u32 {
@@ -357,21 +378,23 @@ impl SurfaceGenerator {
     /// The hills at `d`, metres: every octave of [`RELIEF_OCTAVES`] over
     /// the footprint, each [`hill_m`] high.
     fn hills(&self, d: Vec3, radius_m: f32, footprint_m: f32) -> f32 {
-        let seed = self.hills_seed();
-        let mut height = 0.0;
-        let mut frequency = BASE_FREQUENCY;
-        for octave in 0..RELIEF_OCTAVES as u32 {
-            let wavelength_m = radius_m / frequency;
-            let weight = octave_weight(wavelength_m, footprint_m);
-            if weight == 0.0 {
-                break;
-            }
-            height += weight
-                * hill_m(wavelength_m, self.slope())
-                * gradient_noise(d * frequency, octave_offset(seed, octave));
-            frequency *= 2.0;
-        }
-        height
+        let slope = self.slope();
+        fine_octaves(
+            d,
+            self.hills_seed(),
+            0,
+            radius_m,
+            footprint_m,
+            |wavelength_m| hill_m(wavelength_m, slope),
+        )
+    }
+
+    /// The tone at `d`: the relative change it makes to the albedo.
+    pub fn tone(&self, d: Vec3, radius_m: f32, footprint_m: f32) -> f32 {
+        let first = MAX_OCTAVES;
+        fine_octaves(d, self.tone_seed(), first, radius_m, footprint_m, |_| {
+            TONE_CONTRAST
+        })
     }
 
     /// Mean albedo over the sphere at continental scale, from a fixed set
@@ -400,6 +423,32 @@ impl SurfaceGenerator {
             d.y.abs() + jitter,
         )
     }
+}
+
+/// The octaves of the lattice at `d` from `first` to [`RELIEF_OCTAVES`]
+/// over the footprint, each of the amplitude its wavelength (m) gives:
+/// the hills and the tone, which the ground shader continues per pixel.
+fn fine_octaves(
+    d: Vec3,
+    seed: u32,
+    first: u32,
+    radius_m: f32,
+    footprint_m: f32,
+    amplitude: impl Fn(f32) -> f32,
+) -> f32 {
+    let mut sum = 0.0;
+    for octave in first..RELIEF_OCTAVES as u32 {
+        let frequency = BASE_FREQUENCY * (octave as f32).exp2();
+        let wavelength_m = radius_m / frequency;
+        let weight = octave_weight(wavelength_m, footprint_m);
+        if weight == 0.0 {
+            break;
+        }
+        sum += weight
+            * amplitude(wavelength_m)
+            * gradient_noise(d * frequency, octave_offset(seed, octave));
+    }
+    sum
 }
 
 /// The amplitude of an octave of the hills of `wavelength_m`, metres: a

@@ -8,7 +8,7 @@ use orrery_systems::frame::{
 };
 use orrery_systems::surface::{
     BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_OCTAVES, RELIEF_OCTAVES, SurfaceGenerator, SurfaceSpec,
-    cube_direction, fbm, fibonacci_direction, palette,
+    TONE_CONTRAST, cube_direction, fbm, fibonacci_direction, palette,
 };
 use proptest::prelude::*;
 
@@ -437,6 +437,60 @@ fn detail_rises_as_the_footprint_shrinks() {
     }
 }
 
+#[test]
+fn the_ground_keeps_its_tone_as_the_camera_comes_down() {
+    // Past the generators' own detail, each quartering of the footprint
+    // brings in two octaves of the tone: brightness that varies as much at
+    // a metre as at a hundred. The sea keeps its colour.
+    let moon = 1.7374e6f32;
+    for generator in all_generators() {
+        let directions = random_directions(400, 10);
+        let land: Vec<Vec3> = directions
+            .into_iter()
+            .filter(|&d| generator.height_at(d, moon, 1e3) > 200.0 || generator.kind() != 1)
+            .collect();
+        assert!(land.len() > 50, "{:?}: too little land", generator.spec);
+        // From where the first of the tone's octaves starts to show.
+        let first_m = moon / (BASE_FREQUENCY * (MAX_OCTAVES as f32).exp2());
+        let mut footprint = first_m / 2.0;
+        while footprint >= first_m / 64.0 {
+            let change = land
+                .iter()
+                .map(|&d| {
+                    let coarse = generator.albedo_at(d, moon, footprint);
+                    let fine = generator.albedo_at(d, moon, footprint / 4.0);
+                    ((fine - coarse) / coarse.max(Vec3::splat(1e-3))).length_squared()
+                })
+                .sum::<f32>()
+                / land.len() as f32;
+            let rms = change.sqrt();
+            assert!(
+                rms > 0.4 * TONE_CONTRAST,
+                "{:?}: the albedo changes by {rms} from {footprint} m to a quarter of it",
+                generator.spec
+            );
+            assert!(
+                rms < 1.2 * TONE_CONTRAST,
+                "{:?}: the albedo changes by {rms} from {footprint} m to a quarter of it",
+                generator.spec
+            );
+            footprint /= 4.0;
+        }
+    }
+    let terran = all_generators()[0];
+    let sea: Vec<Vec3> = random_directions(400, 11)
+        .into_iter()
+        .filter(|&d| terran.height_at(d, moon, 1e3) < -2000.0)
+        .collect();
+    assert!(sea.len() > 50, "too little deep sea");
+    for d in sea {
+        assert_eq!(
+            terran.albedo_at(d, moon, 1.0),
+            terran.albedo_at(d, moon, 1e3)
+        );
+    }
+}
+
 fn any_direction() -> impl Strategy<Value = Vec3> {
     prop_oneof![
         (-1e3f32..1e3, -1e3f32..1e3, -1e3f32..1e3).prop_map(|(x, y, z)| Vec3::new(x, y, z)),
@@ -460,7 +514,11 @@ proptest! {
         prop_assert!(albedo.is_finite() && albedo.cmpge(Vec3::ZERO).all() && albedo.cmple(Vec3::ONE).all(), "{albedo}");
         prop_assert!(generator.height_at(d, EARTH_RADIUS_M, footprint).is_finite());
         let scaled = generator.albedo_at(d * 3.0, EARTH_RADIUS_M, footprint);
-        if d.length() > 1e-3 && d.length() < 1e3 {
+        // Finer than 2^16 cells a radius (the tone's octaves), an f32
+        // direction does not resolve the lattice, and its length's
+        // rounding moves it.
+        let resolved = footprint >= EARTH_RADIUS_M / 65536.0;
+        if d.length() > 1e-3 && d.length() < 1e3 && resolved {
             prop_assert!((scaled - albedo).abs().max_element() < 1e-5, "length changes the colour");
         }
     }
