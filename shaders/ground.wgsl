@@ -25,6 +25,9 @@ struct Surface {
 // the pixel resolves and this many coarser, which fade as the next finer
 // ones come in.
 const DETAIL_WINDOW: u32 = 5u;
+// The same for craters, whose levels are two octaves apart: the two
+// finest levels.
+const CRATER_WINDOW: u32 = 3u;
 // The open sea's roughness, GGX alpha, after Cox and Munk's slopes for a
 // breeze of a few metres a second, and water's reflectance head on.
 const SEA_ROUGHNESS: f32 = 0.2;
@@ -152,6 +155,7 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
     let finest = i32(ceil(log2(max(radius / (2.0 * footprint * BASE_FREQUENCY), 1e-30)))) - 1;
     var detail = 0.0;
     var tone = 0.0;
+    var rims = 0.0;
     let first = max(finest - i32(DETAIL_WINDOW), 0);
     let last = min(finest, i32(RELIEF_OCTAVES) - 1);
     if (g.kind.x != 0u) {
@@ -165,12 +169,38 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
                 let q = surface.anchor_fraction[k].xyz + delta * frequency;
                 let floor_q = floor(q);
                 let cell = surface.anchor_cell[k].xyz + bitcast<vec3<u32>>(vec3<i32>(floor_q));
-                detail += weight * hill_m(wavelength, g.params.w)
-                    * lattice_noise(cell, q - floor_q, octave_offset(hills_seed(g), u32(k)));
+                // The hills and, past the generators' detail, the tone
+                // from the same noise; the bake has none of the tone's
+                // octaves.
+                let noise = lattice_noise(cell, q - floor_q, octave_offset(hills_seed(g), u32(k)));
+                detail += weight * hill_m(wavelength, g.params.w) * noise;
                 if (u32(k) >= MAX_OCTAVES) {
-                    tone += weight * TONE_CONTRAST
-                        * lattice_noise(cell, q - floor_q, octave_offset(tone_seed(g), u32(k)));
+                    tone += weight * TONE_CONTRAST * noise;
                 }
+            }
+        }
+    }
+    // Craters of level l lie on the lattice of octave 2l + 2: the two
+    // finest levels the pixel resolves, in a loop of their own, since a
+    // software adapter runs a loop's body for every pixel of a batch.
+    if ((g.kind.x & 7u) == 3u) {
+        let finest_even = finest - (finest & 1);
+        for (var j = 0; j < 2; j++) {
+            let k = finest_even - 2 * j;
+            let level = u32(max(k - 2, 0)) / 2u;
+            if (k >= 2 && k <= last && level < CRATER_LEVELS) {
+                let frequency = BASE_FREQUENCY * exp2(f32(k));
+                let wavelength = radius / frequency;
+                let weight = octave_weight(wavelength, footprint)
+                    * (1.0 - octave_weight(wavelength, baked_footprint))
+                    * (1.0 - octave_weight(wavelength / exp2(f32(CRATER_WINDOW)), footprint));
+                let q = surface.anchor_fraction[k].xyz + delta * frequency;
+                let floor_q = floor(q);
+                let cell = surface.anchor_cell[k].xyz + bitcast<vec3<u32>>(vec3<i32>(floor_q));
+                let cells = crater_cells(cell, q - floor_q, crater_offset(g.kind.y, level), g.params.z);
+                let craters = weight * craters_scaled(cells, level, wavelength);
+                detail += craters.x;
+                rims += craters.y;
             }
         }
     }
@@ -192,7 +222,7 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
     }
     let water = select(0.0, 1.0 - smoothstep(-30.0, 0.0, albedo.a), (g.kind.x & 7u) == 1u);
     let bent = normalize(sphere_normal - baked_slope - detail_slope);
-    let toned = clamp(albedo.rgb * (1.0 + tone), vec3<f32>(0.0), vec3<f32>(1.0));
+    let toned = clamp(albedo.rgb * (1.0 + tone) * (1.0 + rims), vec3<f32>(0.0), vec3<f32>(1.0));
     return Ground(toned, normalize(mix(bent, sphere_normal, water)), water);
 }
 

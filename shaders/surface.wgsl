@@ -26,6 +26,8 @@ const DESERT_RELIEF_M: f32 = 6000.0;
 const HAZY_RELIEF_M: f32 = 2000.0;
 const CRATER_DEPTH_PER_CELL: f32 = 0.1;
 const MAX_CRATER_DEPTH_M: f32 = 4000.0;
+const CRATER_LEVELS: u32 = 11u;
+const FRESH_LEVEL: f32 = 4.0;
 const MAX_HILL_M: f32 = 300.0;
 const TONE_CONTRAST: f32 = 0.25;
 
@@ -135,12 +137,6 @@ fn hills_seed(g: Generator) -> u32 {
     return g.kind.y ^ 0x68696c6cu;
 }
 
-// The tone's seed, as `SurfaceGenerator::tone_seed`; the bake has none of
-// the tone's octaves, which are all finer than its texels.
-fn tone_seed(g: Generator) -> u32 {
-    return g.kind.y ^ 0x746f6e65u;
-}
-
 fn hills(g: Generator, d: vec3<f32>, footprint_m: f32) -> f32 {
     let radius_m = g.colour.w;
     let seed = hills_seed(g);
@@ -165,39 +161,57 @@ fn hill_m(wavelength_m: f32, slope: f32) -> f32 {
 
 // Craters: (height in metres, albedo brightening), as `crater_field`.
 fn crater_field(d: vec3<f32>, seed: u32, craters: f32, radius_m: f32, footprint_m: f32) -> vec2<f32> {
-    var height = 0.0;
-    var brightening = 0.0;
-    var frequency = 8.0;
-    for (var level = 0u; level < 5u; level++) {
-        let weight = octave_weight(radius_m / frequency, footprint_m);
-        if (weight > 0.0) {
-            let p = d * frequency;
-            let floor_p = floor(p);
-            let f = p - floor_p;
-            let first = bitcast<vec3<u32>>(vec3<i32>(floor_p)) - select(vec3<u32>(0u), vec3<u32>(1u), f < vec3<f32>(0.5));
-            let offset = octave_offset(seed ^ 0x63726174u, level);
-            let depth_m = min(CRATER_DEPTH_PER_CELL * radius_m / frequency, MAX_CRATER_DEPTH_M);
-            let freshness = f32(level + 1u) / 5.0;
-            for (var i = 0u; i < 8u; i++) {
-                let neighbour = first + vec3<u32>(i & 1u, (i >> 1u) & 1u, i >> 2u);
-                let h = pcg3d(neighbour + offset);
-                if (unit_float(h.x) < craters) {
-                    let jitter = vec3<f32>(unit_float(h.y), unit_float(h.z), unit_float(h.x ^ h.y));
-                    let centre = vec3<f32>(bitcast<vec3<i32>>(neighbour)) + 0.25 + 0.5 * jitter;
-                    let radius = 0.25 + 0.2 * unit_float(h.z ^ h.x);
-                    let r = length(p - centre) / radius;
-                    let bowl = min(r * r - 1.0, 0.0);
-                    let edge = (r - 1.0) * 2.0;
-                    let rim_root = max(1.0 - edge * edge, 0.0);
-                    let rim = rim_root * rim_root;
-                    height += weight * depth_m * (bowl + 0.3 * rim);
-                    brightening += weight * freshness * 0.25 * rim;
-                }
-            }
+    var field = vec2<f32>(0.0);
+    for (var level = 0u; level < CRATER_LEVELS; level++) {
+        let frequency = BASE_FREQUENCY * exp2(f32(2u * level + 2u));
+        let wavelength_m = radius_m / frequency;
+        let weight = octave_weight(wavelength_m, footprint_m);
+        if (weight == 0.0) {
+            break;
         }
-        frequency *= 4.0;
+        let p = d * frequency;
+        let floor_p = floor(p);
+        let cell = bitcast<vec3<u32>>(vec3<i32>(floor_p));
+        field += weight * craters_scaled(crater_cells(cell, p - floor_p, crater_offset(seed, level), craters), level, wavelength_m);
     }
-    return vec2<f32>(height, brightening);
+    return field;
+}
+
+fn crater_offset(seed: u32, level: u32) -> vec3<u32> {
+    return octave_offset(seed ^ 0x63726174u, level);
+}
+
+// A level's (shape, rims) from `crater_cells` as (height in metres,
+// brightening), as `crater_depth_m` and `crater_freshness`.
+fn craters_scaled(cells: vec2<f32>, level: u32, cell_m: f32) -> vec2<f32> {
+    let depth_m = min(CRATER_DEPTH_PER_CELL * cell_m, MAX_CRATER_DEPTH_M);
+    let freshness = min(f32(level + 1u) / (FRESH_LEVEL + 1.0), 1.0);
+    return vec2<f32>(depth_m * cells.x, freshness * cells.y);
+}
+
+// As `crater_cells`: the craters of the 2 x 2 x 2 cells nearest fraction
+// `f` of lattice cell `cell`, (shape in crater depths, rims' brightening).
+fn crater_cells(cell: vec3<u32>, f: vec3<f32>, offset: vec3<u32>, craters: f32) -> vec2<f32> {
+    let near = select(vec3<u32>(0u), vec3<u32>(1u), f < vec3<f32>(0.5));
+    var shape = 0.0;
+    var rims = 0.0;
+    for (var i = 0u; i < 8u; i++) {
+        let step = vec3<u32>(i & 1u, (i >> 1u) & 1u, i >> 2u);
+        let h = pcg3d(cell - near + step + offset);
+        if (unit_float(h.x) < craters) {
+            let jitter = vec3<f32>(unit_float(h.y), unit_float(h.z), unit_float(h.x ^ h.y));
+            let from_centre = f + vec3<f32>(near) - vec3<f32>(step) - 0.25 - 0.5 * jitter;
+            let radius = 0.25 + 0.2 * unit_float(h.z ^ h.x);
+            let r = length(from_centre) / radius;
+            let bowl = min(r * r - 1.0, 0.0);
+            let edge = (r - 1.0) * 2.0;
+            let rim_root = max(1.0 - edge * edge, 0.0);
+            let rim = rim_root * rim_root;
+            shape += bowl + 0.3 * rim;
+            rims += 0.25 * rim;
+        }
+    }
+    return vec2<f32>(shape, rims);
 }
 
 // Albedo (rgb, linear, in [0, 1]) and height above the radius (a, metres)

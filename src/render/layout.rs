@@ -6,7 +6,8 @@ use std::mem::{offset_of, size_of};
 
 use orrery_systems::frame::{BodyUniform, LightUniform, StarDraw, SurfaceUniform};
 use orrery_systems::surface::{
-    BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_HILL_M, MAX_OCTAVES, RELIEF_OCTAVES, TONE_CONTRAST,
+    BASE_FREQUENCY, CRATER_LEVELS, FRESH_LEVEL, ICE_EDGE_JITTER, MAX_HILL_M, MAX_OCTAVES,
+    RELIEF_OCTAVES, TONE_CONTRAST,
 };
 
 use super::Globals;
@@ -239,6 +240,12 @@ fn constants_match_their_wgsl_twins() {
             "TONE_CONTRAST",
             f64::from(TONE_CONTRAST),
         ),
+        (
+            shader::SURFACE_BAKE,
+            "CRATER_LEVELS",
+            f64::from(CRATER_LEVELS),
+        ),
+        (shader::SURFACE_BAKE, "FRESH_LEVEL", f64::from(FRESH_LEVEL)),
         (
             shader::SURFACE_BAKE,
             "ICE_EDGE_JITTER",

@@ -350,11 +350,6 @@ impl SurfaceGenerator {
         self.seed() ^ 0x6869_6c6c
     }
 
-    /// The lattice offset of the tone's octaves.
-    pub fn tone_seed(&self) -> u32 {
-        self.seed() ^ 0x746f_6e65
-    }
-
     /// Which generator, as the ground shader numbers them (0 is a flat
     /// albedo).
     pub fn kind(&self) -> u32 {
@@ -389,12 +384,12 @@ impl SurfaceGenerator {
         )
     }
 
-    /// The tone at `d`: the relative change it makes to the albedo.
+    /// The tone at `d`: the relative change it makes to the albedo. Its
+    /// octaves are the hills' own noise, so that crests are lighter and
+    /// hollows darker, and the ground shader gets it for no more noise.
     pub fn tone(&self, d: Vec3, radius_m: f32, footprint_m: f32) -> f32 {
-        let first = MAX_OCTAVES;
-        fine_octaves(d, self.tone_seed(), first, radius_m, footprint_m, |_| {
-            TONE_CONTRAST
-        })
+        let (seed, first) = (self.hills_seed(), MAX_OCTAVES);
+        fine_octaves(d, seed, first, radius_m, footprint_m, |_| TONE_CONTRAST)
     }
 
     /// Mean albedo over the sphere at continental scale, from a fixed set
@@ -608,8 +603,14 @@ fn gradient(hash: u32) -> Vec3 {
     GRADIENTS[(hash >> 28) as usize]
 }
 
-/// Crater scales: lattice cells per radius, coarsest first.
-const CRATER_FREQUENCIES: [f32; 5] = [8.0, 32.0, 128.0, 512.0, 2048.0];
+/// Crater scales: level l has 8 × 4^l cells a radius, the lattice of the
+/// hills' octave 2l + 2, whose anchors the ground shader shares; the finest
+/// is the hills' finest but one.
+pub const CRATER_LEVELS: u32 = 11;
+
+/// The level from which craters are fresh: small craters are the young
+/// ones, whose ejecta are still bright.
+pub const FRESH_LEVEL: f32 = 4.0;
 
 /// Craters at every scale around `d`: (height in metres, albedo
 /// brightening of fresh rims and ejecta). In each lattice cell a share
@@ -621,49 +622,67 @@ const CRATER_FREQUENCIES: [f32; 5] = [8.0, 32.0, 128.0, 512.0, 2048.0];
 fn crater_field(d: Vec3, seed: u32, craters: f32, radius_m: f32, footprint_m: f32) -> (f32, f32) {
     let mut height = 0.0;
     let mut brightening = 0.0;
-    for (level, &frequency) in CRATER_FREQUENCIES.iter().enumerate() {
-        let weight = octave_weight(radius_m / frequency, footprint_m);
+    for level in 0..CRATER_LEVELS {
+        let frequency = BASE_FREQUENCY * ((2 * level + 2) as f32).exp2();
+        let wavelength_m = radius_m / frequency;
+        let weight = octave_weight(wavelength_m, footprint_m);
         if weight == 0.0 {
-            continue;
+            break;
         }
-        let p = d * frequency;
-        let (cell, f) = cell_of(p);
-        let first = cell.wrapping_sub(UVec3::select(
-            f.cmplt(Vec3::splat(0.5)),
-            UVec3::ONE,
-            UVec3::ZERO,
-        ));
-        let offset = octave_offset(seed ^ 0x6372_6174, level as u32);
-        let depth_m = (CRATER_DEPTH_PER_CELL * radius_m / frequency).min(MAX_CRATER_DEPTH_M);
-        // Small craters are the young ones, whose ejecta are still bright.
-        let freshness = (level + 1) as f32 / CRATER_FREQUENCIES.len() as f32;
-        for dz in 0..2u32 {
-            for dy in 0..2u32 {
-                for dx in 0..2u32 {
-                    let neighbour = first.wrapping_add(UVec3::new(dx, dy, dz));
-                    let h = pcg3d(neighbour.wrapping_add(offset));
-                    if unit_float(h.x) >= craters {
-                        continue;
-                    }
-                    let jitter = Vec3::new(unit_float(h.y), unit_float(h.z), unit_float(h.x ^ h.y));
-                    let corner = Vec3::new(
-                        neighbour.x as i32 as f32,
-                        neighbour.y as i32 as f32,
-                        neighbour.z as i32 as f32,
-                    );
-                    let centre = corner + 0.25 + 0.5 * jitter;
-                    let radius = 0.25 + 0.2 * unit_float(h.z ^ h.x);
-                    let r = (p - centre).length() / radius;
-                    let bowl = (r * r - 1.0).min(0.0);
-                    let rim = (1.0 - ((r - 1.0) * 2.0) * ((r - 1.0) * 2.0)).max(0.0);
-                    let rim = rim * rim;
-                    height += weight * depth_m * (bowl + 0.3 * rim);
-                    brightening += weight * freshness * 0.25 * rim;
+        let (cell, f) = cell_of(d * frequency);
+        let (shape, rims) = crater_cells(cell, f, crater_offset(seed, level), craters);
+        height += weight * crater_depth_m(wavelength_m) * shape;
+        brightening += weight * crater_freshness(level) * rims;
+    }
+    (height, brightening)
+}
+
+/// The lattice offset of the craters of `level`.
+pub fn crater_offset(seed: u32, level: u32) -> UVec3 {
+    octave_offset(seed ^ 0x6372_6174, level)
+}
+
+/// How deep the craters of a lattice of `cell_m` metres are.
+pub fn crater_depth_m(cell_m: f32) -> f32 {
+    (CRATER_DEPTH_PER_CELL * cell_m).min(MAX_CRATER_DEPTH_M)
+}
+
+/// How bright the rims of `level`'s craters are, 0 to 1.
+pub fn crater_freshness(level: u32) -> f32 {
+    ((level + 1) as f32 / (FRESH_LEVEL + 1.0)).min(1.0)
+}
+
+/// The craters of the 2 × 2 × 2 cells nearest fraction `f` of lattice
+/// cell `cell`: their shape, in crater depths (bowls below 0, rims above),
+/// and the brightening of their rims. Positions are taken relative to
+/// `cell`, so that the ground shader may know the cell only relative to the
+/// camera's.
+pub fn crater_cells(cell: UVec3, f: Vec3, offset: UVec3, craters: f32) -> (f32, f32) {
+    let near = UVec3::select(f.cmplt(Vec3::splat(0.5)), UVec3::ONE, UVec3::ZERO);
+    let mut shape = 0.0;
+    let mut rims = 0.0;
+    for dz in 0..2u32 {
+        for dy in 0..2u32 {
+            for dx in 0..2u32 {
+                let step = UVec3::new(dx, dy, dz);
+                let neighbour = cell.wrapping_sub(near).wrapping_add(step);
+                let h = pcg3d(neighbour.wrapping_add(offset));
+                if unit_float(h.x) >= craters {
+                    continue;
                 }
+                let jitter = Vec3::new(unit_float(h.y), unit_float(h.z), unit_float(h.x ^ h.y));
+                let from_centre = f + near.as_vec3() - step.as_vec3() - 0.25 - 0.5 * jitter;
+                let radius = 0.25 + 0.2 * unit_float(h.z ^ h.x);
+                let r = from_centre.length() / radius;
+                let bowl = (r * r - 1.0).min(0.0);
+                let rim = (1.0 - ((r - 1.0) * 2.0) * ((r - 1.0) * 2.0)).max(0.0);
+                let rim = rim * rim;
+                shape += bowl + 0.3 * rim;
+                rims += 0.25 * rim;
             }
         }
     }
-    (height, brightening)
+    (shape, rims)
 }
 
 /// A u32 hash as a float in [0, 1).

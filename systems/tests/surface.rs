@@ -2,13 +2,14 @@
 //! poles and the date line, the shares the scene asks for, octaves that fade
 //! under a pixel, and finite colours in [0, 1] for any input.
 
-use glam::{DVec3, Vec3};
+use glam::{DVec3, UVec3, Vec3};
 use orrery_systems::frame::{
     BAKE_LEVELS, MAX_BAKE_TEXELS, MIN_BAKE_TEXELS, SurfaceUniform, bake_texels,
 };
 use orrery_systems::surface::{
-    BASE_FREQUENCY, ICE_EDGE_JITTER, MAX_OCTAVES, RELIEF_OCTAVES, SurfaceGenerator, SurfaceSpec,
-    TONE_CONTRAST, cube_direction, fbm, fibonacci_direction, palette,
+    BASE_FREQUENCY, CRATER_LEVELS, ICE_EDGE_JITTER, MAX_OCTAVES, RELIEF_OCTAVES, SurfaceGenerator,
+    SurfaceSpec, TONE_CONTRAST, crater_cells, crater_depth_m, crater_freshness, crater_offset,
+    cube_direction, fbm, fibonacci_direction, palette,
 };
 use proptest::prelude::*;
 
@@ -489,6 +490,52 @@ fn the_ground_keeps_its_tone_as_the_camera_comes_down() {
             terran.albedo_at(d, moon, 1e3)
         );
     }
+}
+
+#[test]
+fn craters_pit_every_level_alike() {
+    // Each level is the same crater field on a lattice four times finer,
+    // so the share of ground in a bowl is the same from 200 km craters to
+    // 20 cm ones, wherever on the lattice (the ground shader's cells are
+    // far from the origin).
+    let craters = 0.3;
+    let shares: Vec<f32> = (0..CRATER_LEVELS)
+        .map(|level| {
+            let offset = crater_offset(7, level);
+            let mut hash = 0x1234_5678u32 ^ level;
+            let mut next = move || {
+                hash ^= hash << 13;
+                hash ^= hash >> 17;
+                hash ^= hash << 5;
+                hash
+            };
+            let samples = 20_000;
+            (0..samples)
+                .filter(|_| {
+                    let cell = UVec3::new(next(), next(), next());
+                    let f =
+                        Vec3::new(next() as f32, next() as f32, next() as f32) / u32::MAX as f32;
+                    crater_cells(cell, f.min(Vec3::splat(0.999_999)), offset, craters).0 < 0.0
+                })
+                .count() as f32
+                / samples as f32
+        })
+        .collect();
+    // About the share of cells cratered times a ball's volume.
+    assert!((0.02..0.1).contains(&shares[0]), "{shares:?} in a bowl");
+    for (level, share) in shares.iter().enumerate() {
+        assert!(
+            (share / shares[0] - 1.0).abs() < 0.15,
+            "level {level}: {share} of the ground in a bowl, level 0 {}",
+            shares[0]
+        );
+    }
+    // Fresh rims brighten the small craters more.
+    assert!(crater_freshness(0) < crater_freshness(4));
+    assert_eq!(crater_freshness(CRATER_LEVELS - 1), 1.0);
+    // The finest level's depth follows its cells, the coarsest is capped.
+    assert!(crater_depth_m(0.2) < 0.03);
+    assert_eq!(crater_depth_m(2e5), 4000.0);
 }
 
 fn any_direction() -> impl Strategy<Value = Vec3> {
