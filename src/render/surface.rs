@@ -14,7 +14,7 @@ use std::sync::{Arc, OnceLock};
 
 use bytemuck::{Pod, Zeroable};
 use orrery_systems::albedo_map::{AlbedoMap, srgb_to_linear};
-use orrery_systems::frame::{BAKE_LEVELS, SurfaceUniform};
+use orrery_systems::frame::{BAKE_LEVELS, MAX_BAKE_TEXELS, SurfaceUniform};
 use wgpu::util::DeviceExt;
 
 use super::shader;
@@ -55,6 +55,10 @@ pub struct Baker {
     sampler: wgpu::Sampler,
     /// Repeats across the date line.
     picture_sampler: wgpu::Sampler,
+    /// The atlas of the largest bake, made with the first and kept: a
+    /// texture of a few megabytes made and dropped at every bake grew the
+    /// allocator's heap on llvmpipe's GL.
+    atlas: OnceLock<wgpu::Texture>,
 }
 
 impl Baker {
@@ -127,7 +131,19 @@ impl Baker {
             slope_group,
             sampler,
             picture_sampler,
+            atlas: OnceLock::new(),
         }
+    }
+
+    /// A texture for an atlas `size` texels, the kept one where it fits.
+    fn atlas_texture(&self, device: &wgpu::Device, size: (u32, u32)) -> wgpu::Texture {
+        let largest = Atlas::size(MAX_BAKE_TEXELS, BAKE_LEVELS);
+        if size.0 > largest.0 || size.1 > largest.1 {
+            return atlas_texture(device, size);
+        }
+        self.atlas
+            .get_or_init(|| atlas_texture(device, largest))
+            .clone()
     }
 
     /// The paint pipeline of `generator`'s kind.
@@ -266,7 +282,7 @@ impl Bake {
         albedo_map: &wgpu::TextureView,
     ) {
         let generator_buffer = UniformBuffer::new(device, "surface generator", *generator);
-        let atlas = Atlas::new(device, self.texels, self.levels);
+        let atlas = Atlas::new(device, baker, self.texels, self.levels);
         let bind_group = |layout, (binding, texture, sampler)| {
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("surface bake"),
@@ -306,6 +322,24 @@ impl Bake {
     }
 }
 
+/// A texture to draw a bake's atlas into.
+fn atlas_texture(device: &wgpu::Device, (width, height): (u32, u32)) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("surface bake atlas"),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: BAKE_FORMAT,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
 /// Targets in the bake shader's uniform: six faces for each of the most
 /// levels a bake has.
 pub(crate) const BAKE_TARGETS: usize = 6 * BAKE_LEVELS as usize;
@@ -320,10 +354,9 @@ struct Atlas {
 }
 
 impl Atlas {
-    /// The atlas of a bake `texels` a side with `levels` levels: `6 texels`
-    /// wide, so a bake may be at most a sixth of the widest texture, and it
-    /// has at most [`BAKE_LEVELS`] levels.
-    fn new(device: &wgpu::Device, texels: u32, levels: u32) -> Self {
+    /// The atlas of a bake `texels` a side with `levels` levels, at most
+    /// [`BAKE_LEVELS`].
+    fn new(device: &wgpu::Device, baker: &Baker, texels: u32, levels: u32) -> Self {
         let mut targets = Vec::new();
         let mut row = 0;
         for level in 0..levels {
@@ -336,20 +369,7 @@ impl Atlas {
             }));
             row += texels;
         }
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("surface bake atlas"),
-            size: wgpu::Extent3d {
-                width: 6 * texels,
-                height: row,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: BAKE_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture = baker.atlas_texture(device, Self::size(texels, levels));
         let mut uniform = [BakeTarget::zeroed(); BAKE_TARGETS];
         uniform[..targets.len()].copy_from_slice(&targets);
         let targets_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -362,6 +382,14 @@ impl Atlas {
             targets,
             targets_buffer,
         }
+    }
+
+    /// Texels across and down the atlas of a bake `texels` a side with
+    /// `levels` levels: six faces side by side, the levels one under the
+    /// other.
+    fn size(texels: u32, levels: u32) -> (u32, u32) {
+        let rows = (0..levels).map(|level| (texels >> level).max(1)).sum();
+        (6 * texels, rows)
     }
 
     /// One pass of `pipeline` over the whole atlas, a triangle per target
