@@ -126,6 +126,30 @@ fn shorten(in: GroundOut) -> Shortened {
 
 // The ground under a pixel: albedo, the normal bent by the relief, and
 // how much of it is open water.
+// A point in the lattice of octave k: its cell and the fraction of it.
+struct Anchored {
+    cell: vec3<u32>,
+    fraction: vec3<f32>,
+}
+
+// Where `delta`, the point's offset from the camera's nadir (unit
+// directions), lies in the lattice of octave `k`, of `frequency` cells a
+// radius, from the nadir's anchors there.
+fn anchored(k: i32, delta: vec3<f32>, frequency: f32) -> Anchored {
+    let q = surface.anchor_fraction[k].xyz + delta * frequency;
+    let floor_q = floor(q);
+    return Anchored(surface.anchor_cell[k].xyz + bitcast<vec3<u32>>(vec3<i32>(floor_q)), q - floor_q);
+}
+
+// How much of an octave of `wavelength` (m) the pixel adds: what it
+// resolves of its `footprint` (m) less what the bake already holds, fading
+// as the octave `window` octaves finer comes in.
+fn detail_weight(wavelength: f32, footprint: f32, baked_footprint: f32, window: u32) -> f32 {
+    return octave_weight(wavelength, footprint)
+        * (1.0 - octave_weight(wavelength, baked_footprint))
+        * (1.0 - octave_weight(wavelength / exp2(f32(window)), footprint));
+}
+
 struct Ground {
     albedo: vec3<f32>,
     normal: vec3<f32>,
@@ -162,17 +186,13 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
         for (var k = first; k <= last; k++) {
             let frequency = BASE_FREQUENCY * exp2(f32(k));
             let wavelength = radius / frequency;
-            let weight = octave_weight(wavelength, footprint)
-                * (1.0 - octave_weight(wavelength, baked_footprint))
-                * (1.0 - octave_weight(wavelength / exp2(f32(DETAIL_WINDOW)), footprint));
+            let weight = detail_weight(wavelength, footprint, baked_footprint, DETAIL_WINDOW);
             if (weight > 0.0) {
-                let q = surface.anchor_fraction[k].xyz + delta * frequency;
-                let floor_q = floor(q);
-                let cell = surface.anchor_cell[k].xyz + bitcast<vec3<u32>>(vec3<i32>(floor_q));
+                let at = anchored(k, delta, frequency);
                 // The hills and, past the generators' detail, the tone
                 // from the same noise; the bake has none of the tone's
                 // octaves.
-                let noise = lattice_noise(cell, q - floor_q, octave_offset(hills_seed(g), u32(k)));
+                let noise = lattice_noise(at.cell, at.fraction, octave_offset(hills_seed(g), u32(k)));
                 detail += weight * hill_m(wavelength, g.params.w) * noise;
                 if (u32(k) >= MAX_OCTAVES) {
                     tone += weight * TONE_CONTRAST * noise;
@@ -191,13 +211,9 @@ fn ground_at(in: GroundOut, sphere_normal: vec3<f32>) -> Ground {
             if (k >= 2 && k <= last && level < CRATER_LEVELS) {
                 let frequency = BASE_FREQUENCY * exp2(f32(k));
                 let wavelength = radius / frequency;
-                let weight = octave_weight(wavelength, footprint)
-                    * (1.0 - octave_weight(wavelength, baked_footprint))
-                    * (1.0 - octave_weight(wavelength / exp2(f32(CRATER_WINDOW)), footprint));
-                let q = surface.anchor_fraction[k].xyz + delta * frequency;
-                let floor_q = floor(q);
-                let cell = surface.anchor_cell[k].xyz + bitcast<vec3<u32>>(vec3<i32>(floor_q));
-                let cells = crater_cells(cell, q - floor_q, crater_offset(g.kind.y, level), g.params.z);
+                let weight = detail_weight(wavelength, footprint, baked_footprint, CRATER_WINDOW);
+                let at = anchored(k, delta, frequency);
+                let cells = crater_cells(at.cell, at.fraction, crater_offset(g.kind.y, level), g.params.z);
                 let craters = weight * craters_scaled(cells, level, wavelength);
                 detail += craters.x;
                 rims += craters.y;

@@ -8,6 +8,7 @@ use std::sync::mpsc;
 use glam::{DVec3, Vec3};
 use orrery::gpu::{self, Gpu};
 use orrery::render::surface::{BAKE_FORMAT, Bake, Baker, Picture};
+use orrery::render::texture_2d;
 use orrery_systems::albedo_map::AlbedoMap;
 use orrery_systems::frame::{BAKE_LEVELS, SurfaceUniform};
 use orrery_systems::surface::{SurfaceGenerator, SurfaceSpec, cube_direction};
@@ -133,16 +134,14 @@ fn read_faces(gpu: &Gpu, texture: &wgpu::Texture, level: u32, texels: u32) -> Ve
                 },
             ],
         });
-        let target = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("bake readback"),
-            size: face_size,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: BAKE_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let target = texture_2d(
+            device,
+            "bake readback",
+            (texels, texels),
+            BAKE_FORMAT,
+            usage,
+        );
         {
             let view = target.create_view(&Default::default());
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {

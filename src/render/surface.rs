@@ -18,7 +18,7 @@ use orrery_systems::frame::{BAKE_LEVELS, MAX_BAKE_TEXELS, SurfaceUniform};
 use wgpu::util::DeviceExt;
 
 use super::shader;
-use super::{Layouts, UniformBuffer};
+use super::{Layouts, UniformBuffer, texture_2d};
 
 /// What the bake stores per texel: linear albedo, and slope and height.
 pub const BAKE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -146,10 +146,13 @@ impl Baker {
             .clone()
     }
 
-    /// The paint pipeline of `generator`'s kind.
+    /// The paint pipeline of `generator`'s kind; a kind past the known
+    /// ones paints as none does.
     fn painter(&self, device: &wgpu::Device, generator: &SurfaceUniform) -> &wgpu::RenderPipeline {
-        let kind = (generator.kind[0] & 7) as usize;
-        self.paint[kind.min(PAINTERS - 1)].get_or_init(|| {
+        let kind = Some((generator.kind[0] & 7) as usize)
+            .filter(|&kind| kind < PAINTERS)
+            .unwrap_or(0);
+        self.paint[kind].get_or_init(|| {
             let constants = [("GENERATOR", kind as f64)];
             bake_pipeline(
                 device,
@@ -323,21 +326,9 @@ impl Bake {
 }
 
 /// A texture to draw a bake's atlas into.
-fn atlas_texture(device: &wgpu::Device, (width, height): (u32, u32)) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("surface bake atlas"),
-        size: wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: BAKE_FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    })
+fn atlas_texture(device: &wgpu::Device, size: (u32, u32)) -> wgpu::Texture {
+    let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+    texture_2d(device, "surface bake atlas", size, BAKE_FORMAT, usage)
 }
 
 /// Targets in the bake shader's uniform: six faces for each of the most

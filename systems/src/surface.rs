@@ -254,7 +254,8 @@ impl SurfaceGenerator {
     pub fn albedo_at(&self, direction: Vec3, radius_m: f32, footprint_m: f32) -> Vec3 {
         let d = unit(direction);
         let detail = |seed: u32| fbm(d, seed, MAX_OCTAVES, radius_m, footprint_m);
-        let colour = match self.spec {
+        // The colour, and the share of it the tone reaches: the land.
+        let (colour, land) = match self.spec {
             SurfaceSpec::Terran { seed, .. } => {
                 let c = large_scale(d, seed);
                 let sea = smoothstep(self.threshold - 0.1, self.threshold, c);
@@ -270,37 +271,32 @@ impl SurfaceGenerator {
                 let ground = water.lerp(land, coast);
                 // The sea keeps its colour, as the ground shader's tone
                 // keeps to where the height is above it.
-                let toned = smoothstep(0.0, 0.02, c - self.threshold);
-                ground.lerp(palette::ICE, self.ice(d, seed))
-                    * (1.0 + toned * self.tone(d, radius_m, footprint_m))
+                let above_sea = smoothstep(0.0, 0.02, c - self.threshold);
+                (ground.lerp(palette::ICE, self.ice(d, seed)), above_sea)
             }
             SurfaceSpec::Desert { seed, .. } => {
                 let c = large_scale(d, seed);
                 let bright = smoothstep(self.threshold - 0.03, self.threshold + 0.03, c);
                 let ground = palette::MARS_DARK.lerp(palette::MARS_BRIGHT, bright)
                     * (1.0 + 0.15 * detail(seed ^ 0x6475_7374));
-                ground.lerp(palette::MARS_CAP, self.ice(d, seed))
-                    * (1.0 + self.tone(d, radius_m, footprint_m))
+                (ground.lerp(palette::MARS_CAP, self.ice(d, seed)), 1.0)
             }
             SurfaceSpec::Cratered { seed, craters, .. } => {
                 let c = large_scale(d, seed);
                 let highland = smoothstep(self.threshold - 0.03, self.threshold + 0.03, c);
                 let (_, brightening) = crater_field(d, seed, craters, radius_m, footprint_m);
-                palette::MARIA.lerp(palette::HIGHLANDS, highland)
-                    * (1.0 + 0.1 * detail(seed ^ 0x7265_676f) + brightening)
-                    * (1.0 + self.tone(d, radius_m, footprint_m))
+                let colour = palette::MARIA.lerp(palette::HIGHLANDS, highland)
+                    * (1.0 + 0.1 * detail(seed ^ 0x7265_676f) + brightening);
+                (colour, 1.0)
             }
             SurfaceSpec::Hazy {
                 seed,
                 colour,
                 contrast,
-            } => {
-                Vec3::from(colour)
-                    * (1.0 + contrast * detail(seed))
-                    * (1.0 + self.tone(d, radius_m, footprint_m))
-            }
+            } => (Vec3::from(colour) * (1.0 + contrast * detail(seed)), 1.0),
         };
-        colour.clamp(Vec3::ZERO, Vec3::ONE)
+        let toned = colour * (1.0 + land * self.tone(d, radius_m, footprint_m));
+        toned.clamp(Vec3::ZERO, Vec3::ONE)
     }
 
     /// Height of the ground above the body's radius in `direction`, metres
