@@ -2,7 +2,7 @@
 //! the presets take turns round after round, so that a noisy machine slows
 //! them alike, and the best and the median round are printed.
 //!
-//! `cargo run --release -p orrery-systems --example ms_timing -- [rounds]`
+//! `cargo run -p orrery-systems --example ms_timing -- [rounds]`
 
 use std::time::Instant;
 

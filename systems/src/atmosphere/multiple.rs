@@ -32,7 +32,7 @@
 
 use std::f64::consts::PI;
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::instructions::{Instructions, Portable};
@@ -88,7 +88,7 @@ const LATER_ORDERS: Quadrature = Quadrature {
     sky: 6,
     limb: 3,
     ground: 3,
-    azimuths: 6,
+    azimuths: 4,
     ray_nodes: 16,
 };
 
@@ -107,6 +107,12 @@ const BUILD_SHARE: f64 = 0.1;
 const FIRST_ORDER_SHARE: f64 = 0.27;
 const BLOCKS_SHARE: f64 = 0.55;
 const SOLVE_SHARE: f64 = 0.9;
+
+/// The vertical optical depth of the clearest channel above which the sum
+/// of the orders is preconditioned (see [`RowBlocks`]). Below it the
+/// orders shrink fast and plain GMRES takes only two steps more than it
+/// would preconditioned, which costs less than building the blocks.
+const PRECONDITIONED_DEPTH: f64 = 1.0;
 
 /// Steps from one order to the next that the sum of the orders may take at
 /// most, and the Krylov dimension before GMRES restarts.
@@ -561,8 +567,9 @@ struct Column {
     /// metres
     radius: f64,
     rays: Vec<Ray>,
-    /// azimuth nodes over a half turn, per ray
-    azimuths: usize,
+    /// cosine and weight (radians) of every azimuth node over a half turn,
+    /// the same for every ray, the weights doubled for the mirror half
+    azimuths: Vec<(f32, f32)>,
 }
 
 impl Column {
@@ -584,7 +591,7 @@ impl Column {
         Self {
             radius,
             rays,
-            azimuths: quadrature.azimuths,
+            azimuths: azimuths(quadrature.azimuths),
         }
     }
 
@@ -694,6 +701,8 @@ struct Build {
     sun: SunTable,
     /// the channel with the least extinction at the ground
     clearest: usize,
+    /// that channel's optical depth from the ground straight up to the top
+    vertical_depth: f64,
     width: usize,
     height: usize,
     /// per column of texels, the rays of the first order and of the step
@@ -743,10 +752,13 @@ impl Build {
         let clearest = (0..3)
             .min_by(|&a, &b| ground_extinction[a].total_cmp(&ground_extinction[b]))
             .unwrap_or(0);
+        let vertical = medium.lengths_to_top(&length_rule, medium.planet_radius, 1.0);
+        let vertical_depth = medium.depth(vertical)[clearest];
         let mut build = Self {
             medium,
             sun,
             clearest,
+            vertical_depth,
             width,
             height,
             first_columns: Vec::new(),
@@ -805,8 +817,8 @@ impl Build {
 
     /// Every order, summed: the solution of `(I - K) x = first`, with `K`
     /// the step from one order to the next, by GMRES per colour,
-    /// preconditioned with the part of `I - K` within each row (see
-    /// [`RowBlocks`]). Deep in thick haze successive orders shrink by
+    /// preconditioned in thick air with the part of `I - K` within each row
+    /// (see [`RowBlocks`]). Deep in thick haze successive orders shrink by
     /// little more than the single-scattering albedo and light crosses the
     /// haze only after hundreds of orders: unpreconditioned, a few dozen
     /// steps of `K` leave the ground's texels far from converged, of either
@@ -827,20 +839,32 @@ impl Build {
             .collect();
         progress.advance_to(FIRST_ORDER_SHARE);
         let step = |x: &[Texel]| -> Vec<Texel> {
+            let fields = fields(x);
             lights
                 .par_iter()
                 .enumerate()
-                .map(|(cell, light)| self.next_order(cell, light, x))
+                .map(|(cell, light)| self.next_order(cell, light, &fields, x))
                 .collect()
         };
-        let blocks = RowBlocks::new(self, &lights);
-        progress.advance_to(BLOCKS_SHARE);
+        let blocks =
+            (self.vertical_depth > PRECONDITIONED_DEPTH).then(|| RowBlocks::new(self, &lights));
+        // Without blocks the sum takes their share of the time as well.
+        let solve_from = if blocks.is_some() {
+            BLOCKS_SHARE
+        } else {
+            FIRST_ORDER_SHARE
+        };
+        progress.advance_to(solve_from);
         let sum = solve(
             &widen(&first),
             |x| widen(&step(&narrow(x))),
-            |x| blocks.solve(x),
+            |x| {
+                blocks
+                    .as_ref()
+                    .map_or_else(|| x.to_vec(), |blocks| blocks.solve(x))
+            },
             max_steps,
-            &progress.part(BLOCKS_SHARE, SOLVE_SHARE),
+            &progress.part(solve_from, SOLVE_SHARE),
         );
         let admissible: Vec<Texel> = sum.iter().map(|t| self.admissible(t)).collect();
         let last = step(&admissible);
@@ -897,7 +921,7 @@ impl Build {
         let (mut nodes, mut ground_rows) = (0, 0);
         let k1 = f64::from(self.k1);
         for ray in &column.rays {
-            for (cos_phi, weight) in azimuths(column.azimuths) {
+            for &(cos_phi, weight) in &column.azimuths {
                 let w = f64::from(weight * ray.weight);
                 let (up, sun) = (f64::from(ray.cos), f64::from(ray.sin * cos_phi));
                 let dipole = 3.0 / (4.0 * PI);
@@ -966,7 +990,7 @@ impl Build {
         // the forward peak between them, added along the light below.
         let (mut caught_rayleigh, mut caught_mie) = (0.0, 0.0);
         for ray in &column.rays {
-            for (cos_phi, weight) in azimuths(column.azimuths) {
+            for &(cos_phi, weight) in &column.azimuths {
                 let weight = weight * ray.weight;
                 let w_sun = ray.sin * cos_phi;
                 let cos_light = w_sun * sin_s + ray.cos * mu_s;
@@ -1041,7 +1065,7 @@ impl Build {
             ground_rows: Vec::new(),
         };
         for ray in &column.rays {
-            for (cos_phi, _) in azimuths(column.azimuths) {
+            for &(cos_phi, _) in &column.azimuths {
                 let cos_light = ray.sin * cos_phi * sin_s + ray.cos * mu_s;
                 for node in &ray.nodes {
                     let node_mu = (node.a * cos_phi * sin_s + node.b * mu_s).clamp(-1.0, 1.0);
@@ -1059,33 +1083,39 @@ impl Build {
         light
     }
 
-    /// The next order at one texel from the previous order's table.
-    fn next_order(&self, cell: usize, light: &Light, previous: &[Texel]) -> Texel {
+    /// The next order at one texel from the previous order's table, whose
+    /// mean and dipole are `fields`.
+    fn next_order(
+        &self,
+        cell: usize,
+        light: &Light,
+        fields: &[Field],
+        previous: &[Texel],
+    ) -> Texel {
         let (column_index, _) = self.cell(cell);
         let column = &self.columns[column_index];
         let mut moments = Moments::default();
         let (mut nodes, mut ground_rows) = (0, 0);
         let k1 = self.k1;
         for ray in &column.rays {
-            for (cos_phi, weight) in azimuths(column.azimuths) {
-                let mut radiance = [0.0f32; 3];
+            for &(cos_phi, weight) in &column.azimuths {
+                let mut radiance = Vec3A::ZERO;
                 let lights = &light.nodes[nodes..nodes + ray.nodes.len()];
                 nodes += ray.nodes.len();
                 for (node, lit) in ray.nodes.iter().zip(lights) {
-                    let field = self.sample(previous, node.column, node.fx, lit.row);
-                    let back_sun = lit.back_sun;
-                    for c in 0..3 {
-                        let dipole = node.back_up * field[3 + c] + back_sun * field[6 + c];
-                        radiance[c] +=
-                            node.rayleigh[c] * field[c] + node.mie[c] * (field[c] - k1 * dipole);
-                    }
+                    let [mean, up, sun] = self.field(fields, node.column, node.fx, lit.row);
+                    let dipole = node.back_up * up + lit.back_sun * sun;
+                    let (rayleigh, mie) = (Vec3A::from(node.rayleigh), Vec3A::from(node.mie));
+                    radiance += rayleigh * mean + mie * (mean - k1 * dipole);
                 }
+                let mut radiance = radiance.to_array();
                 if let Some(ground) = &ray.ground {
-                    let field = self.sample(previous, 0, 0.0, light.ground_rows[ground_rows]);
+                    let irradiance: [f32; 3] =
+                        self.sample(previous, 0, 0.0, light.ground_rows[ground_rows], 9);
                     ground_rows += 1;
                     for c in 0..3 {
                         radiance[c] +=
-                            self.ground_reflectance[c] * field[9 + c] * ground.transmittance[c];
+                            self.ground_reflectance[c] * irradiance[c] * ground.transmittance[c];
                     }
                 }
                 moments.add(radiance, weight * ray.weight, ray.cos, ray.sin * cos_phi);
@@ -1103,13 +1133,35 @@ impl Build {
         }
     }
 
-    /// A table bilinearly between column `column` and the next, at fraction
-    /// `fx`, and the rows of `row`.
+    /// [`Self::sample`]'s bilinear filter on the fields of a table.
     #[inline(always)]
-    fn sample(&self, texels: &[Texel], column: u32, fx: f32, row: Row) -> Texel {
+    fn field(&self, fields: &[Field], column: u32, fx: f32, row: Row) -> Field {
+        let at = row.row as usize * self.width + column as usize;
+        let corners = &fields[at..at + self.width + 2];
+        let [a, b, d, e] = [0, 1, self.width, self.width + 1].map(|i| &corners[i]);
+        let fy = row.fy;
+        std::array::from_fn(|i| {
+            let left = a[i] + (d[i] - a[i]) * fy;
+            let right = b[i] + (e[i] - b[i]) * fy;
+            left + (right - left) * fx
+        })
+    }
+
+    /// `C` channels from `first` of a table, bilinearly between column
+    /// `column` and the next, at fraction `fx`, and the rows of `row`.
+    #[inline(always)]
+    fn sample<const C: usize>(
+        &self,
+        texels: &[Texel],
+        column: u32,
+        fx: f32,
+        row: Row,
+        first: usize,
+    ) -> [f32; C] {
         let at = row.row as usize * self.width + column as usize;
         let corners = &texels[at..at + self.width + 2];
-        let [a, b, d, e] = [0, 1, self.width, self.width + 1].map(|i| &corners[i]);
+        let [a, b, d, e] =
+            [0, 1, self.width, self.width + 1].map(|i| &corners[i][first..first + C]);
         let fy = row.fy;
         each(|c| {
             let left = a[c] + (d[c] - a[c]) * fy;
@@ -1119,13 +1171,15 @@ impl Build {
     }
 }
 
-/// Cosine and weight (radians) of each azimuth node, the weights doubled
-/// for the mirror half.
-fn azimuths(count: usize) -> impl Iterator<Item = (f32, f32)> {
-    (0..count).map(move |i| {
-        let phi = (i as f64 + 0.5) * PI / count as f64;
-        (phi.cos() as f32, (2.0 * PI / count as f64) as f32)
-    })
+/// Cosine and weight (radians) of each of `count` azimuth nodes, the
+/// weights doubled for the mirror half.
+fn azimuths(count: usize) -> Vec<(f32, f32)> {
+    (0..count)
+        .map(|i| {
+            let phi = (i as f64 + 0.5) * PI / count as f64;
+            (phi.cos() as f32, (2.0 * PI / count as f64) as f32)
+        })
+        .collect()
 }
 
 /// The component along the horizontal toward the light at a node of a
@@ -1171,6 +1225,16 @@ impl Moments {
     }
 }
 
+/// A texel's mean, up and sun components, each RGB in a vector register:
+/// what a step to the next order reads at every node.
+type Field = [Vec3A; 3];
+
+fn fields(x: &[Texel]) -> Vec<Field> {
+    x.iter()
+        .map(|t| std::array::from_fn(|i| Vec3A::from_slice(&t[3 * i..3 * i + 3])))
+        .collect()
+}
+
 /// A texel in f64, for the solver's vectors.
 type Wide = [f64; CHANNELS];
 
@@ -1189,19 +1253,32 @@ fn narrow(x: &[Wide]) -> Vec<Texel> {
 /// the haze lives almost wholly within the rows: with these blocks
 /// inverted, what is left for GMRES is the coupling across rows and the
 /// fast modes.
+///
+/// Only the ground's irradiance feeds the next order, so the irradiance
+/// above the ground is no unknown of the block: it follows from the
+/// solved mean, dipole and ground irradiance, which are factored alone.
 struct RowBlocks {
     width: usize,
-    /// unknowns per block: columns times (mean, up, sun, irradiance)
-    size: usize,
     /// per row and colour (`row * 3 + colour`), the LU factors row-major
-    /// and the pivots
-    factors: Vec<(Vec<f64>, Vec<usize>)>,
+    /// and the pivots of the unknowns that feed the next order (see
+    /// [`fed`]), and the irradiance rows above the ground:
+    /// `[(column - 1) * fed + unknown]`
+    factors: Vec<(Vec<f64>, Vec<usize>, Vec<f64>)>,
+}
+
+/// The unknowns of one row's block that feed the next order: mean, up and
+/// sun per column, then the ground's irradiance; what each is in a
+/// texel's (column, channel).
+fn fed(width: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..width)
+        .flat_map(|column| (0..3).map(move |channel| (column, channel)))
+        .chain([(0, 3)])
 }
 
 impl RowBlocks {
     fn new(build: &Build, lights: &[Light]) -> Self {
         let (width, height) = (build.width, build.height);
-        let size = 4 * width;
+        let (size, n) = (4 * width, 3 * width + 1);
         let coefficients: Vec<Vec<f64>> = lights
             .par_iter()
             .enumerate()
@@ -1211,52 +1288,57 @@ impl RowBlocks {
             .into_par_iter()
             .map(|block| {
                 let (row, c) = (block / 3, block % 3);
-                let mut a = vec![0.0; size * size];
-                for column in 0..width {
+                // Row `out` of `K` on the fed unknowns, for the texel's
+                // (column, output channel).
+                let k_row = |(column, o): (usize, usize)| {
                     let k = &coefficients[row * width + column];
-                    for o in 0..4 {
-                        let out = column * 4 + o;
-                        let from = (c * 4 + o) * size;
-                        for (a, k) in a[out * size..(out + 1) * size]
-                            .iter_mut()
-                            .zip(&k[from..from + size])
-                        {
-                            *a = -k;
-                        }
-                        a[out * size + out] += 1.0;
+                    let from = (c * 4 + o) * size;
+                    fed(width).map(move |(input_column, input)| k[from + input_column * 4 + input])
+                };
+                let mut a = vec![0.0; n * n];
+                for (i, (out, a)) in fed(width).zip(a.chunks_exact_mut(n)).enumerate() {
+                    for (a, k) in a.iter_mut().zip(k_row(out)) {
+                        *a = -k;
                     }
+                    a[i] += 1.0;
                 }
-                let pivots = lu_factor(&mut a, size);
-                (a, pivots)
+                let irradiance = (1..width).flat_map(|column| k_row((column, 3))).collect();
+                let pivots = lu_factor(&mut a, n);
+                (a, pivots, irradiance)
             })
             .collect();
-        Self {
-            width,
-            size,
-            factors,
-        }
+        Self { width, factors }
     }
 
     /// `x` with every row's block solved, per colour.
     fn solve(&self, x: &[Wide]) -> Vec<Wide> {
-        let solved: Vec<Vec<f64>> = self
+        let width = self.width;
+        let solved: Vec<(Vec<f64>, Vec<f64>)> = self
             .factors
             .par_iter()
             .enumerate()
-            .map(|(block, (a, pivots))| {
+            .map(|(block, (a, pivots, irradiance))| {
                 let (row, c) = (block / 3, block % 3);
-                let mut v: Vec<f64> = (0..self.size)
-                    .map(|i| x[row * self.width + i / 4][(i % 4) * 3 + c])
+                let mut v: Vec<f64> = fed(width)
+                    .map(|(column, channel)| x[row * width + column][channel * 3 + c])
                     .collect();
                 lu_solve(a, pivots, &mut v);
-                v
+                let above = irradiance
+                    .chunks_exact(v.len())
+                    .map(|k| k.iter().zip(&v).map(|(k, v)| k * v).sum())
+                    .collect();
+                (v, above)
             })
             .collect();
         let mut out = x.to_vec();
-        for (block, v) in solved.iter().enumerate() {
+        for (block, (v, above)) in solved.iter().enumerate() {
             let (row, c) = (block / 3, block % 3);
-            for (i, v) in v.iter().enumerate() {
-                out[row * self.width + i / 4][(i % 4) * 3 + c] = *v;
+            for ((column, channel), v) in fed(width).zip(v) {
+                out[row * width + column][channel * 3 + c] = *v;
+            }
+            // The irradiance above the ground is `x`'s plus `K` of the rest.
+            for (column, v) in (1..width).zip(above) {
+                out[row * width + column][9 + c] += v;
             }
         }
         out
@@ -1277,16 +1359,18 @@ fn lu_factor(a: &mut [f64], n: usize) -> Vec<usize> {
             }
         }
         pivots.push(p);
-        let pivot = a[k * n + k];
+        let (upper, lower) = a.split_at_mut((k + 1) * n);
+        let pivot_row = &upper[k * n + k..];
+        let pivot = pivot_row[0];
         if pivot == 0.0 {
             continue;
         }
-        for i in k + 1..n {
-            let f = a[i * n + k] / pivot;
-            a[i * n + k] = f;
+        for row in lower.chunks_exact_mut(n) {
+            let f = row[k] / pivot;
+            row[k] = f;
             if f != 0.0 {
-                for j in k + 1..n {
-                    a[i * n + j] -= f * a[k * n + j];
+                for (a, p) in row[k + 1..].iter_mut().zip(&pivot_row[1..]) {
+                    *a -= f * p;
                 }
             }
         }
@@ -1301,11 +1385,13 @@ fn lu_solve(a: &[f64], pivots: &[usize], x: &mut [f64]) {
         x.swap(k, p);
     }
     for i in 0..n {
-        let sum: f64 = (0..i).map(|j| a[i * n + j] * x[j]).sum();
+        let row = &a[i * n..i * n + i];
+        let sum: f64 = row.iter().zip(&x[..i]).map(|(a, x)| a * x).sum();
         x[i] -= sum;
     }
     for i in (0..n).rev() {
-        let sum: f64 = (i + 1..n).map(|j| a[i * n + j] * x[j]).sum();
+        let row = &a[i * n + i + 1..(i + 1) * n];
+        let sum: f64 = row.iter().zip(&x[i + 1..]).map(|(a, x)| a * x).sum();
         let pivot = a[i * n + i];
         x[i] = if pivot != 0.0 {
             (x[i] - sum) / pivot
