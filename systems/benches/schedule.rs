@@ -1,8 +1,10 @@
 //! The whole per-frame schedule on the default scene at the default mesh
-//! size, with the camera orbiting the Earth-like planet and time running.
+//! size, with the camera orbiting the Earth-like planet and time running,
+//! with every order of scattering (the default) and with single scattering.
 //!
 //! `cargo bench -p orrery-systems --bench schedule` prints criterion's
-//! figure, then a Markdown table of the mean CPU time per system.
+//! figures, then a Markdown table of the mean CPU time per system with
+//! every order.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -15,6 +17,7 @@ use orrery_systems::clock::Clock;
 use orrery_systems::mesh::DEFAULT_SUBDIVISIONS;
 use orrery_systems::scene::Scene;
 use orrery_systems::simulation::Simulation;
+use orrery_systems::tables::{Orders, ScatterSettings};
 use orrery_systems::timings::Timings;
 
 const FRAME_S: f64 = 1.0 / 60.0;
@@ -46,10 +49,18 @@ fn moving_frame(sim: &mut Simulation) {
 }
 
 fn schedule(c: &mut Criterion) {
-    let mut sim = moving_scene();
-    c.bench_function("frame/default scene, camera moving", |b| {
-        b.iter(|| moving_frame(&mut sim))
-    });
+    for (name, orders) in [
+        ("every order", Orders::All),
+        ("single scattering", Orders::Single),
+    ] {
+        let mut sim = moving_scene();
+        sim.world.resource_mut::<ScatterSettings>().orders = orders;
+        sim.update(FRAME_S);
+        c.bench_function(
+            &format!("frame/default scene, camera moving, {name}"),
+            |b| b.iter(|| moving_frame(&mut sim)),
+        );
+    }
 }
 
 /// Mean per-system CPU time over `frames` frames, as a Markdown table.

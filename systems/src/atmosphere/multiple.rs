@@ -147,13 +147,13 @@ pub struct MultipleSample {
     pub irradiance: Vec3,
 }
 
-/// [`MultipleSample`] for N points.
+/// The field of [`MultipleSample`] for N points: what the vertex colours
+/// scatter toward the camera, without the irradiance.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct MultipleLanes<const N: usize> {
     pub mean: Lanes3<N>,
     pub up: Lanes3<N>,
     pub sun: Lanes3<N>,
-    pub irradiance: Lanes3<N>,
 }
 
 /// A body's multiple-scattering table; see the module documentation.
@@ -271,22 +271,51 @@ impl MultipleScatteringTable {
     /// shell) where the light's direction has cosine `mu_light` with the
     /// local vertical; bilinear between texels.
     pub fn at(&self, radius_m: f32, mu_light: f32) -> MultipleSample {
-        let lanes = self.lookup_lanes::<1, Portable>(Lanes([radius_m]), Lanes([mu_light]));
+        let texel: [Lanes<1>; CHANNELS] =
+            self.filter::<1, CHANNELS, Portable>(Lanes([radius_m]), Lanes([mu_light]));
+        let rgb = |first: usize| {
+            Vec3::new(
+                texel[first].0[0],
+                texel[first + 1].0[0],
+                texel[first + 2].0[0],
+            )
+        };
         MultipleSample {
-            mean: lanes.mean.lane(0),
-            up: lanes.up.lane(0),
-            sun: lanes.sun.lane(0),
-            irradiance: lanes.irradiance.lane(0),
+            mean: rgb(0),
+            up: rgb(3),
+            sun: rgb(6),
+            irradiance: rgb(9),
         }
     }
 
-    /// [`Self::at`] for N points.
+    /// The field of [`Self::at`] for N points.
     #[inline(always)]
     pub(crate) fn lookup_lanes<const N: usize, S: Instructions>(
         &self,
         radius: Lanes<N>,
         mu_light: Lanes<N>,
     ) -> MultipleLanes<N> {
+        let field: [Lanes<N>; 9] = self.filter::<N, 9, S>(radius, mu_light);
+        let rgb = |first: usize| Lanes3 {
+            x: field[first],
+            y: field[first + 1],
+            z: field[first + 2],
+        };
+        MultipleLanes {
+            mean: rgb(0),
+            up: rgb(3),
+            sun: rgb(6),
+        }
+    }
+
+    /// The first `C` channels of a texel for N points, bilinear between
+    /// texels.
+    #[inline(always)]
+    fn filter<const N: usize, const C: usize, S: Instructions>(
+        &self,
+        radius: Lanes<N>,
+        mu_light: Lanes<N>,
+    ) -> [Lanes<N>; C] {
         let height = (radius - self.planet_radius).clamp(0.0, self.thickness);
         let x = (height * (1.0 / self.thickness)).sqrt() * (self.width - 1) as f32;
         let mu = mu_light.clamp(-1.0, 1.0);
@@ -295,7 +324,7 @@ impl MultipleScatteringTable {
         let column = x.floor().clamp(0.0, (self.width - 2) as f32);
         let row = y.floor().clamp(0.0, (self.height - 2) as f32);
         let (fx, fy) = (x - column, y - row);
-        let mut out = [Lanes::<N>::splat(0.0); CHANNELS];
+        let mut out = [Lanes::<N>::splat(0.0); C];
         for lane in 0..N {
             // Whole numbers in range (above), so the casts are exact.
             let at = row.0[lane] as usize * self.width + column.0[lane] as usize;
@@ -308,17 +337,7 @@ impl MultipleScatteringTable {
                 out.0[lane] = S::mul_add(right - left, fx, left);
             }
         }
-        let rgb = |first: usize| Lanes3 {
-            x: out[first],
-            y: out[first + 1],
-            z: out[first + 2],
-        };
-        MultipleLanes {
-            mean: rgb(0),
-            up: rgb(3),
-            sun: rgb(6),
-            irradiance: rgb(9),
-        }
+        out
     }
 }
 
