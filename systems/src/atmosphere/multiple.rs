@@ -31,6 +31,7 @@
 //! twilight changes fastest (see [`row_coord`]).
 
 use std::f64::consts::PI;
+use std::ops::{Add, Mul, Sub};
 
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
@@ -271,20 +272,12 @@ impl MultipleScatteringTable {
     /// shell) where the light's direction has cosine `mu_light` with the
     /// local vertical; bilinear between texels.
     pub fn at(&self, radius_m: f32, mu_light: f32) -> MultipleSample {
-        let texel: [Lanes<1>; CHANNELS] =
-            self.filter::<1, CHANNELS, Portable>(Lanes([radius_m]), Lanes([mu_light]));
-        let rgb = |first: usize| {
-            Vec3::new(
-                texel[first].0[0],
-                texel[first + 1].0[0],
-                texel[first + 2].0[0],
-            )
-        };
+        let texel = self.filter::<1, CHANNELS, Portable>(Lanes([radius_m]), Lanes([mu_light]));
         MultipleSample {
-            mean: rgb(0),
-            up: rgb(3),
-            sun: rgb(6),
-            irradiance: rgb(9),
+            mean: rgb(&texel, 0).lane(0),
+            up: rgb(&texel, 3).lane(0),
+            sun: rgb(&texel, 6).lane(0),
+            irradiance: rgb(&texel, 9).lane(0),
         }
     }
 
@@ -295,16 +288,11 @@ impl MultipleScatteringTable {
         radius: Lanes<N>,
         mu_light: Lanes<N>,
     ) -> MultipleLanes<N> {
-        let field: [Lanes<N>; 9] = self.filter::<N, 9, S>(radius, mu_light);
-        let rgb = |first: usize| Lanes3 {
-            x: field[first],
-            y: field[first + 1],
-            z: field[first + 2],
-        };
+        let field = self.filter::<N, 9, S>(radius, mu_light);
         MultipleLanes {
-            mean: rgb(0),
-            up: rgb(3),
-            sun: rgb(6),
+            mean: rgb(&field, 0),
+            up: rgb(&field, 3),
+            sun: rgb(&field, 6),
         }
     }
 
@@ -338,6 +326,16 @@ impl MultipleScatteringTable {
             }
         }
         out
+    }
+}
+
+/// The three channels from `first` of filtered texels, as RGB.
+#[inline(always)]
+fn rgb<const N: usize, const C: usize>(channels: &[Lanes<N>; C], first: usize) -> Lanes3<N> {
+    Lanes3 {
+        x: channels[first],
+        y: channels[first + 1],
+        z: channels[first + 2],
     }
 }
 
@@ -1122,19 +1120,18 @@ impl Build {
                 let lights = &light.nodes[nodes..nodes + ray.nodes.len()];
                 nodes += ray.nodes.len();
                 for (node, lit) in ray.nodes.iter().zip(lights) {
-                    let [mean, up, sun] = self.field(fields, node.column, node.fx, lit.row);
+                    let [mean, up, sun] = self.sample(fields, node.column, node.fx, lit.row);
                     let dipole = node.back_up * up + lit.back_sun * sun;
                     let (rayleigh, mie) = (Vec3A::from(node.rayleigh), Vec3A::from(node.mie));
                     radiance += rayleigh * mean + mie * (mean - k1 * dipole);
                 }
                 let mut radiance = radiance.to_array();
                 if let Some(ground) = &ray.ground {
-                    let irradiance: [f32; 3] =
-                        self.sample(previous, 0, 0.0, light.ground_rows[ground_rows], 9);
+                    let texel = self.sample(previous, 0, 0.0, light.ground_rows[ground_rows]);
                     ground_rows += 1;
                     for c in 0..3 {
                         radiance[c] +=
-                            self.ground_reflectance[c] * irradiance[c] * ground.transmittance[c];
+                            self.ground_reflectance[c] * texel[9 + c] * ground.transmittance[c];
                     }
                 }
                 moments.add(radiance, weight * ray.weight, ray.cos, ray.sin * cos_phi);
@@ -1152,39 +1149,20 @@ impl Build {
         }
     }
 
-    /// [`Self::sample`]'s bilinear filter on the fields of a table.
+    /// A table of texels of `C` values each, bilinearly between column
+    /// `column` and the next, at fraction `fx`, and the rows of `row`.
     #[inline(always)]
-    fn field(&self, fields: &[Field], column: u32, fx: f32, row: Row) -> Field {
+    fn sample<T, const C: usize>(&self, table: &[[T; C]], column: u32, fx: f32, row: Row) -> [T; C]
+    where
+        T: Copy + Add<Output = T> + Sub<Output = T> + Mul<f32, Output = T>,
+    {
         let at = row.row as usize * self.width + column as usize;
-        let corners = &fields[at..at + self.width + 2];
+        let corners = &table[at..at + self.width + 2];
         let [a, b, d, e] = [0, 1, self.width, self.width + 1].map(|i| &corners[i]);
         let fy = row.fy;
         std::array::from_fn(|i| {
             let left = a[i] + (d[i] - a[i]) * fy;
             let right = b[i] + (e[i] - b[i]) * fy;
-            left + (right - left) * fx
-        })
-    }
-
-    /// `C` channels from `first` of a table, bilinearly between column
-    /// `column` and the next, at fraction `fx`, and the rows of `row`.
-    #[inline(always)]
-    fn sample<const C: usize>(
-        &self,
-        texels: &[Texel],
-        column: u32,
-        fx: f32,
-        row: Row,
-        first: usize,
-    ) -> [f32; C] {
-        let at = row.row as usize * self.width + column as usize;
-        let corners = &texels[at..at + self.width + 2];
-        let [a, b, d, e] =
-            [0, 1, self.width, self.width + 1].map(|i| &corners[i][first..first + C]);
-        let fy = row.fy;
-        each(|c| {
-            let left = a[c] + (d[c] - a[c]) * fy;
-            let right = b[c] + (e[c] - b[c]) * fy;
             left + (right - left) * fx
         })
     }
@@ -1278,11 +1256,19 @@ fn narrow(x: &[Wide]) -> Vec<Texel> {
 /// solved mean, dipole and ground irradiance, which are factored alone.
 struct RowBlocks {
     width: usize,
-    /// per row and colour (`row * 3 + colour`), the LU factors row-major
-    /// and the pivots of the unknowns that feed the next order (see
-    /// [`fed`]), and the irradiance rows above the ground:
-    /// `[(column - 1) * fed + unknown]`
-    factors: Vec<(Vec<f64>, Vec<usize>, Vec<f64>)>,
+    /// per row and colour (`row * 3 + colour`)
+    blocks: Vec<Block>,
+}
+
+/// One row's block for one colour.
+struct Block {
+    /// LU factors, row-major, and pivots of the unknowns that feed the next
+    /// order (see [`fed`])
+    factors: Vec<f64>,
+    pivots: Vec<usize>,
+    /// the rows of `K` for the irradiance above the ground, on those
+    /// unknowns: `[(column - 1) * unknowns + unknown]`
+    irradiance: Vec<f64>,
 }
 
 /// The unknowns of one row's block that feed the next order: mean, up and
@@ -1303,7 +1289,7 @@ impl RowBlocks {
             .enumerate()
             .map(|(cell, light)| build.row_coefficients(cell, light))
             .collect();
-        let factors = (0..height * 3)
+        let blocks = (0..height * 3)
             .into_par_iter()
             .map(|block| {
                 let (row, c) = (block / 3, block % 3);
@@ -1323,28 +1309,33 @@ impl RowBlocks {
                 }
                 let irradiance = (1..width).flat_map(|column| k_row((column, 3))).collect();
                 let pivots = lu_factor(&mut a, n);
-                (a, pivots, irradiance)
+                Block {
+                    factors: a,
+                    pivots,
+                    irradiance,
+                }
             })
             .collect();
-        Self { width, factors }
+        Self { width, blocks }
     }
 
     /// `x` with every row's block solved, per colour.
     fn solve(&self, x: &[Wide]) -> Vec<Wide> {
         let width = self.width;
         let solved: Vec<(Vec<f64>, Vec<f64>)> = self
-            .factors
+            .blocks
             .par_iter()
             .enumerate()
-            .map(|(block, (a, pivots, irradiance))| {
-                let (row, c) = (block / 3, block % 3);
+            .map(|(index, block)| {
+                let (row, c) = (index / 3, index % 3);
                 let mut v: Vec<f64> = fed(width)
                     .map(|(column, channel)| x[row * width + column][channel * 3 + c])
                     .collect();
-                lu_solve(a, pivots, &mut v);
-                let above = irradiance
+                lu_solve(&block.factors, &block.pivots, &mut v);
+                let above = block
+                    .irradiance
                     .chunks_exact(v.len())
-                    .map(|k| k.iter().zip(&v).map(|(k, v)| k * v).sum())
+                    .map(|k| inner(k, &v))
                     .collect();
                 (v, above)
             })
@@ -1404,13 +1395,10 @@ fn lu_solve(a: &[f64], pivots: &[usize], x: &mut [f64]) {
         x.swap(k, p);
     }
     for i in 0..n {
-        let row = &a[i * n..i * n + i];
-        let sum: f64 = row.iter().zip(&x[..i]).map(|(a, x)| a * x).sum();
-        x[i] -= sum;
+        x[i] -= inner(&a[i * n..i * n + i], &x[..i]);
     }
     for i in (0..n).rev() {
-        let row = &a[i * n + i + 1..(i + 1) * n];
-        let sum: f64 = row.iter().zip(&x[i + 1..]).map(|(a, x)| a * x).sum();
+        let sum = inner(&a[i * n + i + 1..(i + 1) * n], &x[i + 1..]);
         let pivot = a[i * n + i];
         x[i] = if pivot != 0.0 {
             (x[i] - sum) / pivot
@@ -1418,6 +1406,11 @@ fn lu_solve(a: &[f64], pivots: &[usize], x: &mut [f64]) {
             0.0
         };
     }
+}
+
+/// The inner product of two vectors.
+fn inner(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
 }
 
 /// Per colour, the inner product of two tables over the channels of that
